@@ -1,0 +1,34 @@
+cmake_minimum_required(VERSION 3.25)
+project(bearingswarm VERSION 0.1.0 LANGUAGES CXX
+        DESCRIPTION "Bearing-based formation control of quadrotor swarms with quaternion attitude synchronization")
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+include(CTest)
+include(GNUInstallDirs)
+
+option(BSW_WERROR "Treat warnings in the project's own code as errors" ON)
+option(BSW_SANITIZE "Build with address and undefined-behaviour sanitizers" OFF)
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(yaml-cpp REQUIRED)
+find_package(spdlog REQUIRED)
+find_package(CLI11 REQUIRED)
+
+# Warnings for the project's own targets only.
+add_library(bsw_warnings INTERFACE)
+target_compile_options(bsw_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor
+                       $<$<BOOL:${BSW_WERROR}>:-Werror>)
+if(BSW_SANITIZE)
+  target_compile_options(bsw_warnings INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer)
+  target_link_options(bsw_warnings INTERFACE -fsanitize=address,undefined)
+endif()
+
+add_subdirectory(common)
+add_subdirectory(sim)
+
+if(BUILD_TESTING)
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,34 @@
+# The core: laws, geometry, dynamics, scenarios, simulator. Pure C++17 + Eigen; no DDS header.
+add_library(bsw_core
+  src/agent_runtime.cpp
+  src/bearing.cpp
+  src/control.cpp
+  src/dynamics.cpp
+  src/reference.cpp
+  src/run_folder.cpp
+  src/scenario.cpp
+  src/simulator.cpp)
+add_library(bearingswarm::core ALIAS bsw_core)
+set_target_properties(bsw_core PROPERTIES EXPORT_NAME core OUTPUT_NAME bearingswarm_core
+                      POSITION_INDEPENDENT_CODE ON)
+target_compile_features(bsw_core PUBLIC cxx_std_17)
+target_include_directories(bsw_core PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_link_libraries(bsw_core PUBLIC Eigen3::Eigen PRIVATE yaml-cpp $<BUILD_INTERFACE:bsw_warnings>)
+
+install(TARGETS bsw_core EXPORT bearingswarmTargets
+        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+        LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(DIRECTORY include/bsw DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(EXPORT bearingswarmTargets NAMESPACE bearingswarm::
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/bearingswarm)
+include(CMakePackageConfigHelpers)
+configure_package_config_file(${PROJECT_SOURCE_DIR}/cmake/bearingswarmConfig.cmake.in
+  ${CMAKE_CURRENT_BINARY_DIR}/bearingswarmConfig.cmake
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/bearingswarm)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/bearingswarmConfigVersion.cmake
+  COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/bearingswarmConfig.cmake
+              ${CMAKE_CURRENT_BINARY_DIR}/bearingswarmConfigVersion.cmake
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/bearingswarm)

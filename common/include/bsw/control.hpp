@@ -1,0 +1,141 @@
+// The control laws of Sial et al. (Drones 2022), each a pure step of an agent's own state, its
+// local measurements of its neighbours and its parameters. The in-process simulator and the agent
+// process both call AgentController::step with inputs built by the same functions.
+#pragma once
+
+#include <vector>
+
+#include "bsw/quaternion.hpp"
+
+namespace bsw {
+
+enum class Role { leader, follower };
+
+/// Gains of the translational laws.
+struct FormationGains {
+  double kp = 0.5;  ///< position gain k_p [1/s^2]
+  double kv = 2.0;  ///< velocity gain k_v [1/s]
+  /// Gain on the neighbours' communicated accelerations v_dot_j in (22); 1 is the paper's law.
+  /// Below 1 it shortens the lag of the feed-forward loop at the cost of a tracking error while
+  /// the leaders accelerate.
+  double accel_feedforward = 1.0;
+};
+
+/// Gains of the attitude laws (34) and of leader tracking.
+struct AttitudeGains {
+  double kq = 1.0;   ///< k_q [1/s^2]
+  double kw = 10.0;  ///< k_omega [1/s]
+};
+
+/// What an agent knows about itself from its own IMU and attitude estimate.
+struct OwnState {
+  Quat q_WB = Quat::Identity();   ///< attitude, body to world
+  Vec3 omega_B = Vec3::Zero();    ///< body angular velocity [rad/s]
+};
+
+/// Agent i's local measurement of neighbour j, all in i's body frame B_i.
+struct RelativeMeasurement {
+  Vec3 bearing_B = Vec3::UnitX();      ///< g_ij, unit bearing from i towards j, in B_i
+  double range_m = 1.0;                ///< |p_j - p_i| [m]
+  Vec3 rel_velocity_B = Vec3::Zero();  ///< v_j - v_i (world-frame difference) in B_i [m/s]
+  Quat q_ij = Quat::Identity();        ///< relative attitude Q_j^-1 (x) Q_i, canonical
+};
+
+/// What neighbour j communicates about itself.
+struct NeighborBroadcast {
+  Vec3 omega_B = Vec3::Zero();  ///< omega_j in B_j [rad/s]
+  Vec3 accel_B = Vec3::Zero();  ///< v_dot_j (world-frame acceleration) in B_j [m/s^2]
+};
+
+/// Everything agent i uses of neighbour j in one step.
+struct NeighborInput {
+  RelativeMeasurement meas;
+  NeighborBroadcast msg;
+  bool valid = true;  ///< false when this step has no fresh data of j
+};
+
+/// The time-varying reference that only leaders receive (Assumption 2).
+struct LeaderReference {
+  Vec3 p_W = Vec3::Zero();          ///< position [m]
+  Vec3 v_W = Vec3::Zero();          ///< velocity [m/s]
+  Vec3 a_W = Vec3::Zero();          ///< acceleration [m/s^2]
+  Quat q_WD = Quat::Identity();     ///< desired attitude Q_d (formation orientation R_d)
+  Vec3 omega_D = Vec3::Zero();      ///< omega_d in the desired frame [rad/s]
+  Vec3 domega_D = Vec3::Zero();     ///< d/dt omega_d [rad/s^2]
+};
+
+/// A leader's own navigation solution in the world frame (only leaders have one).
+struct LeaderNavigation {
+  Vec3 p_W = Vec3::Zero();
+  Vec3 v_W = Vec3::Zero();
+};
+
+/// The parameters of one agent's controller, fixed for a run.
+struct ControllerParams {
+  Role role = Role::follower;
+  Mat3 inertia = Mat3::Identity();  ///< J_i [kg m^2]
+  FormationGains formation;         ///< followers: law (22); leaders: reference tracking
+  AttitudeGains sync;               ///< law (34)
+  AttitudeGains tracking;           ///< leaders: tracking of Q_d, omega_d
+  /// Per neighbour, in the order of the inputs: g*_ij in the formation frame, its projection
+  /// P_{g*ij}, and the weight a_ij.
+  std::vector<Vec3> g_star_F;
+  std::vector<Mat3> p_star_F;
+  std::vector<double> weight;
+  Mat3 xi_inv_F = Mat3::Identity();  ///< xi_i^-1 over all neighbours (Lemma 1)
+};
+
+/// Builds the per-neighbour constants and xi_i^-1 from the desired bearings.
+ControllerParams make_params(Role role, const Mat3& inertia, const FormationGains& formation,
+                             const AttitudeGains& sync, const AttitudeGains& tracking,
+                             const std::vector<Vec3>& g_star_F, const std::vector<double>& weight);
+
+/// One step's inputs. `neighbors` is in the order of ControllerParams' per-neighbour vectors.
+struct ControllerInputs {
+  OwnState own;
+  const std::vector<NeighborInput>* neighbors = nullptr;
+  const LeaderReference* reference = nullptr;   ///< leaders only
+  const LeaderNavigation* navigation = nullptr; ///< leaders only
+};
+
+enum class StepStatus {
+  ok,        ///< every input was used
+  degraded,  ///< some neighbours were missing; xi_i was recomputed over the rest
+  hold,      ///< not enough data for (22): zero translational command this step
+};
+
+/// The output of one step, held by the plant over the next control period.
+struct ControllerOutput {
+  Vec3 accel_F = Vec3::Zero();          ///< commanded acceleration u_i in the formation frame [m/s^2]
+  Vec3 angular_accel_B = Vec3::Zero();  ///< commanded omega_dot_i [rad/s^2]
+  Vec3 torque_B = Vec3::Zero();         ///< tau_i from (34) [N m]
+  StepStatus status = StepStatus::ok;
+};
+
+/// Law (22) in i's formation frame F_i:
+/// u_i = -xi_i^-1 sum_j P_{g*ij} [k_p (p_i - p_j) + k_v (v_i - v_j) - v_dot_j].
+/// p_i - p_j = -range * bearing and v_i - v_j = -rel_velocity, rotated from B_i into F_i with
+/// R_FB (the tilt); v_dot_j is rotated from B_j into B_i with R(Q_ij).
+Vec3 follower_accel_F(const ControllerParams& p, const Mat3& R_FB,
+                      const std::vector<NeighborInput>& nbrs, StepStatus* status);
+
+/// Leader tracking of the reference: u = a_ref + k_p (p_ref - p) + k_v (v_ref - v), world frame.
+Vec3 leader_accel_W(const FormationGains& g, const LeaderNavigation& nav, const LeaderReference& ref);
+
+/// Law (34) as an angular acceleration: -sum_j a_ij [k_q q_ij + k_omega (omega_i - omega_j)].
+Vec3 sync_angular_accel(const ControllerParams& p, const OwnState& own,
+                        const std::vector<NeighborInput>& nbrs);
+
+/// Leader attitude tracking of Q_d(t), omega_d(t) ((29)-(33)): with Q~ = Q_d^-1 (x) Q_i and
+/// omega~ = omega_i - R(Q~) omega_d, omega~_dot = -k_q q~ - k_omega omega~ (plus synchronization).
+Vec3 tracking_angular_accel(const AttitudeGains& g, const OwnState& own, const LeaderReference& ref);
+
+/// tau = S(omega) J omega + J omega_dot: the torque that realises omega_dot for any J (34).
+inline Vec3 torque_for(const Mat3& J, const Vec3& omega_B, const Vec3& omega_dot_B) {
+  return omega_B.cross(J * omega_B) + J * omega_dot_B;
+}
+
+/// One controller step of agent i. Pure: the same inputs give the same output, bit for bit.
+ControllerOutput step(const ControllerParams& p, const ControllerInputs& in);
+
+}  // namespace bsw

@@ -1,0 +1,100 @@
+// Scenario files (YAML): agents, graph, desired bearings, gains, rates and the leaders' schedule.
+// The format is documented in scenarios/README.md. Loading validates everything and throws
+// ScenarioError("<file>: <field>: <reason>") on the first inconsistency.
+#pragma once
+
+#include <cmath>
+#include <cstdint>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "bsw/bearing.hpp"
+#include "bsw/control.hpp"
+#include "bsw/dynamics.hpp"
+#include "bsw/reference.hpp"
+
+namespace bsw {
+
+class ScenarioError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+struct InitialSpec {
+  bool random_position = true;
+  double position_spread_m = 0.0;    ///< uniform in +-spread per axis around the target at t = 0
+  double attitude_spread_rad = 0.0;  ///< rotation about a random axis by up to this angle
+  Vec3 position_W = Vec3::Zero();    ///< used when !random_position
+  Vec3 velocity_W = Vec3::Zero();
+  Quat q_WB = Quat::Identity();      ///< composed with the random rotation (if any)
+  Vec3 omega_B = Vec3::Zero();
+};
+
+struct AgentSpec {
+  int id = 0;
+  Role role = Role::follower;
+  AirframeParams airframe;
+  InitialSpec initial;
+};
+
+struct Rates {
+  double control_hz = 1000.0;
+  double integration_hz = 1000.0;
+  double log_hz = 100.0;
+  int substeps() const { return static_cast<int>(std::lround(integration_hz / control_hz)); }
+  int control_steps_per_log() const { return static_cast<int>(std::lround(control_hz / log_hz)); }
+};
+
+/// Results of the structural checks, reported in summary.json.
+struct ScenarioChecks {
+  RigidityResult rigidity;
+  bool unique = false;
+  double b_ff_min_pivot_ratio = 0.0;
+  double ff_nu_min = 1.0;      ///< see TargetSolver::feedforward_nu_min
+  double ff_lag_s = 0.0;       ///< time constant of the lagged feed-forward loop
+  double ff_lag_limit_s = 0.0; ///< k_v / k_p: the linearised loop diverges beyond it
+};
+
+struct Scenario {
+  std::string name;
+  std::string description;
+  std::string source_path;
+  std::string source_text;  ///< the file as read, copied into every run folder
+  std::uint64_t seed = 1;
+  double duration_s = 0.0;
+  Rates rates;
+  FormationGains formation;        ///< followers, law (22)
+  FormationGains leader_position;  ///< leaders, reference tracking
+  AttitudeGains sync;              ///< law (34)
+  AttitudeGains leader_attitude;   ///< leaders, tracking of Q_d
+  std::vector<AgentSpec> agents;   ///< index = position in the file
+  Graph graph;                     ///< over agent indices
+  std::vector<Vec3> edge_bearings_F;  ///< g*_{e.i e.j} per graph edge, formation frame
+  std::vector<Vec3> shape_W0;      ///< every agent's target at t = 0 (formation frame = W at t = 0)
+  int anchor = 0;                  ///< index of the first leader: the schedule's origin
+  Schedule schedule;
+  double final_max_bearing_error = 1e-2;
+  double final_max_attitude_error = 1e-2;
+  ScenarioChecks checks;
+  std::vector<std::string> warnings;
+
+  int index_of(int id) const;
+  std::vector<bool> leader_mask() const;
+};
+
+/// Reads, parses and validates a scenario file.
+Scenario load_scenario(const std::string& path);
+/// Parses and validates scenario text; `file` names it in errors.
+Scenario parse_scenario(const std::string& text, const std::string& file);
+
+/// The seeded initial states of every agent (deterministic for a given scenario).
+std::vector<RigidBodyState> initial_states(const Scenario& s);
+
+/// Per-agent controller parameters (desired bearings in neighbour order, xi_i^-1, gains).
+ControllerParams controller_params(const Scenario& s, int index);
+
+/// Leader i's target relative to the anchor in the nominal shape (its r_F for leader_reference).
+Vec3 leader_offset_F(const Scenario& s, int index);
+
+}  // namespace bsw

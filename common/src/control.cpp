@@ -1,0 +1,130 @@
+#include "bsw/control.hpp"
+
+#include <stdexcept>
+
+#include <Eigen/Eigenvalues>
+#include <Eigen/LU>
+
+#include "bsw/bearing.hpp"
+
+namespace bsw {
+
+namespace {
+// xi_i is singular when all of i's bearings are collinear (Lemma 1); below this smallest
+// eigenvalue the inverse is not used.
+constexpr double kXiMinEigenvalue = 1e-9;
+
+bool invert_xi(const Mat3& xi, Mat3* inv) {
+  Eigen::SelfAdjointEigenSolver<Mat3> es(xi, Eigen::EigenvaluesOnly);
+  if (es.eigenvalues()(0) < kXiMinEigenvalue) return false;
+  *inv = xi.inverse();
+  return true;
+}
+}  // namespace
+
+ControllerParams make_params(Role role, const Mat3& inertia, const FormationGains& formation,
+                             const AttitudeGains& sync, const AttitudeGains& tracking,
+                             const std::vector<Vec3>& g_star_F, const std::vector<double>& weight) {
+  if (g_star_F.size() != weight.size()) throw std::invalid_argument("make_params: size mismatch");
+  ControllerParams p;
+  p.role = role;
+  p.inertia = inertia;
+  p.formation = formation;
+  p.sync = sync;
+  p.tracking = tracking;
+  p.g_star_F = g_star_F;
+  p.weight = weight;
+  Mat3 xi = Mat3::Zero();
+  for (const Vec3& g : g_star_F) {
+    p.p_star_F.push_back(projection(g));
+    xi += p.p_star_F.back();
+  }
+  if (role == Role::follower && !invert_xi(xi, &p.xi_inv_F)) {
+    throw std::invalid_argument("make_params: xi_i is singular (collinear bearings, Lemma 1)");
+  }
+  return p;
+}
+
+Vec3 follower_accel_F(const ControllerParams& p, const Mat3& R_FB,
+                      const std::vector<NeighborInput>& nbrs, StepStatus* status) {
+  const FormationGains& g = p.formation;
+  Vec3 sum = Vec3::Zero();
+  bool all_valid = true;
+  for (size_t k = 0; k < nbrs.size(); ++k) {
+    const NeighborInput& nb = nbrs[k];
+    if (!nb.valid) {
+      all_valid = false;
+      continue;
+    }
+    const RelativeMeasurement& m = nb.meas;
+    // k_p (p_i - p_j) + k_v (v_i - v_j) - v_dot_j, first in B_i.
+    const Vec3 a_j_B = m.q_ij.conjugate() * nb.msg.accel_B;  // R(Q_ij) a_j: B_j -> B_i
+    const Vec3 w_B = -(g.kp * m.range_m) * m.bearing_B - g.kv * m.rel_velocity_B -
+                     g.accel_feedforward * a_j_B;
+    sum += p.p_star_F[k] * (R_FB * w_B);
+  }
+  if (all_valid) {
+    *status = StepStatus::ok;
+    return -(p.xi_inv_F * sum);
+  }
+  // Some neighbours missing: (22) over the rest, if their bearings still span (Lemma 1).
+  Mat3 xi_valid = Mat3::Zero();
+  for (size_t k = 0; k < nbrs.size(); ++k) {
+    if (nbrs[k].valid) xi_valid += p.p_star_F[k];
+  }
+  Mat3 inv;
+  if (!invert_xi(xi_valid, &inv)) {
+    *status = StepStatus::hold;
+    return Vec3::Zero();
+  }
+  *status = StepStatus::degraded;
+  return -(inv * sum);
+}
+
+Vec3 leader_accel_W(const FormationGains& g, const LeaderNavigation& nav, const LeaderReference& ref) {
+  return ref.a_W + g.kp * (ref.p_W - nav.p_W) + g.kv * (ref.v_W - nav.v_W);
+}
+
+Vec3 sync_angular_accel(const ControllerParams& p, const OwnState& own,
+                        const std::vector<NeighborInput>& nbrs) {
+  Vec3 sum = Vec3::Zero();
+  for (size_t k = 0; k < nbrs.size(); ++k) {
+    const NeighborInput& nb = nbrs[k];
+    if (!nb.valid) continue;
+    // omega_i - omega_j as the paper writes it (components of each body rate): with this
+    // difference V of Theorem 2 has V_dot = -k_omega/2 sum a_ij |omega_i - omega_j|^2 <= 0.
+    sum += p.weight[k] * (p.sync.kq * nb.meas.q_ij.vec() + p.sync.kw * (own.omega_B - nb.msg.omega_B));
+  }
+  return -sum;
+}
+
+Vec3 tracking_angular_accel(const AttitudeGains& g, const OwnState& own, const LeaderReference& ref) {
+  const Quat q_err = relative_attitude(own.q_WB, ref.q_WD);  // Q~ = Q_d^-1 (x) Q_i
+  const Mat3 R_err = paper_R(q_err);                         // desired frame -> body
+  const Vec3 omega_d_B = R_err * ref.omega_D;
+  const Vec3 omega_err = own.omega_B - omega_d_B;
+  // d/dt (R(Q~) omega_d) = -S(omega~) R(Q~) omega_d + R(Q~) omega_d_dot.
+  return -g.kq * q_err.vec() - g.kw * omega_err - omega_err.cross(omega_d_B) + R_err * ref.domega_D;
+}
+
+ControllerOutput step(const ControllerParams& p, const ControllerInputs& in) {
+  static const std::vector<NeighborInput> kNone;
+  const std::vector<NeighborInput>& nbrs = in.neighbors ? *in.neighbors : kNone;
+  ControllerOutput out;
+  Vec3 omega_dot = sync_angular_accel(p, in.own, nbrs);
+  if (p.role == Role::follower) {
+    out.accel_F = follower_accel_F(p, R_FB_of(in.own.q_WB), nbrs, &out.status);
+  } else {
+    if (in.reference == nullptr || in.navigation == nullptr) {
+      throw std::invalid_argument("step: a leader needs its reference and navigation");
+    }
+    const Vec3 u_W = leader_accel_W(p.formation, *in.navigation, *in.reference);
+    out.accel_F = heading_of(in.own.q_WB).conjugate() * u_W;
+    omega_dot += tracking_angular_accel(p.tracking, in.own, *in.reference);
+  }
+  out.angular_accel_B = omega_dot;
+  out.torque_B = torque_for(p.inertia, in.own.omega_B, omega_dot);
+  return out;
+}
+
+}  // namespace bsw

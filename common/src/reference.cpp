@@ -1,0 +1,74 @@
+#include "bsw/reference.hpp"
+
+namespace bsw {
+
+namespace {
+/// Quintic smoothstep s(x) = 10x^3 - 15x^4 + 6x^5 and its first two derivatives.
+void smoothstep(double x, double* s, double* ds, double* dds) {
+  if (x <= 0.0) {
+    *s = 0.0, *ds = 0.0, *dds = 0.0;
+  } else if (x >= 1.0) {
+    *s = 1.0, *ds = 0.0, *dds = 0.0;
+  } else {
+    const double x2 = x * x;
+    *s = x2 * x * (10.0 - 15.0 * x + 6.0 * x2);
+    *ds = 30.0 * x2 * (1.0 - 2.0 * x + x2);
+    *dds = 60.0 * x * (1.0 - 3.0 * x + 2.0 * x2);
+  }
+}
+
+/// Adds the contribution of a manoeuvre from `from` to `to` starting at t0.
+void apply(double t, double t0, double from, double to, double duration, double* v, double* dv,
+           double* ddv) {
+  if (t < t0) return;
+  double s, ds, dds;
+  smoothstep((t - t0) / duration, &s, &ds, &dds);
+  const double delta = to - from;
+  *v = from + delta * s;
+  *dv = delta * ds / duration;
+  *ddv = delta * dds / (duration * duration);
+}
+}  // namespace
+
+FormationState evaluate(const Schedule& schedule, double t) {
+  FormationState f;
+  f.scale = schedule.initial_scale;
+  f.heading = schedule.initial_heading;
+  double dz = 0.0, dz_dot = 0.0, dz_ddot = 0.0;
+  for (const Phase& ph : schedule.phases) {
+    if (ph.t_start > t) break;
+    if (ph.scale) apply(t, ph.t_start, f.scale, ph.scale->value, ph.scale->duration, &f.scale, &f.scale_dot, &f.scale_ddot);
+    if (ph.altitude) apply(t, ph.t_start, dz, dz + ph.altitude->value, ph.altitude->duration, &dz, &dz_dot, &dz_ddot);
+    if (ph.heading) apply(t, ph.t_start, f.heading, f.heading + ph.heading->value, ph.heading->duration, &f.heading, &f.heading_dot, &f.heading_ddot);
+  }
+  f.origin = schedule.origin_W + t * schedule.base_velocity_W + dz * Vec3::UnitZ();
+  f.origin_dot = schedule.base_velocity_W + dz_dot * Vec3::UnitZ();
+  f.origin_ddot = dz_ddot * Vec3::UnitZ();
+  return f;
+}
+
+LeaderReference leader_reference(const FormationState& f, const Vec3& r_F) {
+  LeaderReference ref;
+  ref.q_WD = f.orientation();
+  const Vec3 r_W = ref.q_WD * r_F;        // R r
+  const Vec3 z = Vec3::UnitZ();
+  const Vec3 dr_W = f.heading_dot * z.cross(r_W);  // R_dot r = psi_dot S(e3) R r
+  const Vec3 ddr_W = f.heading_ddot * z.cross(r_W) + f.heading_dot * z.cross(dr_W);
+  ref.p_W = f.origin + f.scale * r_W;
+  ref.v_W = f.origin_dot + f.scale_dot * r_W + f.scale * dr_W;
+  ref.a_W = f.origin_ddot + f.scale_ddot * r_W + 2.0 * f.scale_dot * dr_W + f.scale * ddr_W;
+  // The desired frame rotates about world z, which is also its own z axis.
+  ref.omega_D = f.heading_dot * z;
+  ref.domega_D = f.heading_ddot * z;
+  return ref;
+}
+
+int phase_at(const Schedule& schedule, double t) {
+  int k = 0;
+  for (size_t i = 0; i < schedule.phases.size(); ++i) {
+    if (schedule.phases[i].t_start <= t) k = static_cast<int>(i);
+  }
+  return k;
+}
+
+}  // namespace bsw

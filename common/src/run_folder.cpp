@@ -1,0 +1,214 @@
+#include "bsw/run_folder.hpp"
+
+#include <charconv>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <stdexcept>
+
+namespace bsw {
+
+namespace fs = std::filesystem;
+
+void append_number(std::string& out, double v) {
+  char buf[32];
+  const auto r = std::to_chars(buf, buf + sizeof buf, v);
+  out.append(buf, r.ptr);
+}
+
+namespace {
+
+void append_int(std::string& out, long long v) {
+  char buf[24];
+  const auto r = std::to_chars(buf, buf + sizeof buf, v);
+  out.append(buf, r.ptr);
+}
+
+std::FILE* open_or_throw(const fs::path& p) {
+  std::FILE* f = std::fopen(p.c_str(), "wb");
+  if (f == nullptr) throw std::runtime_error(p.string() + ": cannot open for writing");
+  return f;
+}
+
+void write_all(std::FILE* f, std::string& buf, const std::string& what) {
+  if (!buf.empty() && std::fwrite(buf.data(), 1, buf.size(), f) != buf.size()) {
+    throw std::runtime_error(what + ": write failed (disk full?)");
+  }
+  buf.clear();
+}
+
+std::string json_string(const std::string& s) {
+  std::string o = "\"";
+  for (const char c : s) {
+    if (c == '"' || c == '\\') {
+      o += '\\';
+      o += c;
+    } else if (c == '\n') {
+      o += "\\n";
+    } else if (static_cast<unsigned char>(c) < 0x20) {
+      o += ' ';
+    } else {
+      o += c;
+    }
+  }
+  return o + "\"";
+}
+
+std::string json_number(double v) {
+  if (!std::isfinite(v)) return "null";
+  std::string o;
+  append_number(o, v);
+  return o;
+}
+
+void append_phase(std::string& j, const PhaseResult& p, bool with_name, const char* indent) {
+  j += "{";
+  if (with_name) j += "\"name\": " + json_string(p.name) + ", ";
+  j += std::string("\"t_start\": ") + json_number(p.t_start) + ", \"t_end\": " + json_number(p.t_end) + ",\n";
+  j += indent;
+  j += " \"max_bearing_error_end\": " + (p.measured ? json_number(p.max_bearing_error_end) : "null") +
+       ", \"max_attitude_error_end\": " + (p.measured ? json_number(p.max_attitude_error_end) : "null") + ",\n";
+  j += indent;
+  j += " \"threshold_bearing_error\": " + json_number(p.threshold_bearing) +
+       ", \"threshold_attitude_error\": " + json_number(p.threshold_attitude) +
+       ", \"pass\": " + (p.measured ? (p.pass() ? "true" : "false") : "null") + "}";
+}
+
+}  // namespace
+
+bool RunSummary::pass() const {
+  for (const auto& p : phases) {
+    if (p.measured && !p.pass()) return false;
+  }
+  return final.pass();
+}
+
+RunSummary make_summary(const Scenario& s, const std::string& source) {
+  RunSummary r;
+  r.source = source;
+  for (const Phase& ph : s.schedule.phases) {
+    PhaseResult p;
+    p.name = ph.name;
+    p.t_start = ph.t_start;
+    p.t_end = ph.t_end;
+    p.threshold_bearing = ph.max_bearing_error;
+    p.threshold_attitude = ph.max_attitude_error;
+    r.phases.push_back(p);
+  }
+  r.final.name = "final";
+  r.final.t_start = 0.0;
+  r.final.t_end = s.duration_s;
+  r.final.threshold_bearing = s.final_max_bearing_error;
+  r.final.threshold_attitude = s.final_max_attitude_error;
+  return r;
+}
+
+void record_phase_ends(RunSummary& summary, double t, const std::vector<EdgeError>& errors, double tol) {
+  double mb = 0.0, ma = 0.0;
+  for (const EdgeError& e : errors) {
+    mb = std::max(mb, e.bearing);
+    ma = std::max(ma, e.attitude);
+  }
+  const auto rec = [&](PhaseResult& p) {
+    if (std::abs(p.t_end - t) <= tol) {
+      p.max_bearing_error_end = mb;
+      p.max_attitude_error_end = ma;
+      p.measured = true;
+    }
+  };
+  for (auto& p : summary.phases) rec(p);
+  rec(summary.final);
+}
+
+RunFolderWriter::RunFolderWriter(const std::string& dir, const Scenario& s) : s_(s), dir_(dir) {
+  fs::create_directories(dir_);
+  {
+    std::ofstream copy(fs::path(dir_) / "scenario.yaml", std::ios::binary);
+    copy << s.source_text;
+    if (!copy) throw std::runtime_error(dir_ + "/scenario.yaml: cannot write");
+  }
+  agents_ = open_or_throw(fs::path(dir_) / "agents.csv");
+  edges_ = open_or_throw(fs::path(dir_) / "edges.csv");
+  abuf_ = "t,agent,role,px,py,pz,vx,vy,vz,qw,qx,qy,qz,wx,wy,wz\n";
+  ebuf_ = "t,i,j,bearing_error,attitude_error\n";
+}
+
+RunFolderWriter::~RunFolderWriter() {
+  if (agents_) std::fclose(agents_);
+  if (edges_) std::fclose(edges_);
+}
+
+void RunFolderWriter::log(double t, const std::vector<RigidBodyState>& x, const std::vector<EdgeError>& errors) {
+  for (size_t i = 0; i < x.size(); ++i) {
+    const RigidBodyState& a = x[i];
+    append_number(abuf_, t);
+    abuf_ += ',';
+    append_int(abuf_, s_.agents[i].id);
+    abuf_ += s_.agents[i].role == Role::leader ? ",leader" : ",follower";
+    for (const double v : {a.p_W.x(), a.p_W.y(), a.p_W.z(), a.v_W.x(), a.v_W.y(), a.v_W.z(), a.q_WB.w(),
+                           a.q_WB.x(), a.q_WB.y(), a.q_WB.z(), a.omega_B.x(), a.omega_B.y(), a.omega_B.z()}) {
+      abuf_ += ',';
+      append_number(abuf_, v);
+    }
+    abuf_ += '\n';
+  }
+  const auto& edges = s_.graph.edges();
+  for (size_t e = 0; e < edges.size(); ++e) {
+    append_number(ebuf_, t);
+    ebuf_ += ',';
+    append_int(ebuf_, s_.agents[static_cast<size_t>(edges[e].i)].id);
+    ebuf_ += ',';
+    append_int(ebuf_, s_.agents[static_cast<size_t>(edges[e].j)].id);
+    ebuf_ += ',';
+    append_number(ebuf_, errors[e].bearing);
+    ebuf_ += ',';
+    append_number(ebuf_, errors[e].attitude);
+    ebuf_ += '\n';
+  }
+  flush_if_large();
+}
+
+void RunFolderWriter::flush_if_large() {
+  constexpr size_t kChunk = 1 << 20;
+  if (abuf_.size() > kChunk) write_all(agents_, abuf_, dir_ + "/agents.csv");
+  if (ebuf_.size() > kChunk) write_all(edges_, ebuf_, dir_ + "/edges.csv");
+}
+
+void RunFolderWriter::finish(const RunSummary& r) {
+  write_all(agents_, abuf_, dir_ + "/agents.csv");
+  write_all(edges_, ebuf_, dir_ + "/edges.csv");
+  std::fflush(agents_);
+  std::fflush(edges_);
+  const ScenarioChecks& c = s_.checks;
+  std::string j = "{\n";
+  j += "  \"format_version\": " + std::to_string(kRunFolderFormatVersion) + ",\n";
+  j += "  \"scenario\": " + json_string(s_.name) + ",\n";
+  j += "  \"source\": " + json_string(r.source) + ",\n";
+  j += "  \"agents\": " + std::to_string(s_.agents.size()) + ", \"edges\": " + std::to_string(s_.graph.edges().size()) + ",\n";
+  j += "  \"duration\": " + json_number(s_.duration_s) + ", \"t_end\": " + json_number(r.t_end) + ",\n";
+  j += "  \"rates\": {\"control_hz\": " + json_number(s_.rates.control_hz) + ", \"integration_hz\": " +
+       json_number(s_.rates.integration_hz) + ", \"log_hz\": " + json_number(s_.rates.log_hz) + "},\n";
+  j += "  \"phases\": [\n";
+  for (size_t k = 0; k < r.phases.size(); ++k) {
+    j += "    ";
+    append_phase(j, r.phases[k], true, "    ");
+    j += k + 1 < r.phases.size() ? ",\n" : "\n";
+  }
+  j += "  ],\n  \"final\": ";
+  append_phase(j, r.final, false, "  ");
+  j += ",\n  \"checks\": {\n";
+  j += "    \"rigidity\": {\"infinitesimally_rigid\": " + std::string(c.rigidity.rigid ? "true" : "false") +
+       ", \"rank\": " + std::to_string(c.rigidity.rank) + ", \"expected_rank\": " +
+       std::to_string(c.rigidity.expected_rank) + ", \"method\": " + json_string(c.rigidity.method) + "},\n";
+  j += "    \"uniqueness\": {\"unique\": " + std::string(c.unique ? "true" : "false") +
+       ", \"b_ff_min_pivot_ratio\": " + json_number(c.b_ff_min_pivot_ratio) + "},\n";
+  j += "    \"feedforward\": {\"nu_min\": " + json_number(c.ff_nu_min) + ", \"lag_s\": " + json_number(c.ff_lag_s) +
+       ", \"limit_s\": " + json_number(c.ff_lag_limit_s) + "}\n  },\n";
+  j += "  \"run\": {\"control_steps\": " + std::to_string(r.control_steps) + ", \"wall_time_s\": " + json_number(r.wall_time_s) + "},\n";
+  j += "  \"pass\": " + std::string(r.pass() ? "true" : "false") + "\n}\n";
+  std::ofstream out(fs::path(dir_) / "summary.json", std::ios::binary);
+  out << j;
+  if (!out) throw std::runtime_error(dir_ + "/summary.json: cannot write");
+}
+
+}  // namespace bsw

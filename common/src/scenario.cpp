@@ -1,0 +1,547 @@
+#include "bsw/scenario.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <map>
+#include <set>
+#include <sstream>
+
+#include <Eigen/Eigenvalues>
+#include <yaml-cpp/yaml.h>
+
+#include "bsw/rng.hpp"
+
+namespace bsw {
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kUnitTolerance = 1e-6;     // |g| = 1 and g_ji = -g_ij, as written in a file
+constexpr double kRealizeTolerance = 1e-6;  // bearing of the solved target vs the desired one
+
+/// Strict reading of YAML with errors that name the file, the field and the reason.
+class Reader {
+ public:
+  explicit Reader(std::string file) : file_(std::move(file)) {}
+
+  [[noreturn]] void fail(const std::string& field, const std::string& why) const {
+    throw ScenarioError(file_ + ": " + field + ": " + why);
+  }
+
+  void keys(const YAML::Node& map, const std::string& path, std::initializer_list<const char*> allowed) const {
+    if (!map.IsMap()) fail(path, "expected a mapping");
+    for (const auto& kv : map) {
+      const std::string k = kv.first.as<std::string>();
+      if (std::none_of(allowed.begin(), allowed.end(), [&](const char* a) { return k == a; })) {
+        std::string list;
+        for (const char* a : allowed) list += std::string(list.empty() ? "" : ", ") + a;
+        fail(join(path, k), "unknown key (allowed: " + list + ")");
+      }
+    }
+  }
+
+  static std::string join(const std::string& path, const std::string& key) {
+    return path.empty() ? key : path + "." + key;
+  }
+
+  double number(const YAML::Node& n, const std::string& path) const {
+    if (!n || !n.IsScalar()) fail(path, "expected a number");
+    try {
+      const double v = n.as<double>();
+      if (!std::isfinite(v)) fail(path, "not a finite number");
+      return v;
+    } catch (const YAML::Exception&) {
+      fail(path, "expected a number, got '" + n.Scalar() + "'");
+    }
+  }
+  double positive(const YAML::Node& n, const std::string& path) const {
+    const double v = number(n, path);
+    if (!(v > 0.0)) fail(path, "must be positive");
+    return v;
+  }
+  int integer(const YAML::Node& n, const std::string& path) const {
+    const double v = number(n, path);
+    if (v != std::floor(v) || std::abs(v) > 1e9) fail(path, "expected an integer");
+    return static_cast<int>(v);
+  }
+  std::string string(const YAML::Node& n, const std::string& path) const {
+    if (!n || !n.IsScalar()) fail(path, "expected a string");
+    return n.Scalar();
+  }
+  Vec3 vec3(const YAML::Node& n, const std::string& path) const {
+    if (!n || !n.IsSequence() || n.size() != 3) fail(path, "expected a list of 3 numbers");
+    return {number(n[0], path + "[0]"), number(n[1], path + "[1]"), number(n[2], path + "[2]")};
+  }
+  Mat3 mat3(const YAML::Node& n, const std::string& path) const {
+    if (!n || !n.IsSequence() || n.size() != 3) fail(path, "expected a 3x3 matrix (3 rows of 3 numbers)");
+    Mat3 m;
+    for (int r = 0; r < 3; ++r) m.row(r) = vec3(n[r], path + "[" + std::to_string(r) + "]").transpose();
+    return m;
+  }
+  Quat quat(const YAML::Node& n, const std::string& path) const {
+    keys(n, path, {"qw", "qx", "qy", "qz"});
+    const Quat q(number(n["qw"], path + ".qw"), number(n["qx"], path + ".qx"),
+                 number(n["qy"], path + ".qy"), number(n["qz"], path + ".qz"));
+    if (std::abs(q.norm() - 1.0) > kUnitTolerance) fail(path, "not a unit quaternion");
+    return q.normalized();
+  }
+
+ private:
+  std::string file_;
+};
+
+Role parse_role(const Reader& rd, const YAML::Node& n, const std::string& path) {
+  const std::string r = rd.string(n, path);
+  if (r == "leader") return Role::leader;
+  if (r == "follower") return Role::follower;
+  rd.fail(path, "unknown role '" + r + "' (leader or follower)");
+}
+
+void parse_initial(const Reader& rd, const YAML::Node& n, const std::string& path, InitialSpec* init) {
+  rd.keys(n, path, {"position", "position_spread", "velocity", "attitude", "attitude_spread_deg", "omega"});
+  if (n["position"] && n["position_spread"]) rd.fail(path, "give either position or position_spread, not both");
+  if (n["position"]) {
+    init->random_position = false;
+    init->position_W = rd.vec3(n["position"], path + ".position");
+  }
+  if (n["position_spread"]) {
+    init->random_position = true;
+    init->position_spread_m = rd.number(n["position_spread"], path + ".position_spread");
+    if (init->position_spread_m < 0.0) rd.fail(path + ".position_spread", "must not be negative");
+  }
+  if (n["velocity"]) init->velocity_W = rd.vec3(n["velocity"], path + ".velocity");
+  if (n["attitude"]) init->q_WB = rd.quat(n["attitude"], path + ".attitude");
+  if (n["attitude_spread_deg"]) {
+    const double d = rd.number(n["attitude_spread_deg"], path + ".attitude_spread_deg");
+    if (d < 0.0 || d > 180.0) rd.fail(path + ".attitude_spread_deg", "must be within [0, 180]");
+    init->attitude_spread_rad = d * kPi / 180.0;
+  }
+  if (n["omega"]) init->omega_B = rd.vec3(n["omega"], path + ".omega");
+}
+
+void parse_airframe(const Reader& rd, const YAML::Node& n, const std::string& path, AirframeParams* a,
+                    std::vector<std::string>* warnings) {
+  if (n["mass"]) {
+    a->mass_kg = rd.number(n["mass"], path + ".mass");
+    if (!(a->mass_kg > 0.0)) rd.fail(path + ".mass", "must be positive");
+  }
+  if (n["inertia"]) {
+    const Mat3 j = rd.mat3(n["inertia"], path + ".inertia");
+    if ((j - j.transpose()).cwiseAbs().maxCoeff() > 1e-12 * std::max(1.0, j.cwiseAbs().maxCoeff())) {
+      rd.fail(path + ".inertia", "not symmetric");
+    }
+    Eigen::SelfAdjointEigenSolver<Mat3> es(j, Eigen::EigenvaluesOnly);
+    const Vec3 ev = es.eigenvalues();
+    if (!(ev(0) > 0.0)) rd.fail(path + ".inertia", "not positive definite (smallest eigenvalue " + std::to_string(ev(0)) + ")");
+    if (ev(0) + ev(1) < ev(2)) {
+      warnings->push_back(path + ".inertia: principal moments break the triangle inequality of a real rigid body (kept, as in the paper's Table 1)");
+    }
+    a->inertia = j;
+  }
+}
+
+void parse_formation_gains(const Reader& rd, const YAML::Node& n, const std::string& path, FormationGains* g, bool allow_ff) {
+  if (allow_ff) rd.keys(n, path, {"kp", "kv", "accel_feedforward"});
+  else rd.keys(n, path, {"kp", "kv"});
+  if (n["kp"]) g->kp = rd.positive(n["kp"], path + ".kp");
+  if (n["kv"]) g->kv = rd.positive(n["kv"], path + ".kv");
+  if (allow_ff && n["accel_feedforward"]) {
+    g->accel_feedforward = rd.number(n["accel_feedforward"], path + ".accel_feedforward");
+    if (g->accel_feedforward < 0.0 || g->accel_feedforward > 1.0) rd.fail(path + ".accel_feedforward", "must be within [0, 1]");
+  }
+}
+
+void parse_attitude_gains(const Reader& rd, const YAML::Node& n, const std::string& path, AttitudeGains* g) {
+  rd.keys(n, path, {"kq", "kw"});
+  if (n["kq"]) g->kq = rd.positive(n["kq"], path + ".kq");
+  if (n["kw"]) g->kw = rd.positive(n["kw"], path + ".kw");
+}
+
+std::optional<Maneuver> parse_maneuver(const Reader& rd, const YAML::Node& n, const std::string& path,
+                                       const char* value_key, double unit) {
+  if (!n) return std::nullopt;
+  rd.keys(n, path, {value_key, "duration"});
+  Maneuver m;
+  m.value = rd.number(n[value_key], path + "." + value_key) * unit;
+  m.duration = rd.positive(n["duration"], path + ".duration");
+  return m;
+}
+
+}  // namespace
+
+int Scenario::index_of(int id) const {
+  for (size_t i = 0; i < agents.size(); ++i) {
+    if (agents[i].id == id) return static_cast<int>(i);
+  }
+  return -1;
+}
+
+std::vector<bool> Scenario::leader_mask() const {
+  std::vector<bool> m;
+  for (const auto& a : agents) m.push_back(a.role == Role::leader);
+  return m;
+}
+
+Scenario load_scenario(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw ScenarioError(path + ": cannot open the file");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  Scenario s = parse_scenario(ss.str(), path);
+  s.source_path = path;
+  return s;
+}
+
+Scenario parse_scenario(const std::string& text, const std::string& file) {
+  const Reader rd(file);
+  YAML::Node root;
+  try {
+    root = YAML::Load(text);
+  } catch (const YAML::Exception& e) {
+    rd.fail("(document)", std::string("invalid YAML: ") + e.what());
+  }
+  if (!root || !root.IsMap()) rd.fail("(document)", "expected a mapping at the top level");
+  rd.keys(root, "", {"format_version", "name", "description", "seed", "duration", "rates", "gains",
+                     "defaults", "agents", "adjacency", "bearings", "schedule", "thresholds"});
+  Scenario s;
+  s.source_text = text;
+  s.source_path = file;
+  if (rd.integer(root["format_version"], "format_version") != 1) rd.fail("format_version", "unsupported (this build reads 1)");
+  s.name = rd.string(root["name"], "name");
+  if (root["description"]) s.description = rd.string(root["description"], "description");
+  if (root["seed"]) {
+    const double seed = rd.number(root["seed"], "seed");
+    if (seed < 0 || seed != std::floor(seed)) rd.fail("seed", "expected a non-negative integer");
+    s.seed = root["seed"].as<std::uint64_t>();
+  }
+  s.duration_s = rd.positive(root["duration"], "duration");
+
+  // Rates.
+  if (root["rates"]) {
+    const YAML::Node r = root["rates"];
+    rd.keys(r, "rates", {"control_hz", "integration_hz", "log_hz"});
+    if (r["control_hz"]) s.rates.control_hz = rd.positive(r["control_hz"], "rates.control_hz");
+    s.rates.integration_hz = s.rates.control_hz;
+    if (r["integration_hz"]) s.rates.integration_hz = rd.positive(r["integration_hz"], "rates.integration_hz");
+    if (r["log_hz"]) s.rates.log_hz = rd.positive(r["log_hz"], "rates.log_hz");
+  }
+  const auto is_multiple = [](double a, double b) {
+    const double k = a / b;
+    return k >= 1.0 - 1e-12 && std::abs(k - std::round(k)) < 1e-9;
+  };
+  if (!is_multiple(s.rates.integration_hz, s.rates.control_hz)) rd.fail("rates.integration_hz", "must be an integer multiple of control_hz");
+  if (!is_multiple(s.rates.control_hz, s.rates.log_hz)) rd.fail("rates.log_hz", "control_hz must be an integer multiple of it");
+
+  // Gains.
+  if (root["gains"]) {
+    const YAML::Node g = root["gains"];
+    rd.keys(g, "gains", {"formation", "attitude", "leader_position", "leader_attitude"});
+    if (g["formation"]) parse_formation_gains(rd, g["formation"], "gains.formation", &s.formation, true);
+    if (g["attitude"]) parse_attitude_gains(rd, g["attitude"], "gains.attitude", &s.sync);
+    s.leader_position = s.formation;
+    s.leader_position.accel_feedforward = 1.0;
+    s.leader_attitude = s.sync;
+    if (g["leader_position"]) parse_formation_gains(rd, g["leader_position"], "gains.leader_position", &s.leader_position, false);
+    if (g["leader_attitude"]) parse_attitude_gains(rd, g["leader_attitude"], "gains.leader_attitude", &s.leader_attitude);
+  } else {
+    s.leader_position = s.formation;
+    s.leader_attitude = s.sync;
+  }
+
+  // Agents, with defaults.
+  AirframeParams default_airframe;
+  InitialSpec default_initial;
+  if (root["defaults"]) {
+    const YAML::Node d = root["defaults"];
+    rd.keys(d, "defaults", {"mass", "inertia", "initial"});
+    parse_airframe(rd, d, "defaults", &default_airframe, &s.warnings);
+    if (d["initial"]) parse_initial(rd, d["initial"], "defaults.initial", &default_initial);
+  }
+  const YAML::Node agents = root["agents"];
+  if (!agents || !agents.IsSequence() || agents.size() < 2) rd.fail("agents", "expected a list of at least 2 agents");
+  std::vector<std::optional<Vec3>> targets;
+  std::set<int> ids;
+  for (size_t k = 0; k < agents.size(); ++k) {
+    const std::string path = "agents[" + std::to_string(k) + "]";
+    const YAML::Node a = agents[k];
+    rd.keys(a, path, {"id", "role", "mass", "inertia", "initial", "target"});
+    AgentSpec spec;
+    spec.id = rd.integer(a["id"], path + ".id");
+    if (!ids.insert(spec.id).second) rd.fail(path + ".id", "duplicate id " + std::to_string(spec.id));
+    spec.role = parse_role(rd, a["role"], path + ".role");
+    spec.airframe = default_airframe;
+    parse_airframe(rd, a, path, &spec.airframe, &s.warnings);
+    spec.initial = default_initial;
+    if (a["initial"]) parse_initial(rd, a["initial"], path + ".initial", &spec.initial);
+    targets.push_back(a["target"] ? std::optional<Vec3>(rd.vec3(a["target"], path + ".target")) : std::nullopt);
+    if (spec.role == Role::leader && !targets.back()) rd.fail(path + ".target", "a leader needs a target position (its reference starts there)");
+    s.agents.push_back(spec);
+  }
+  const int n = static_cast<int>(s.agents.size());
+  const auto index = [&](const YAML::Node& node, const std::string& path) {
+    const int id = rd.integer(node, path);
+    const int i = s.index_of(id);
+    if (i < 0) rd.fail(path, "unknown agent id " + std::to_string(id));
+    return i;
+  };
+  s.anchor = -1;
+  for (int i = 0; i < n && s.anchor < 0; ++i) {
+    if (s.agents[static_cast<size_t>(i)].role == Role::leader) s.anchor = i;
+  }
+  if (s.anchor < 0) rd.fail("agents", "no leader: the formation needs leaders to be unique");
+
+  // Adjacency: a symmetric non-negative matrix, an edge list, or a complete graph.
+  const YAML::Node adj = root["adjacency"];
+  if (!adj) rd.fail("adjacency", "missing");
+  rd.keys(adj, "adjacency", {"complete", "edges", "matrix"});
+  if ((adj["complete"] ? 1 : 0) + (adj["edges"] ? 1 : 0) + (adj["matrix"] ? 1 : 0) != 1) {
+    rd.fail("adjacency", "give exactly one of complete, edges or matrix");
+  }
+  std::map<std::pair<int, int>, double> w;  // i < j
+  if (adj["complete"]) {
+    const double a = rd.positive(adj["complete"], "adjacency.complete");
+    for (int i = 0; i < n; ++i) {
+      for (int j = i + 1; j < n; ++j) w[{i, j}] = a;
+    }
+  } else if (adj["matrix"]) {
+    const YAML::Node m = adj["matrix"];
+    if (!m.IsSequence() || static_cast<int>(m.size()) != n) rd.fail("adjacency.matrix", "expected " + std::to_string(n) + " rows, one per agent in file order");
+    std::vector<std::vector<double>> a(static_cast<size_t>(n));
+    for (int i = 0; i < n; ++i) {
+      const std::string row = "adjacency.matrix[" + std::to_string(i) + "]";
+      if (!m[i].IsSequence() || static_cast<int>(m[i].size()) != n) rd.fail(row, "expected " + std::to_string(n) + " entries");
+      for (int j = 0; j < n; ++j) {
+        const std::string f = row + "[" + std::to_string(j) + "]";
+        a[static_cast<size_t>(i)].push_back(rd.number(m[i][j], f));
+        if (a[static_cast<size_t>(i)].back() < 0.0) rd.fail(f, "negative weight");
+        if (i == j && a[static_cast<size_t>(i)].back() != 0.0) rd.fail(f, "self-loop (the diagonal must be 0)");
+      }
+    }
+    for (int i = 0; i < n; ++i) {
+      for (int j = i + 1; j < n; ++j) {
+        const double aij = a[static_cast<size_t>(i)][static_cast<size_t>(j)];
+        const double aji = a[static_cast<size_t>(j)][static_cast<size_t>(i)];
+        if (aij != aji) {
+          rd.fail("adjacency.matrix[" + std::to_string(i) + "][" + std::to_string(j) + "]",
+                  "asymmetric: a_ij = " + std::to_string(aij) + " but a_ji = " + std::to_string(aji) + " (the graph is undirected)");
+        }
+        if (aij > 0.0) w[{i, j}] = aij;
+      }
+    }
+  } else {
+    const YAML::Node e = adj["edges"];
+    if (!e.IsSequence()) rd.fail("adjacency.edges", "expected a list of [id_i, id_j, weight]");
+    for (size_t k = 0; k < e.size(); ++k) {
+      const std::string f = "adjacency.edges[" + std::to_string(k) + "]";
+      if (!e[k].IsSequence() || (e[k].size() != 2 && e[k].size() != 3)) rd.fail(f, "expected [id_i, id_j] or [id_i, id_j, weight]");
+      const int i = index(e[k][0], f + "[0]");
+      const int j = index(e[k][1], f + "[1]");
+      if (i == j) rd.fail(f, "self-loop");
+      const double a = e[k].size() == 3 ? rd.number(e[k][2], f + "[2]") : 1.0;
+      if (a < 0.0) rd.fail(f + "[2]", "negative weight");
+      if (a == 0.0) continue;
+      const auto key = std::make_pair(std::min(i, j), std::max(i, j));
+      const auto it = w.find(key);
+      if (it != w.end() && it->second != a) rd.fail(f, "asymmetric: this pair is listed with another weight");
+      w[key] = a;
+    }
+  }
+  std::vector<Edge> edges;
+  for (const auto& [key, a] : w) edges.push_back({key.first, key.second, a});
+  s.graph = Graph(n, edges);
+  if (!s.graph.connected()) rd.fail("adjacency", "the graph is disconnected");
+
+  // Desired bearings: given per pair, or derived from every agent's target.
+  s.edge_bearings_F.assign(s.graph.edges().size(), Vec3::Zero());
+  std::vector<bool> have(s.graph.edges().size(), false);
+  const auto edge_of = [&](int i, int j) -> int {
+    for (const auto& nb : s.graph.neighbors(i)) {
+      if (nb.index == j) return nb.edge;
+    }
+    return -1;
+  };
+  if (root["bearings"]) {
+    const YAML::Node b = root["bearings"];
+    if (!b.IsSequence()) rd.fail("bearings", "expected a list of {from, to, g}");
+    for (size_t k = 0; k < b.size(); ++k) {
+      const std::string f = "bearings[" + std::to_string(k) + "]";
+      rd.keys(b[k], f, {"from", "to", "g"});
+      const int i = index(b[k]["from"], f + ".from");
+      const int j = index(b[k]["to"], f + ".to");
+      const Vec3 g = rd.vec3(b[k]["g"], f + ".g");
+      if (std::abs(g.norm() - 1.0) > kUnitTolerance) rd.fail(f + ".g", "not a unit vector (norm " + std::to_string(g.norm()) + ")");
+      const int e = edge_of(i, j);
+      if (e < 0) rd.fail(f, "agents " + std::to_string(s.agents[static_cast<size_t>(i)].id) + " and " + std::to_string(s.agents[static_cast<size_t>(j)].id) + " are not neighbours in the adjacency");
+      const Vec3 g_edge = (s.graph.edges()[static_cast<size_t>(e)].i == i ? g : Vec3(-g)).normalized();
+      if (have[static_cast<size_t>(e)] && (g_edge - s.edge_bearings_F[static_cast<size_t>(e)]).norm() > kUnitTolerance) {
+        rd.fail(f + ".g", "inconsistent with the bearing of the reverse pair (g*_ji must be -g*_ij)");
+      }
+      s.edge_bearings_F[static_cast<size_t>(e)] = g_edge;
+      have[static_cast<size_t>(e)] = true;
+    }
+    for (size_t e = 0; e < have.size(); ++e) {
+      if (!have[e]) {
+        const Edge& ed = s.graph.edges()[e];
+        rd.fail("bearings", "no desired bearing for the edge " + std::to_string(s.agents[static_cast<size_t>(ed.i)].id) + "-" + std::to_string(s.agents[static_cast<size_t>(ed.j)].id));
+      }
+    }
+  } else {
+    for (int i = 0; i < n; ++i) {
+      if (!targets[static_cast<size_t>(i)]) rd.fail("agents[" + std::to_string(i) + "].target", "without a bearings list, every agent needs a target");
+    }
+    for (size_t e = 0; e < s.graph.edges().size(); ++e) {
+      const Edge& ed = s.graph.edges()[e];
+      const Vec3 d = *targets[static_cast<size_t>(ed.j)] - *targets[static_cast<size_t>(ed.i)];
+      if (d.norm() < 1e-9) rd.fail("agents[" + std::to_string(ed.j) + "].target", "coincides with the target of a neighbour");
+      s.edge_bearings_F[e] = d.normalized();
+    }
+  }
+
+  // Lemma 1, then uniqueness (B_FF nonsingular), then realisability of the bearings.
+  for (int i = 0; i < n; ++i) {
+    if (s.agents[static_cast<size_t>(i)].role == Role::follower && xi_min_eigenvalue(s.graph, s.edge_bearings_F, i) < 1e-9) {
+      rd.fail("agents[" + std::to_string(i) + "]", "follower " + std::to_string(s.agents[static_cast<size_t>(i)].id) + " has a singular xi_i: all its desired bearings are collinear (Lemma 1)");
+    }
+  }
+  const TargetSolver solver(s.graph, s.edge_bearings_F, s.leader_mask());
+  s.checks.unique = solver.unique();
+  s.checks.b_ff_min_pivot_ratio = solver.min_pivot_ratio();
+  if (!solver.unique()) rd.fail("agents", "the target formation is not unique given the leaders (B_FF is singular): add leaders or edges");
+  s.shape_W0.assign(static_cast<size_t>(n), Vec3::Zero());
+  for (int i = 0; i < n; ++i) {
+    if (s.agents[static_cast<size_t>(i)].role == Role::leader) s.shape_W0[static_cast<size_t>(i)] = *targets[static_cast<size_t>(i)];
+  }
+  solver.solve(s.shape_W0);
+  for (size_t e = 0; e < s.graph.edges().size(); ++e) {
+    const Edge& ed = s.graph.edges()[e];
+    const Vec3 d = s.shape_W0[static_cast<size_t>(ed.j)] - s.shape_W0[static_cast<size_t>(ed.i)];
+    if (d.norm() < 1e-9 || (d.normalized() - s.edge_bearings_F[e]).norm() > kRealizeTolerance) {
+      rd.fail("bearings", "no configuration realises them with the leaders' targets: edge " + std::to_string(s.agents[static_cast<size_t>(ed.i)].id) + "-" + std::to_string(s.agents[static_cast<size_t>(ed.j)].id) + " comes out " + (d.norm() < 1e-9 ? std::string("degenerate") : "off by " + std::to_string((d.normalized() - s.edge_bearings_F[e]).norm())));
+    }
+  }
+  for (int i = 0; i < n; ++i) {
+    const auto& t = targets[static_cast<size_t>(i)];
+    if (t && (*t - s.shape_W0[static_cast<size_t>(i)]).norm() > kRealizeTolerance * std::max(1.0, t->norm())) {
+      rd.fail("agents[" + std::to_string(i) + "].target", "inconsistent with the bearings and the leaders' targets");
+    }
+  }
+  s.checks.rigidity = bearing_rigidity(s.graph, s.edge_bearings_F);
+  if (!s.checks.rigidity.rigid) s.warnings.push_back("the framework is not infinitesimally bearing rigid (the leaders still fix a unique target)");
+
+  // The lag of the feed-forward loop in (22) (see README, "The loop hidden in law (22)").
+  s.checks.ff_nu_min = solver.feedforward_nu_min();
+  const double h = 1.0 / s.rates.control_hz;
+  s.checks.ff_lag_s = h / (1.0 - s.formation.accel_feedforward * (1.0 - s.checks.ff_nu_min));
+  s.checks.ff_lag_limit_s = s.formation.kv / s.formation.kp;
+  if (s.checks.ff_lag_s >= s.checks.ff_lag_limit_s) {
+    rd.fail("rates.control_hz", "the acceleration feed-forward of law (22) lags " + std::to_string(s.checks.ff_lag_s) + " s on this graph, beyond k_v/k_p = " + std::to_string(s.checks.ff_lag_limit_s) + " s: the formation would diverge. Add leaders, raise the control rate or lower gains.formation.accel_feedforward");
+  }
+
+  // Schedule.
+  const YAML::Node sch = root["schedule"];
+  if (!sch) rd.fail("schedule", "missing");
+  rd.keys(sch, "schedule", {"base_velocity", "initial_scale", "initial_heading_deg", "phases"});
+  if (sch["base_velocity"]) s.schedule.base_velocity_W = rd.vec3(sch["base_velocity"], "schedule.base_velocity");
+  if (sch["initial_scale"]) s.schedule.initial_scale = rd.positive(sch["initial_scale"], "schedule.initial_scale");
+  if (sch["initial_heading_deg"]) s.schedule.initial_heading = rd.number(sch["initial_heading_deg"], "schedule.initial_heading_deg") * kPi / 180.0;
+  s.schedule.origin_W = s.shape_W0[static_cast<size_t>(s.anchor)];
+  const YAML::Node phases = sch["phases"];
+  if (!phases || !phases.IsSequence() || phases.size() == 0) rd.fail("schedule.phases", "expected a non-empty list");
+  // Thresholds: defaults, per phase overrides, and the run's end.
+  double def_bearing = 1e-3, def_attitude = 1e-2;
+  if (root["thresholds"]) {
+    const YAML::Node t = root["thresholds"];
+    rd.keys(t, "thresholds", {"max_bearing_error", "max_attitude_error", "final"});
+    if (t["max_bearing_error"]) def_bearing = rd.positive(t["max_bearing_error"], "thresholds.max_bearing_error");
+    if (t["max_attitude_error"]) def_attitude = rd.positive(t["max_attitude_error"], "thresholds.max_attitude_error");
+    s.final_max_bearing_error = def_bearing;
+    s.final_max_attitude_error = def_attitude;
+    if (t["final"]) {
+      rd.keys(t["final"], "thresholds.final", {"max_bearing_error", "max_attitude_error"});
+      if (t["final"]["max_bearing_error"]) s.final_max_bearing_error = rd.positive(t["final"]["max_bearing_error"], "thresholds.final.max_bearing_error");
+      if (t["final"]["max_attitude_error"]) s.final_max_attitude_error = rd.positive(t["final"]["max_attitude_error"], "thresholds.final.max_attitude_error");
+    }
+  } else {
+    s.final_max_bearing_error = def_bearing;
+    s.final_max_attitude_error = def_attitude;
+  }
+  std::set<std::string> names;
+  for (size_t k = 0; k < phases.size(); ++k) {
+    const std::string f = "schedule.phases[" + std::to_string(k) + "]";
+    const YAML::Node p = phases[k];
+    rd.keys(p, f, {"name", "t_start", "scale", "altitude", "heading", "max_bearing_error", "max_attitude_error"});
+    Phase ph;
+    ph.name = rd.string(p["name"], f + ".name");
+    if (!names.insert(ph.name).second) rd.fail(f + ".name", "duplicate phase name '" + ph.name + "'");
+    ph.t_start = rd.number(p["t_start"], f + ".t_start");
+    if (k == 0 && ph.t_start != 0.0) rd.fail(f + ".t_start", "the first phase must start at 0");
+    if (k > 0 && ph.t_start <= s.schedule.phases.back().t_start) rd.fail(f + ".t_start", "out of order: phases must start strictly after the previous one");
+    if (ph.t_start >= s.duration_s) rd.fail(f + ".t_start", "starts at or after the end of the run (duration " + std::to_string(s.duration_s) + " s)");
+    ph.scale = parse_maneuver(rd, p["scale"], f + ".scale", "to", 1.0);
+    if (ph.scale && !(ph.scale->value > 0.0)) rd.fail(f + ".scale.to", "must be positive");
+    ph.altitude = parse_maneuver(rd, p["altitude"], f + ".altitude", "delta", 1.0);
+    ph.heading = parse_maneuver(rd, p["heading"], f + ".heading", "delta_deg", kPi / 180.0);
+    ph.max_bearing_error = p["max_bearing_error"] ? rd.positive(p["max_bearing_error"], f + ".max_bearing_error") : def_bearing;
+    ph.max_attitude_error = p["max_attitude_error"] ? rd.positive(p["max_attitude_error"], f + ".max_attitude_error") : def_attitude;
+    s.schedule.phases.push_back(ph);
+  }
+  for (size_t k = 0; k < s.schedule.phases.size(); ++k) {
+    Phase& ph = s.schedule.phases[k];
+    ph.t_end = k + 1 < s.schedule.phases.size() ? s.schedule.phases[k + 1].t_start : s.duration_s;
+    for (const auto& [what, m] : {std::make_pair("scale", ph.scale), std::make_pair("altitude", ph.altitude), std::make_pair("heading", ph.heading)}) {
+      if (m && ph.t_start + m->duration > ph.t_end + 1e-9) {
+        rd.fail("schedule.phases[" + std::to_string(k) + "]." + what + ".duration",
+                "the manoeuvre overlaps the next phase (ends at " + std::to_string(ph.t_start + m->duration) + " s, the phase ends at " + std::to_string(ph.t_end) + " s)");
+      }
+    }
+  }
+  return s;
+}
+
+std::vector<RigidBodyState> initial_states(const Scenario& s) {
+  std::vector<RigidBodyState> x(s.agents.size());
+  const FormationState f0 = evaluate(s.schedule, 0.0);
+  for (size_t i = 0; i < s.agents.size(); ++i) {
+    const AgentSpec& a = s.agents[i];
+    SplitMix64 rng(s.seed, static_cast<std::uint64_t>(a.id));
+    const Vec3 target = f0.origin + f0.scale * (f0.orientation() * (s.shape_W0[i] - s.shape_W0[static_cast<size_t>(s.anchor)]));
+    if (a.initial.random_position) {
+      const double d = a.initial.position_spread_m;
+      x[i].p_W = target + Vec3(rng.uniform(-d, d), rng.uniform(-d, d), rng.uniform(-d, d));
+    } else {
+      x[i].p_W = a.initial.position_W;
+    }
+    x[i].v_W = a.initial.velocity_W;
+    Quat q = a.initial.q_WB;
+    if (a.initial.attitude_spread_rad > 0.0) {
+      // A uniformly distributed axis (normalised Gaussian) and an angle uniform in [0, spread].
+      Vec3 axis(rng.normal(), rng.normal(), rng.normal());
+      axis.normalize();
+      const double angle = rng.uniform(0.0, a.initial.attitude_spread_rad);
+      q = Quat(Eigen::AngleAxisd(angle, axis)) * q;
+    }
+    x[i].q_WB = canonical(q.normalized());
+    x[i].omega_B = a.initial.omega_B;
+  }
+  return x;
+}
+
+ControllerParams controller_params(const Scenario& s, int index) {
+  const AgentSpec& a = s.agents[static_cast<size_t>(index)];
+  std::vector<Vec3> g;
+  std::vector<double> w;
+  for (const auto& nb : s.graph.neighbors(index)) {
+    g.push_back(directed_bearing(nb, s.edge_bearings_F));
+    w.push_back(nb.weight);
+  }
+  const bool leader = a.role == Role::leader;
+  return make_params(a.role, a.airframe.inertia, leader ? s.leader_position : s.formation, s.sync,
+                     s.leader_attitude, g, w);
+}
+
+Vec3 leader_offset_F(const Scenario& s, int index) {
+  return s.shape_W0[static_cast<size_t>(index)] - s.shape_W0[static_cast<size_t>(s.anchor)];
+}
+
+}  // namespace bsw

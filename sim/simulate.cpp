@@ -1,0 +1,91 @@
+// bsw_simulate: runs a scenario with every agent in one process and writes a run folder.
+#include <unistd.h>
+
+#include <cmath>
+#include <csignal>
+#include <cstdio>
+#include <string>
+
+#include <CLI/CLI.hpp>
+#include <spdlog/spdlog.h>
+
+#include "bsw/simulator.hpp"
+
+namespace {
+
+void print_summary(const bsw::RunSummary& r) {
+  std::printf("%-14s %8s %8s %14s %14s  %s\n", "phase", "t_start", "t_end", "max bearing", "max attitude", "result");
+  const auto row = [](const bsw::PhaseResult& p) {
+    if (!p.measured) {
+      std::printf("%-14s %8.2f %8.2f %14s %14s  not reached\n", p.name.c_str(), p.t_start, p.t_end, "-", "-");
+      return;
+    }
+    std::printf("%-14s %8.2f %8.2f %9.3e<%-4.0e %9.3e<%-4.0e  %s\n", p.name.c_str(), p.t_start, p.t_end,
+                p.max_bearing_error_end, p.threshold_bearing, p.max_attitude_error_end, p.threshold_attitude,
+                p.pass() ? "PASS" : "FAIL");
+  };
+  for (const auto& p : r.phases) row(p);
+  row(r.final);
+  std::printf("%s: %lld control steps in %.3f s of wall time\n", r.pass() ? "PASS" : "FAIL",
+              static_cast<long long>(r.control_steps), r.wall_time_s);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"Runs a formation scenario with every agent in one process (deterministic) and writes a run folder: agents.csv, edges.csv, summary.json, scenario.yaml."};
+  std::string scenario_path, out_dir, log_level = "info";
+  double log_hz = 0.0, duration = 0.0;
+  bool quiet = false, check_only = false;
+  app.add_option("scenario", scenario_path, "Scenario file (YAML)")->required()->check(CLI::ExistingFile);
+  app.add_option("--out", out_dir, "Run folder to write (created if missing); none when omitted");
+  app.add_option("--log-hz", log_hz, "Logging rate [Hz] (default: the scenario's rates.log_hz); must divide the control rate")->check(CLI::PositiveNumber);
+  app.add_option("--duration", duration, "Simulated time [s] (default: the scenario's duration)")->check(CLI::PositiveNumber);
+  app.add_flag("--quiet,-q", quiet, "No progress line");
+  app.add_flag("--check", check_only, "Only load and validate the scenario, print its checks and exit");
+  app.add_option("--log-level", log_level, "trace, debug, info, warn, error")->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}));
+  CLI11_PARSE(app, argc, argv);
+  spdlog::set_level(spdlog::level::from_str(log_level));
+
+  bsw::Scenario s;
+  try {
+    s = bsw::load_scenario(scenario_path);
+  } catch (const bsw::ScenarioError& e) {
+    std::fprintf(stderr, "error: %s\n", e.what());
+    return 2;
+  }
+  for (const auto& w : s.warnings) spdlog::warn("{}: {}", scenario_path, w);
+  spdlog::info("{}: {} agents, {} edges; rigid: {} (rank {} of {}), unique: {}, feed-forward lag {:.3g} s (limit {:.3g} s)",
+               s.name, s.agents.size(), s.graph.edges().size(), s.checks.rigidity.rigid, s.checks.rigidity.rank,
+               s.checks.rigidity.expected_rank, s.checks.unique, s.checks.ff_lag_s, s.checks.ff_lag_limit_s);
+  if (check_only) return 0;
+
+  bsw::SimOptions opt;
+  if (!out_dir.empty()) opt.out_dir = out_dir;
+  if (log_hz > 0.0) opt.log_hz = log_hz;
+  if (duration > 0.0) opt.duration_s = duration;
+  static volatile std::sig_atomic_t stop = 0;
+  std::signal(SIGINT, [](int) { stop = 1; });
+  std::signal(SIGTERM, [](int) { stop = 1; });
+  const double total = opt.duration_s.value_or(s.duration_s);
+  const bool tty = isatty(fileno(stderr)) != 0;
+  opt.progress = [&](double t, double mb, double ma) {
+    if (stop) throw std::runtime_error("interrupted");
+    if (quiet) return;
+    // A live line on a terminal; every 10 % otherwise (logs, CI).
+    const int percent = static_cast<int>(std::lround(100.0 * t / total));
+    if (tty || percent % 10 == 0) {
+      std::fprintf(stderr, "%s  t = %7.2f / %.0f s  max bearing error %.3e  max attitude error %.3e%s", tty ? "\r" : "",
+                   t, total, mb, ma, tty && t < total ? "" : "\n");
+    }
+  };
+  try {
+    const bsw::RunSummary r = bsw::simulate(s, opt);
+    print_summary(r);
+    if (!out_dir.empty()) std::printf("run folder: %s\n", out_dir.c_str());
+    return r.pass() ? 0 : 1;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "\nerror: %s\n", e.what());
+    return stop ? 130 : 3;
+  }
+}
