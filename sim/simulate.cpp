@@ -55,9 +55,9 @@ int main(int argc, char** argv) {
     return 2;
   }
   for (const auto& w : s.warnings) spdlog::warn("{}: {}", scenario_path, w);
-  spdlog::info("{}: {} agents, {} edges; rigid: {} (rank {} of {}), unique: {}, feed-forward lag {:.3g} s (limit {:.3g} s)",
+  spdlog::info("{}: {} agents, {} edges; rigid: {} (rank {} of {}), unique: {}, feed-forward lag {:.3g} s (limit {:.3g} s), attitude sync rate {:.3g} 1/s",
                s.name, s.agents.size(), s.graph.edges().size(), s.checks.rigidity.rigid, s.checks.rigidity.rank,
-               s.checks.rigidity.expected_rank, s.checks.unique, s.checks.ff_lag_s, s.checks.ff_lag_limit_s);
+               s.checks.rigidity.expected_rank, s.checks.unique, s.checks.ff_lag_s, s.checks.ff_lag_limit_s, s.checks.sync_slow_rate);
   if (check_only) return 0;
 
   bsw::SimOptions opt;

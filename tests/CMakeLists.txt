@@ -1,1 +1,18 @@
+find_package(Catch2 2 REQUIRED)
+include(Catch)
 
+add_executable(bsw_tests
+  main.cpp
+  test_quaternion.cpp
+  test_bearing.cpp
+  test_control.cpp
+  test_scenario.cpp
+  test_simulation.cpp)
+target_link_libraries(bsw_tests PRIVATE bearingswarm::core Catch2::Catch2 bsw_warnings)
+target_compile_definitions(bsw_tests PRIVATE BSW_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+catch_discover_tests(bsw_tests)
+
+# The executables' own behaviour: exit codes, error messages, the generator.
+add_test(NAME cli.executables COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh
+         $<TARGET_FILE:bsw_simulate> $<TARGET_FILE:bsw_generate> ${PROJECT_SOURCE_DIR})
+set_tests_properties(cli.executables PROPERTIES TIMEOUT 300)

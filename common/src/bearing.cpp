@@ -220,6 +220,42 @@ void TargetSolver::solve(std::vector<Vec3>& positions) const {
   for (size_t k = 0; k < followers_.size(); ++k) positions[static_cast<size_t>(followers_[k])] = p_f.segment<3>(3 * static_cast<Eigen::Index>(k));
 }
 
+double grounded_laplacian_min_eigenvalue(const Graph& graph, const std::vector<bool>& is_leader,
+                                         double leader_weight) {
+  const int n = graph.size();
+  std::vector<Eigen::Triplet<double>> t;
+  for (const Edge& e : graph.edges()) {
+    t.emplace_back(e.i, e.i, e.weight);
+    t.emplace_back(e.j, e.j, e.weight);
+    t.emplace_back(e.i, e.j, -e.weight);
+    t.emplace_back(e.j, e.i, -e.weight);
+  }
+  for (int i = 0; i < n; ++i) {
+    if (is_leader[static_cast<size_t>(i)]) t.emplace_back(i, i, leader_weight);
+  }
+  SparseMat l(n, n);
+  l.setFromTriplets(t.begin(), t.end());
+  Eigen::SimplicialLDLT<SparseMat> ldlt(l);
+  if (pivot_ratio(ldlt) <= kPivotTolerance) return 0.0;
+  // Inverse iteration: the largest eigenvalue of (L + D)^-1.
+  Eigen::VectorXd x = Eigen::VectorXd::Ones(n);
+  double mu = std::numeric_limits<double>::infinity();
+  for (int it = 0; it < 5000; ++it) {
+    x = ldlt.solve(x);
+    x.normalize();
+    const double next = x.dot(l * x);
+    if (std::abs(next - mu) <= 1e-12 * std::abs(next)) return next;
+    mu = next;
+  }
+  return mu;
+}
+
+double attitude_sync_slow_rate(double kq, double kw, double mu_min) {
+  const double b = kw * mu_min, c = 0.5 * kq * mu_min;
+  const double disc = b * b - 4.0 * c;
+  return disc <= 0.0 ? 0.5 * b : 0.5 * (b - std::sqrt(disc));
+}
+
 Mat3 xi_matrix(const Graph& graph, const std::vector<Vec3>& edge_bearings, int i) {
   Mat3 xi = Mat3::Zero();
   for (const auto& nb : graph.neighbors(i)) xi += projection(directed_bearing(nb, edge_bearings));

@@ -203,7 +203,8 @@ void RunFolderWriter::finish(const RunSummary& r) {
   j += "    \"uniqueness\": {\"unique\": " + std::string(c.unique ? "true" : "false") +
        ", \"b_ff_min_pivot_ratio\": " + json_number(c.b_ff_min_pivot_ratio) + "},\n";
   j += "    \"feedforward\": {\"nu_min\": " + json_number(c.ff_nu_min) + ", \"lag_s\": " + json_number(c.ff_lag_s) +
-       ", \"limit_s\": " + json_number(c.ff_lag_limit_s) + "}\n  },\n";
+       ", \"limit_s\": " + json_number(c.ff_lag_limit_s) + "},\n";
+  j += "    \"attitude_sync\": {\"mu_min\": " + json_number(c.sync_mu_min) + ", \"slow_rate\": " + json_number(c.sync_slow_rate) + "}\n  },\n";
   j += "  \"run\": {\"control_steps\": " + std::to_string(r.control_steps) + ", \"wall_time_s\": " + json_number(r.wall_time_s) + "},\n";
   j += "  \"pass\": " + std::string(r.pass() ? "true" : "false") + "\n}\n";
   std::ofstream out(fs::path(dir_) / "summary.json", std::ios::binary);

@@ -438,6 +438,10 @@ Scenario parse_scenario(const std::string& text, const std::string& file) {
     rd.fail("rates.control_hz", "the acceleration feed-forward of law (22) lags " + std::to_string(s.checks.ff_lag_s) + " s on this graph, beyond k_v/k_p = " + std::to_string(s.checks.ff_lag_limit_s) + " s: the formation would diverge. Add leaders, raise the control rate or lower gains.formation.accel_feedforward");
   }
 
+  // Attitude synchronization with the leaders tracking Q_d: the slowest linearised mode.
+  s.checks.sync_mu_min = grounded_laplacian_min_eigenvalue(s.graph, s.leader_mask(), s.leader_attitude.kq / s.sync.kq);
+  s.checks.sync_slow_rate = attitude_sync_slow_rate(s.sync.kq, s.sync.kw, s.checks.sync_mu_min);
+
   // Schedule.
   const YAML::Node sch = root["schedule"];
   if (!sch) rd.fail("schedule", "missing");

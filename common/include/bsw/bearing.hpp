@@ -122,6 +122,16 @@ Mat3 xi_matrix(const Graph& graph, const std::vector<Vec3>& edge_bearings, int i
 /// Smallest eigenvalue of xi_i (0 when singular).
 double xi_min_eigenvalue(const Graph& graph, const std::vector<Vec3>& edge_bearings, int i);
 
+/// Smallest eigenvalue of the weighted graph Laplacian grounded at the leaders, L + D with
+/// D_ii = leader_weight for leaders: the slowest mode of attitude synchronization with leaders
+/// that track Q_d. Linearised, each mode obeys s^2 + k_w mu s + k_q mu / 2 = 0.
+double grounded_laplacian_min_eigenvalue(const Graph& graph, const std::vector<bool>& is_leader,
+                                         double leader_weight);
+
+/// The slowest decay rate [1/s] of s^2 + k_w mu s + k_q mu / 2 = 0 over mu >= mu_min: about
+/// k_q / (2 k_w) when k_w^2 mu_min >> 2 k_q, and k_w mu_min / 2 (oscillating) below that.
+double attitude_sync_slow_rate(double kq, double kw, double mu_min);
+
 /// Centroid c = (1/n) sum p_i and scale s = sqrt((1/n) sum |p_i - c|^2).
 Vec3 centroid(const std::vector<Vec3>& p);
 double formation_scale(const std::vector<Vec3>& p);

@@ -63,8 +63,9 @@ inline Eigen::Matrix<double, 4, 3> paper_T(const Quat& q) {
 
 /// Time derivative of a body-to-world attitude for body rate omega_B: 1/2 q (x) (omega, 0).
 inline Eigen::Vector4d quat_derivative_coeffs(const Quat& q, const Vec3& omega_B) {
-  // Returned in Eigen's coefficient order (x, y, z, w), which equals 1/2 T(Q) omega.
-  return 0.5 * paper_T(q) * omega_B;
+  // Returned in Eigen's coefficient order (x, y, z, w); equals 1/2 T(Q) omega, written out.
+  const Vec3 v = 0.5 * (q.w() * omega_B + q.vec().cross(omega_B));
+  return {v.x(), v.y(), v.z(), -0.5 * q.vec().dot(omega_B)};
 }
 
 /// Relative attitude Q_ij = Q_j^-1 (x) Q_i (eq. 8), canonical sign.
@@ -98,7 +99,7 @@ inline Quat yaw_quat(double yaw) {
 /// q_WF = normalize(w, 0, 0, z). For a level attitude q_WF = q_WB. Undefined only when the body
 /// is upside down (w = z = 0), where the identity is returned.
 inline Quat heading_of(const Quat& q_WB) {
-  const double n = std::hypot(q_WB.w(), q_WB.z());
+  const double n = std::sqrt(q_WB.w() * q_WB.w() + q_WB.z() * q_WB.z());
   if (n < 1e-12) return Quat::Identity();
   return {q_WB.w() / n, 0.0, 0.0, q_WB.z() / n};
 }

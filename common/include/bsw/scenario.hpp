@@ -54,6 +54,8 @@ struct ScenarioChecks {
   double ff_nu_min = 1.0;      ///< see TargetSolver::feedforward_nu_min
   double ff_lag_s = 0.0;       ///< time constant of the lagged feed-forward loop
   double ff_lag_limit_s = 0.0; ///< k_v / k_p: the linearised loop diverges beyond it
+  double sync_mu_min = 0.0;    ///< see grounded_laplacian_min_eigenvalue
+  double sync_slow_rate = 0.0; ///< slowest attitude synchronization decay rate [1/s]
 };
 
 struct Scenario {

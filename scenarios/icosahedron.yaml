@@ -1,0 +1,73 @@
+# A 12-agent icosahedron: its 30 edges, leaders 1 and 2, with acquisition, scaling, a climb and a 60 degree turn.
+# The targets are the shape's vertices; bearings are derived from them. Format: scenarios/README.md.
+format_version: 1
+name: icosahedron
+description: >
+  A 12-agent icosahedron: its 30 edges, leaders 1 and 2, with acquisition, scaling, a climb and a 60 degree turn.
+seed: 7
+duration: 160.0
+rates: {control_hz: 1000, integration_hz: 1000, log_hz: 50}
+gains:
+  formation: {kp: 0.5, kv: 2.0}
+  attitude: {kq: 1.0, kw: 10.0}
+defaults:
+  mass: 0.80
+  inertia: [[0.0082, 0.0, 0.0], [0.0, 0.0082, 0.0], [0.0, 0.0, 0.0149]]
+  initial: {position_spread: 1.0}   # at rest, level, same heading
+agents:
+  - {id: 1, role: leader, target: [0.0, -1.0, -1.61803398875]}
+  - {id: 2, role: leader, target: [-1.0, -1.61803398875, 0.0]}
+  - {id: 3, role: follower, target: [-1.61803398875, 0.0, -1.0]}
+  - {id: 4, role: follower, target: [0.0, -1.0, 1.61803398875]}
+  - {id: 5, role: follower, target: [-1.0, 1.61803398875, 0.0]}
+  - {id: 6, role: follower, target: [1.61803398875, 0.0, -1.0]}
+  - {id: 7, role: follower, target: [0.0, 1.0, -1.61803398875]}
+  - {id: 8, role: follower, target: [1.0, -1.61803398875, 0.0]}
+  - {id: 9, role: follower, target: [-1.61803398875, 0.0, 1.0]}
+  - {id: 10, role: follower, target: [0.0, 1.0, 1.61803398875]}
+  - {id: 11, role: follower, target: [1.0, 1.61803398875, 0.0]}
+  - {id: 12, role: follower, target: [1.61803398875, 0.0, 1.0]}
+adjacency:
+  edges:
+    - [1, 2, 1.0]
+    - [1, 3, 1.0]
+    - [1, 6, 1.0]
+    - [1, 7, 1.0]
+    - [1, 8, 1.0]
+    - [2, 3, 1.0]
+    - [2, 4, 1.0]
+    - [2, 8, 1.0]
+    - [2, 9, 1.0]
+    - [3, 5, 1.0]
+    - [3, 7, 1.0]
+    - [3, 9, 1.0]
+    - [4, 8, 1.0]
+    - [4, 9, 1.0]
+    - [4, 10, 1.0]
+    - [4, 12, 1.0]
+    - [5, 7, 1.0]
+    - [5, 9, 1.0]
+    - [5, 10, 1.0]
+    - [5, 11, 1.0]
+    - [6, 7, 1.0]
+    - [6, 8, 1.0]
+    - [6, 11, 1.0]
+    - [6, 12, 1.0]
+    - [7, 11, 1.0]
+    - [8, 12, 1.0]
+    - [9, 10, 1.0]
+    - [10, 11, 1.0]
+    - [10, 12, 1.0]
+    - [11, 12, 1.0]
+schedule:
+  base_velocity: [0.5, 0.0, 0.0]
+  phases:
+    - {name: acquisition, t_start: 0.0}
+    - {name: scale_down, t_start: 40.0, scale: {to: 0.6, duration: 5.0}}
+    - {name: climb, t_start: 70.0, altitude: {delta: -1.5, duration: 8.0}}
+    - {name: rotation, t_start: 100.0, heading: {delta_deg: 60.0, duration: 20.0},
+       max_bearing_error: 1.0e-2}
+thresholds:
+  max_bearing_error: 1.0e-3
+  max_attitude_error: 1.0e-2
+  final: {max_bearing_error: 1.0e-2, max_attitude_error: 1.0e-2}

@@ -1,0 +1,162 @@
+// The in-process simulator on the shipped scenarios: the paper's thresholds, the attitude
+// synchronization rate, determinism and the run folder format.
+#include <catch2/catch.hpp>
+
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "bsw/simulator.hpp"
+
+using namespace bsw;
+namespace fs = std::filesystem;
+
+namespace {
+const std::string kDir = std::string(BSW_SOURCE_DIR) + "/scenarios/";
+
+std::vector<std::string> split(const std::string& line) {
+  std::vector<std::string> out;
+  std::stringstream ss(line);
+  std::string cell;
+  while (std::getline(ss, cell, ',')) out.push_back(cell);
+  return out;
+}
+}  // namespace
+
+TEST_CASE("square.yaml: every phase ends within the paper's thresholds, and the square really turns", "[simulation][square]") {
+  const Scenario s = load_scenario(kDir + "square.yaml");
+  Simulation sim(s);
+  double leader_gap_scaled = 0.0;
+  while (sim.tick() < 60000) sim.step();
+  leader_gap_scaled = (sim.states()[1].p_W - sim.states()[0].p_W).norm();
+  const RunSummary r = simulate(s, {});
+  REQUIRE(r.phases.size() == 5);
+  for (const auto& p : r.phases) INFO(p.name << ": bearing " << p.max_bearing_error_end << ", attitude " << p.max_attitude_error_end);
+  // Acquisition, scaling and descent end below 1e-3 (an independent model: ~4e-5, <1e-5, <1e-5).
+  CHECK(r.phases[0].max_bearing_error_end < 1e-4);
+  CHECK(r.phases[1].max_bearing_error_end < 1e-5);
+  CHECK(r.phases[2].max_bearing_error_end < 1e-5);
+  CHECK(r.phases[3].max_bearing_error_end < 1e-5);
+  // The rotation phase ends 30 s after the turn stops below 1e-2; the run ends with attitudes
+  // agreeing below 1e-2 (an independent model gives about 3e-3).
+  CHECK(r.phases[4].max_bearing_error_end < 1e-2);
+  CHECK(r.final.max_attitude_error_end < 1e-2);
+  CHECK(r.final.max_bearing_error_end > 1e-4);  // the turn's lag is real: not trivially zero
+  CHECK(r.pass());
+  // Case 2 halves the leaders' distance; Case 4 turns the leaders' bearing from +x to +y.
+  CHECK(leader_gap_scaled == Approx(0.5).epsilon(1e-4));
+}
+
+TEST_CASE("square.yaml: the formation frame rotates the square by 90 degrees", "[simulation][square]") {
+  const Scenario s = load_scenario(kDir + "square.yaml");
+  Simulation sim(s);
+  while (sim.time() < s.duration_s - 1e-9) sim.step();
+  const auto& x = sim.states();
+  const Vec3 g12 = (x[1].p_W - x[0].p_W).normalized();
+  const Vec3 g13 = (x[2].p_W - x[0].p_W).normalized();
+  CHECK((g12 - Vec3(0, 1, 0)).norm() < 1e-2);
+  CHECK((g13 - Vec3(0, 0, 1)).norm() < 1e-2);
+  for (const auto& a : x) CHECK(std::abs(yaw_of(a.q_WB) - M_PI / 2) < 1e-2);
+}
+
+TEST_CASE("square_attitude.yaml: relative attitudes decay at about k_q / (2 k_w) = 0.05 1/s", "[simulation][theorem2]") {
+  const Scenario s = load_scenario(kDir + "square_attitude.yaml");
+  Simulation sim(s);
+  const auto max_att = [&] {
+    double m = 0.0;
+    for (const auto& e : sim.errors()) m = std::max(m, e.attitude);
+    return m;
+  };
+  const double e0 = max_att();
+  double e20 = 0.0, e100 = 0.0;
+  while (sim.tick() < 100000) {
+    sim.step();
+    if (sim.tick() == 20000) e20 = max_att();
+  }
+  e100 = max_att();
+  const double rate = -std::log(e100 / e20) / 80.0;
+  const double expected = s.sync.kq / (2.0 * s.sync.kw);
+  INFO("max attitude error: " << e0 << " at 0 s, " << e20 << " at 20 s, " << e100 << " at 100 s; rate " << rate);
+  CHECK(e0 > 0.1);
+  CHECK(rate == Approx(expected).epsilon(0.03));
+  CHECK(s.checks.sync_slow_rate == Approx(expected).epsilon(0.02));
+}
+
+TEST_CASE("The simulator is deterministic, bit for bit", "[simulation]") {
+  const Scenario s = load_scenario(kDir + "square_attitude.yaml");
+  Simulation a(s), b(s);
+  for (int k = 0; k < 5000; ++k) {
+    a.step();
+    b.step();
+  }
+  for (size_t i = 0; i < s.agents.size(); ++i) {
+    CHECK(a.states()[i].p_W == b.states()[i].p_W);
+    CHECK(a.states()[i].v_W == b.states()[i].v_W);
+    CHECK(a.states()[i].q_WB.coeffs() == b.states()[i].q_WB.coeffs());
+    CHECK(a.states()[i].omega_B == b.states()[i].omega_B);
+  }
+}
+
+TEST_CASE("Run folder: columns, sample counts, full-precision numbers, summary", "[simulation][runfolder]") {
+  const Scenario s = load_scenario(kDir + "square.yaml");
+  const fs::path dir = fs::temp_directory_path() / ("bsw_runfolder_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  SimOptions opt;
+  opt.out_dir = dir.string();
+  opt.duration_s = 2.0;
+  opt.log_hz = 50.0;
+  const RunSummary r = simulate(s, opt);
+  for (const char* f : {"agents.csv", "edges.csv", "summary.json", "scenario.yaml"}) REQUIRE(fs::exists(dir / f));
+
+  std::ifstream agents(dir / "agents.csv");
+  std::string line;
+  std::getline(agents, line);
+  CHECK(line == "t,agent,role,px,py,pz,vx,vy,vz,qw,qx,qy,qz,wx,wy,wz");
+  std::vector<std::vector<std::string>> rows;
+  while (std::getline(agents, line)) rows.push_back(split(line));
+  CHECK(rows.size() == 101 * 4);  // 0, 0.02, ..., 2.0 s
+  // The last rows are the states at 2.0 s, and the text reads back to exactly the same doubles.
+  Simulation sim(s);
+  while (sim.tick() < 2000) sim.step();
+  for (size_t i = 0; i < 4; ++i) {
+    const auto& row = rows[rows.size() - 4 + i];
+    REQUIRE(row.size() == 16);
+    CHECK(std::strtod(row[0].c_str(), nullptr) == 2.0);
+    CHECK(std::stoi(row[1]) == s.agents[i].id);
+    CHECK(row[2] == (i < 2 ? "leader" : "follower"));
+    const auto& x = sim.states()[i];
+    const double expect[] = {x.p_W.x(), x.p_W.y(), x.p_W.z(), x.v_W.x(), x.v_W.y(), x.v_W.z(), x.q_WB.w(),
+                             x.q_WB.x(), x.q_WB.y(), x.q_WB.z(), x.omega_B.x(), x.omega_B.y(), x.omega_B.z()};
+    for (size_t c = 0; c < 13; ++c) CHECK(std::strtod(row[3 + c].c_str(), nullptr) == expect[c]);
+  }
+  std::ifstream edges(dir / "edges.csv");
+  std::getline(edges, line);
+  CHECK(line == "t,i,j,bearing_error,attitude_error");
+  int edge_rows = 0;
+  while (std::getline(edges, line)) {
+    const auto row = split(line);
+    REQUIRE(row.size() == 5);
+    CHECK(std::stoi(row[1]) < std::stoi(row[2]));
+    ++edge_rows;
+  }
+  CHECK(edge_rows == 101 * 6);
+  std::stringstream summary;
+  summary << std::ifstream(dir / "summary.json").rdbuf();
+  const std::string j = summary.str();
+  for (const char* key : {"\"format_version\": 1", "\"scenario\": \"square\"", "\"phases\"", "\"max_bearing_error_end\"",
+                          "\"max_attitude_error_end\"", "\"final\"", "\"infinitesimally_rigid\": true", "\"unique\": true",
+                          "\"threshold_bearing_error\"", "\"pass\""}) {
+    CHECK(j.find(key) != std::string::npos);
+  }
+  // Phases after 2 s were not reached: null, and the run's pass covers what was reached.
+  CHECK(r.phases[1].measured == false);
+  CHECK(j.find("\"pass\": null") != std::string::npos);
+  std::stringstream copy;
+  copy << std::ifstream(dir / "scenario.yaml").rdbuf();
+  CHECK(copy.str() == s.source_text);
+  fs::remove_all(dir);
+}
