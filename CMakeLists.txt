@@ -17,13 +17,15 @@ find_package(yaml-cpp REQUIRED)
 find_package(spdlog REQUIRED)
 find_package(CLI11 REQUIRED)
 
-# Warnings for the project's own targets only.
-add_library(bsw_warnings INTERFACE)
-target_compile_options(bsw_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor
+# Warnings and flags for the project's own targets only.
+add_library(bsw_flags INTERFACE)
+target_compile_options(bsw_flags INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor
                        $<$<BOOL:${BSW_WERROR}>:-Werror>)
+# sqrt without errno lets the compiler inline it; results are unchanged (IEEE sqrt either way).
+target_compile_options(bsw_flags INTERFACE -fno-math-errno)
 if(BSW_SANITIZE)
-  target_compile_options(bsw_warnings INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer)
-  target_link_options(bsw_warnings INTERFACE -fsanitize=address,undefined)
+  target_compile_options(bsw_flags INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer)
+  target_link_options(bsw_flags INTERFACE -fsanitize=address,undefined)
 endif()
 
 add_subdirectory(common)

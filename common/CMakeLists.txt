@@ -15,7 +15,8 @@ target_compile_features(bsw_core PUBLIC cxx_std_17)
 target_include_directories(bsw_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-target_link_libraries(bsw_core PUBLIC Eigen3::Eigen PRIVATE yaml-cpp $<BUILD_INTERFACE:bsw_warnings>)
+find_package(Threads REQUIRED)
+target_link_libraries(bsw_core PUBLIC Eigen3::Eigen Threads::Threads PRIVATE yaml-cpp $<BUILD_INTERFACE:bsw_flags>)
 
 install(TARGETS bsw_core EXPORT bearingswarmTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}

@@ -1,5 +1,6 @@
 #include "bsw/run_folder.hpp"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <filesystem>
@@ -131,15 +132,90 @@ RunFolderWriter::RunFolderWriter(const std::string& dir, const Scenario& s) : s_
   edges_ = open_or_throw(fs::path(dir_) / "edges.csv");
   abuf_ = "t,agent,role,px,py,pz,vx,vy,vz,qw,qx,qy,qz,wx,wy,wz\n";
   ebuf_ = "t,i,j,bearing_error,attitude_error\n";
+  batch_size_ = std::max<size_t>(1, 2048 / std::max<size_t>(1, s.agents.size() + s.graph.edges().size()));
+  thread_ = std::thread(&RunFolderWriter::worker, this);
 }
 
 RunFolderWriter::~RunFolderWriter() {
+  try {
+    stop_worker();
+  } catch (...) {  // an I/O error already reported by finish(), or a run abandoned by an exception
+  }
   if (agents_) std::fclose(agents_);
   if (edges_) std::fclose(edges_);
 }
 
-void RunFolderWriter::log(double t, const std::vector<RigidBodyState>& x, const std::vector<EdgeError>& errors) {
+void RunFolderWriter::stop_worker() {
+  if (!thread_.joinable()) return;
+  hand_over();
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    closing_ = true;
+  }
+  cv_.notify_all();
+  thread_.join();
+}
+
+void RunFolderWriter::log(double t, const std::vector<RigidBodyState>& x, const std::vector<EdgeError>& errors,
+                          const std::vector<bool>* present) {
+  pending_.emplace_back();
+  Sample& sample = pending_.back();
+  sample.t = t;
+  sample.x = x;
+  sample.errors = errors;
+  if (present) {
+    sample.present = *present;
+  } else {
+    sample.present.assign(x.size(), true);
+  }
+  if (pending_.size() >= batch_size_) hand_over();
+}
+
+void RunFolderWriter::hand_over() {
+  if (pending_.empty()) return;
+  constexpr size_t kMaxQueued = 8;  // bounds memory: the simulation waits for a slow disk
+  std::unique_lock<std::mutex> lock(mutex_);
+  cv_.wait(lock, [&] { return queue_.size() < kMaxQueued || error_; });
+  if (error_) std::rethrow_exception(error_);
+  queue_.push_back(std::move(pending_));
+  if (!spare_.empty()) {
+    pending_ = std::move(spare_.back());
+    spare_.pop_back();
+  }
+  pending_.clear();
+  lock.unlock();
+  cv_.notify_all();
+}
+
+void RunFolderWriter::worker() {
+  for (;;) {
+    std::unique_lock<std::mutex> lock(mutex_);
+    cv_.wait(lock, [&] { return !queue_.empty() || closing_; });
+    if (queue_.empty()) return;
+    Batch batch = std::move(queue_.front());
+    queue_.pop_front();
+    lock.unlock();
+    cv_.notify_all();
+    try {
+      for (const Sample& sample : batch) format(sample);
+    } catch (...) {
+      lock.lock();
+      error_ = std::current_exception();
+      queue_.clear();
+      cv_.notify_all();
+      return;
+    }
+    lock.lock();
+    spare_.push_back(std::move(batch));
+  }
+}
+
+void RunFolderWriter::format(const Sample& sample) {
+  const double t = sample.t;
+  const auto& x = sample.x;
+  const auto& errors = sample.errors;
   for (size_t i = 0; i < x.size(); ++i) {
+    if (!sample.present[i]) continue;
     const RigidBodyState& a = x[i];
     append_number(abuf_, t);
     abuf_ += ',';
@@ -154,6 +230,7 @@ void RunFolderWriter::log(double t, const std::vector<RigidBodyState>& x, const 
   }
   const auto& edges = s_.graph.edges();
   for (size_t e = 0; e < edges.size(); ++e) {
+    if (!sample.present[static_cast<size_t>(edges[e].i)] || !sample.present[static_cast<size_t>(edges[e].j)]) continue;
     append_number(ebuf_, t);
     ebuf_ += ',';
     append_int(ebuf_, s_.agents[static_cast<size_t>(edges[e].i)].id);
@@ -175,10 +252,12 @@ void RunFolderWriter::flush_if_large() {
 }
 
 void RunFolderWriter::finish(const RunSummary& r) {
+  stop_worker();
+  if (error_) std::rethrow_exception(error_);
   write_all(agents_, abuf_, dir_ + "/agents.csv");
   write_all(edges_, ebuf_, dir_ + "/edges.csv");
-  std::fflush(agents_);
-  std::fflush(edges_);
+  if (std::fflush(agents_) != 0 || std::ferror(agents_)) throw std::runtime_error(dir_ + "/agents.csv: write failed");
+  if (std::fflush(edges_) != 0 || std::ferror(edges_)) throw std::runtime_error(dir_ + "/edges.csv: write failed");
   const ScenarioChecks& c = s_.checks;
   std::string j = "{\n";
   j += "  \"format_version\": " + std::to_string(kRunFolderFormatVersion) + ",\n";

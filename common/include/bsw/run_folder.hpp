@@ -3,8 +3,13 @@
 // write it through this class. Numbers are written at full round-trip precision.
 #pragma once
 
+#include <condition_variable>
 #include <cstdio>
+#include <deque>
+#include <exception>
+#include <mutex>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "bsw/agent_runtime.hpp"
@@ -44,6 +49,8 @@ RunSummary make_summary(const Scenario& s, const std::string& source);
 /// Records the maxima of `errors` at time t into every phase (and the final entry) ending at t.
 void record_phase_ends(RunSummary& summary, double t, const std::vector<EdgeError>& errors, double tol);
 
+/// Formatting and writing happen on a background thread, so that a long run's logging overlaps
+/// its simulation; the output is the same, byte for byte, as if written inline.
 class RunFolderWriter {
  public:
   /// Creates the folder (and parents), copies the scenario, opens the CSVs and writes headers.
@@ -52,19 +59,43 @@ class RunFolderWriter {
   RunFolderWriter(const RunFolderWriter&) = delete;
   RunFolderWriter& operator=(const RunFolderWriter&) = delete;
 
-  /// One logged sample: every agent's state and every edge's errors at time t.
-  void log(double t, const std::vector<RigidBodyState>& x, const std::vector<EdgeError>& errors);
-  /// Flushes the CSVs and writes summary.json.
+  /// One logged sample: every agent's state and every edge's errors at time t. Rows of agents
+  /// whose `present` flag is false are left out (a lost agent leaves a gap).
+  void log(double t, const std::vector<RigidBodyState>& x, const std::vector<EdgeError>& errors,
+           const std::vector<bool>* present = nullptr);
+  /// Writes every queued sample, closes the CSVs and writes summary.json. Throws on I/O errors.
   void finish(const RunSummary& summary);
   const std::string& dir() const { return dir_; }
 
  private:
+  struct Sample {
+    double t = 0.0;
+    std::vector<RigidBodyState> x;
+    std::vector<EdgeError> errors;
+    std::vector<bool> present;
+  };
+  using Batch = std::vector<Sample>;
+  void format(const Sample& sample);
   void flush_if_large();
+  void hand_over();
+  void worker();
+  void stop_worker();
+
   const Scenario& s_;
   std::string dir_;
   std::FILE* agents_ = nullptr;
   std::FILE* edges_ = nullptr;
   std::string abuf_, ebuf_;
+
+  std::mutex mutex_;
+  std::condition_variable cv_;
+  size_t batch_size_ = 1;  // samples handed to the worker at once (fewer wake-ups)
+  Batch pending_;          // filled by log() without locking
+  std::deque<Batch> queue_;
+  std::vector<Batch> spare_;  // recycled buffers
+  bool closing_ = false;
+  std::exception_ptr error_;
+  std::thread thread_;
 };
 
 }  // namespace bsw

@@ -1,0 +1,54 @@
+#!/usr/bin/env bash
+# Benchmark of the in-process simulator: prints wall times of the bsw_simulate executable itself
+# (not of this script), the median of several runs, and checks that every run converged.
+#   scripts/bench_sim.sh [--runs N] [--n AGENTS]
+# Figures are quoted in BENCHMARKS.md.
+set -euo pipefail
+root=$(cd "$(dirname "$0")/.." && pwd)
+build=${BUILD_DIR:-$root/build}
+runs=5 n=1000
+while [ $# -gt 0 ]; do
+  case $1 in
+    --runs) runs=$2; shift 2 ;;
+    --n) n=$2; shift 2 ;;
+    -h|--help) sed -n '2,6p' "$0"; exit 0 ;;
+    *) echo "unknown option $1" >&2; exit 2 ;;
+  esac
+done
+"$root/scripts/build.sh"
+sim=$build/sim/bsw_simulate
+out=$(mktemp -d)
+trap 'rm -rf "$out"' EXIT
+
+# Wall time of one command in seconds (GNU time is not always installed; bash's clock is enough).
+wall() {
+  local t0 t1
+  t0=$(date +%s.%N)
+  "$@" > "$out/last.log" 2>&1 || { cat "$out/last.log"; echo "FAILED (did not converge): $*" >&2; exit 1; }
+  t1=$(date +%s.%N)
+  echo "$t1 - $t0" | bc -l
+}
+median() { sort -g | awk '{a[NR]=$1} END {m=(NR%2)?a[(NR+1)/2]:(a[NR/2]+a[NR/2+1])/2; printf "%.3f", m}'; }
+
+echo "machine: $(nproc) cores, $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ *//')"
+echo "square.yaml: 210 s simulated, 4 agents, 1 kHz control and integration, median of $runs runs"
+for mode in "no run folder" "run folder at 100 Hz"; do
+  times=()
+  for _ in $(seq "$runs"); do
+    if [ "$mode" = "no run folder" ]; then
+      times+=("$(wall "$sim" "$root/scenarios/square.yaml" -q --log-level warn)")
+    else
+      times+=("$(wall "$sim" "$root/scenarios/square.yaml" -q --log-level warn --out "$out/square")")
+    fi
+  done
+  printf '  %-22s %s s wall\n' "$mode:" "$(printf '%s\n' "${times[@]}" | median)"
+done
+
+lattice=$out/lattice_$n.yaml
+"$build/sim/bsw_generate" --n "$n" --log-hz 1 --out "$lattice" 2> "$out/gen.log"
+grep -E '^# (A jittered|Feed-forward|slowest)' "$lattice" | sed 's/^# /  /'
+duration=$(sed -n 's/^duration: //p' "$lattice")
+t=$(wall "$sim" "$lattice" -q --log-level warn --out "$out/lattice")
+grep -E '^(rotation|final|PASS|FAIL)' "$out/last.log" | sed 's/^/  /'
+echo "lattice_$n: $duration s simulated at 1 kHz, run folder at 1 Hz: $(printf '%.2f' "$t") s wall," \
+     "$(echo "$duration / $t" | bc -l | xargs printf '%.2f')x real time"

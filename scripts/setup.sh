@@ -1,0 +1,23 @@
+#!/usr/bin/env bash
+# Installs every dependency from Debian 12's apt (as root, or through sudo). Safe to re-run: it
+# only calls apt when a package is missing.
+set -euo pipefail
+
+packages=(
+  build-essential cmake pkg-config      # gcc 12, CMake 3.25
+  libeigen3-dev libyaml-cpp-dev libspdlog-dev libcli11-dev catch2
+)
+
+missing=()
+for p in "${packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if [ ${#missing[@]} -eq 0 ]; then
+  echo "setup: all ${#packages[@]} packages present"
+  exit 0
+fi
+sudo=""
+[ "$(id -u)" -eq 0 ] || sudo="sudo"
+echo "setup: installing ${missing[*]}"
+$sudo apt-get update -qq
+DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends "${missing[@]}"
