@@ -7,6 +7,12 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
 endif()
 
 include(CTest)
+include(CheckIPOSupported)
+check_ipo_supported(RESULT BSW_IPO_SUPPORTED OUTPUT BSW_IPO_MESSAGE)
+option(BSW_LTO "Link-time optimisation of Release builds (the control loop crosses translation units)" ${BSW_IPO_SUPPORTED})
+if(BSW_LTO)
+  set(CMAKE_INTERPROCEDURAL_OPTIMIZATION_RELEASE ON)
+endif()
 include(GNUInstallDirs)
 
 option(BSW_WERROR "Treat warnings in the project's own code as errors" ON)

@@ -45,7 +45,7 @@ for mode in "no run folder" "run folder at 100 Hz"; do
 done
 
 lattice=$out/lattice_$n.yaml
-"$build/sim/bsw_generate" --n "$n" --log-hz 1 --out "$lattice" 2> "$out/gen.log"
+"$build/sim/bsw_generate" --n "$n" --log-hz 1 --out "$lattice" > "$out/gen.log" 2>&1
 grep -E '^# (A jittered|Feed-forward|slowest)' "$lattice" | sed 's/^# /  /'
 duration=$(sed -n 's/^duration: //p' "$lattice")
 t=$(wall "$sim" "$lattice" -q --log-level warn --out "$out/lattice")

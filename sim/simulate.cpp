@@ -2,6 +2,7 @@
 #include <unistd.h>
 
 #include <cmath>
+#include <atomic>
 #include <csignal>
 #include <cstdio>
 #include <string>
@@ -14,6 +15,7 @@
 namespace {
 
 void print_summary(const bsw::RunSummary& r) {
+  const char* verdict = r.interrupted ? "INTERRUPTED" : r.pass() ? "PASS" : "FAIL";
   std::printf("%-14s %8s %8s %14s %14s  %s\n", "phase", "t_start", "t_end", "max bearing", "max attitude", "result");
   const auto row = [](const bsw::PhaseResult& p) {
     if (!p.measured) {
@@ -26,7 +28,7 @@ void print_summary(const bsw::RunSummary& r) {
   };
   for (const auto& p : r.phases) row(p);
   row(r.final);
-  std::printf("%s: %lld control steps in %.3f s of wall time\n", r.pass() ? "PASS" : "FAIL",
+  std::printf("%s: %lld control steps in %.3f s of wall time\n", verdict,
               static_cast<long long>(r.control_steps), r.wall_time_s);
 }
 
@@ -64,13 +66,14 @@ int main(int argc, char** argv) {
   if (!out_dir.empty()) opt.out_dir = out_dir;
   if (log_hz > 0.0) opt.log_hz = log_hz;
   if (duration > 0.0) opt.duration_s = duration;
-  static volatile std::sig_atomic_t stop = 0;
-  std::signal(SIGINT, [](int) { stop = 1; });
-  std::signal(SIGTERM, [](int) { stop = 1; });
+  // Ctrl-C or SIGTERM ends the run cleanly: the run folder gets what was simulated and a summary.
+  static std::atomic<bool> stop{false};
+  std::signal(SIGINT, [](int) { stop.store(true); });
+  std::signal(SIGTERM, [](int) { stop.store(true); });
+  opt.stop = &stop;
   const double total = opt.duration_s.value_or(s.duration_s);
   const bool tty = isatty(fileno(stderr)) != 0;
   opt.progress = [&](double t, double mb, double ma) {
-    if (stop) throw std::runtime_error("interrupted");
     if (quiet) return;
     // A live line on a terminal; every 10 % otherwise (logs, CI).
     const int percent = static_cast<int>(std::lround(100.0 * t / total));
@@ -81,11 +84,13 @@ int main(int argc, char** argv) {
   };
   try {
     const bsw::RunSummary r = bsw::simulate(s, opt);
+    if (r.interrupted) std::fprintf(stderr, "\ninterrupted at t = %.3f s\n", r.t_end);
     print_summary(r);
     if (!out_dir.empty()) std::printf("run folder: %s\n", out_dir.c_str());
+    if (r.interrupted) return 130;
     return r.pass() ? 0 : 1;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "\nerror: %s\n", e.what());
-    return stop ? 130 : 3;
+    return 3;
   }
 }

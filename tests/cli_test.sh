@@ -25,4 +25,16 @@ check "bsw_generate writes a 40-agent lattice" "[ $rc -eq 0 ] && grep -q 'name: 
 cat "$tmp/out"
 check "the generated lattice converges (every phase passes)" "[ $rc -eq 0 ] && grep -q '^PASS' $tmp/out"
 check "its run folder has 151 samples of 40 agents" "[ \$(wc -l < $tmp/run/agents.csv) -eq \$((151 * 40 + 1)) ]"
+# Ctrl-C and SIGTERM end a run cleanly: exit 130, complete CSV lines, a summary that says so.
+for sig in INT TERM; do
+  "$sim" "$src/scenarios/icosahedron.yaml" -q --out "$tmp/int_$sig" > "$tmp/int.log" 2>&1 &
+  pid=$!
+  for _ in $(seq 100); do [ -s "$tmp/int_$sig/scenario.yaml" ] && break; sleep 0.02; done
+  sleep 0.1
+  kill -$sig $pid
+  wait $pid; rc=$?
+  check "SIG$sig stops a run with exit 130" "[ $rc -eq 130 ]"
+  check "SIG$sig: summary.json says interrupted" "grep -q '\"interrupted\": true' $tmp/int_$sig/summary.json"
+  check "SIG$sig: agents.csv ends with a complete line" "[ \"\$(tail -c1 $tmp/int_$sig/agents.csv | od -An -c | tr -d ' ')\" = '\\n' ] && [ \$(tail -1 $tmp/int_$sig/agents.csv | tr ',' '\n' | wc -l) -eq 16 ]"
+done
 exit $fail

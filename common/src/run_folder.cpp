@@ -284,7 +284,8 @@ void RunFolderWriter::finish(const RunSummary& r) {
   j += "    \"feedforward\": {\"nu_min\": " + json_number(c.ff_nu_min) + ", \"lag_s\": " + json_number(c.ff_lag_s) +
        ", \"limit_s\": " + json_number(c.ff_lag_limit_s) + "},\n";
   j += "    \"attitude_sync\": {\"mu_min\": " + json_number(c.sync_mu_min) + ", \"slow_rate\": " + json_number(c.sync_slow_rate) + "}\n  },\n";
-  j += "  \"run\": {\"control_steps\": " + std::to_string(r.control_steps) + ", \"wall_time_s\": " + json_number(r.wall_time_s) + "},\n";
+  j += "  \"run\": {\"control_steps\": " + std::to_string(r.control_steps) + ", \"wall_time_s\": " + json_number(r.wall_time_s) +
+       ", \"interrupted\": " + (r.interrupted ? "true" : "false") + "},\n";
   j += "  \"pass\": " + std::string(r.pass() ? "true" : "false") + "\n}\n";
   std::ofstream out(fs::path(dir_) / "summary.json", std::ios::binary);
   out << j;

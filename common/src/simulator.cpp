@@ -86,10 +86,16 @@ RunSummary simulate(const Scenario& s, const SimOptions& opt) {
       }
     }
     if (k == k_end) break;
+    if (opt.stop && opt.stop->load(std::memory_order_relaxed)) {
+      // Log the last state reached, unless it was just logged.
+      if (!log && writer) writer->log(sim.time(), sim.states(), sim.errors());
+      summary.interrupted = true;
+      break;
+    }
     sim.step();
   }
   summary.t_end = sim.time();
-  summary.control_steps = k_end;
+  summary.control_steps = sim.tick();
   summary.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   if (writer) writer->finish(summary);
   return summary;

@@ -40,6 +40,7 @@ struct RunSummary {
   double t_end = 0.0;
   double wall_time_s = 0.0;
   std::int64_t control_steps = 0;
+  bool interrupted = false;  ///< stopped before the scenario's end (Ctrl-C)
   /// Every phase that was reached passed, and so did the run's end.
   bool pass() const;
 };

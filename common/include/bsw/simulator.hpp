@@ -2,6 +2,7 @@
 // exactly the data flow of the distributed system (see agent_runtime.hpp).
 #pragma once
 
+#include <atomic>
 #include <functional>
 #include <optional>
 #include <string>
@@ -44,6 +45,9 @@ struct SimOptions {
   std::optional<double> duration_s;    ///< overrides the scenario's (shorter or longer runs)
   /// Called about every 1 % of the run with (t, max bearing error, max attitude error).
   std::function<void(double, double, double)> progress;
+  /// When set and true, the run stops at the next control step: what was simulated is logged and
+  /// summarised (phases not reached are reported as such), and the summary says `interrupted`.
+  const std::atomic<bool>* stop = nullptr;
 };
 
 /// Runs a scenario to its end, logging and evaluating the phase ends. Returns the summary.
