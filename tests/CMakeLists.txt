@@ -16,3 +16,7 @@ catch_discover_tests(bsw_tests)
 add_test(NAME cli.executables COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh
          $<TARGET_FILE:bsw_simulate> $<TARGET_FILE:bsw_generate> ${PROJECT_SOURCE_DIR})
 set_tests_properties(cli.executables PROPERTIES TIMEOUT 300)
+
+# The installed package works for a project that builds on the core.
+add_test(NAME package.find_package COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/package_test.sh ${PROJECT_BINARY_DIR})
+set_tests_properties(package.find_package PROPERTIES TIMEOUT 300 PASS_REGULAR_EXPRESSION "rank 8 of 8")
