@@ -34,8 +34,16 @@ if(BSW_SANITIZE)
   target_link_options(bsw_flags INTERFACE -fsanitize=address,undefined)
 endif()
 
+option(BSW_WITH_DDS "Build the DDS processes (agent, leader, monitor); needs Fast DDS and fastddsgen" ON)
+
 add_subdirectory(common)
 add_subdirectory(sim)
+if(BSW_WITH_DDS)
+  add_subdirectory(idl)
+  add_subdirectory(agent)
+  add_subdirectory(leader)
+  add_subdirectory(monitor)
+endif()
 
 if(BUILD_TESTING)
   add_subdirectory(tests)

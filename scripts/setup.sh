@@ -6,6 +6,7 @@ set -euo pipefail
 packages=(
   build-essential cmake pkg-config      # gcc 12, CMake 3.25
   libeigen3-dev libyaml-cpp-dev libspdlog-dev libcli11-dev catch2
+  libfastrtps-dev libfastcdr-dev fastddsgen fastdds-tools   # Fast DDS 2.9 and its IDL generator
 )
 
 missing=()

@@ -14,23 +14,7 @@
 
 namespace {
 
-void print_summary(const bsw::RunSummary& r) {
-  const char* verdict = r.interrupted ? "INTERRUPTED" : r.pass() ? "PASS" : "FAIL";
-  std::printf("%-14s %8s %8s %14s %14s  %s\n", "phase", "t_start", "t_end", "max bearing", "max attitude", "result");
-  const auto row = [](const bsw::PhaseResult& p) {
-    if (!p.measured) {
-      std::printf("%-14s %8.2f %8.2f %14s %14s  not reached\n", p.name.c_str(), p.t_start, p.t_end, "-", "-");
-      return;
-    }
-    std::printf("%-14s %8.2f %8.2f %9.3e<%-4.0e %9.3e<%-4.0e  %s\n", p.name.c_str(), p.t_start, p.t_end,
-                p.max_bearing_error_end, p.threshold_bearing, p.max_attitude_error_end, p.threshold_attitude,
-                p.pass() ? "PASS" : "FAIL");
-  };
-  for (const auto& p : r.phases) row(p);
-  row(r.final);
-  std::printf("%s: %lld control steps in %.3f s of wall time\n", verdict,
-              static_cast<long long>(r.control_steps), r.wall_time_s);
-}
+void print_summary(const bsw::RunSummary& r) { std::fputs(bsw::summary_table(r).c_str(), stdout); }
 
 }  // namespace
 

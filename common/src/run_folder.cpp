@@ -84,6 +84,29 @@ bool RunSummary::pass() const {
   return final.pass();
 }
 
+std::string summary_table(const RunSummary& r) {
+  std::string out;
+  char line[256];
+  std::snprintf(line, sizeof line, "%-14s %8s %8s %14s %14s  %s\n", "phase", "t_start", "t_end", "max bearing", "max attitude", "result");
+  out += line;
+  const auto row = [&](const PhaseResult& p) {
+    if (!p.measured) {
+      std::snprintf(line, sizeof line, "%-14s %8.2f %8.2f %14s %14s  not reached\n", p.name.c_str(), p.t_start, p.t_end, "-", "-");
+    } else {
+      std::snprintf(line, sizeof line, "%-14s %8.2f %8.2f %9.3e<%-4.0e %9.3e<%-4.0e  %s\n", p.name.c_str(), p.t_start, p.t_end,
+                    p.max_bearing_error_end, p.threshold_bearing, p.max_attitude_error_end, p.threshold_attitude,
+                    p.pass() ? "PASS" : "FAIL");
+    }
+    out += line;
+  };
+  for (const auto& p : r.phases) row(p);
+  row(r.final);
+  std::snprintf(line, sizeof line, "%s: %lld control steps in %.3f s of wall time\n",
+                r.interrupted ? "INTERRUPTED" : r.pass() ? "PASS" : "FAIL", static_cast<long long>(r.control_steps), r.wall_time_s);
+  out += line;
+  return out;
+}
+
 RunSummary make_summary(const Scenario& s, const std::string& source) {
   RunSummary r;
   r.source = source;

@@ -32,6 +32,8 @@ class AgentRuntime {
   const RigidBodyState& truth() const { return x_; }
   NeighborBroadcast broadcast() const { return make_broadcast(x_, held_); }
   const ControllerOutput& last_output() const { return out_; }
+  /// The measurements and messages the last step used, in neighbour order.
+  const std::vector<NeighborInput>& last_inputs() const { return inputs_; }
 
   /// One control period. `nbr_truth[k]` and `nbr_msg[k]` belong to neighbours()[k]; a null truth
   /// marks a neighbour without fresh data this step. `reference` is required for leaders and

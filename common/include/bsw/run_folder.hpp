@@ -45,6 +45,9 @@ struct RunSummary {
   bool pass() const;
 };
 
+/// The per-phase table printed at the end of every run (simulator and monitor alike).
+std::string summary_table(const RunSummary& r);
+
 /// Phase results with thresholds filled in and nothing measured yet.
 RunSummary make_summary(const Scenario& s, const std::string& source);
 /// Records the maxima of `errors` at time t into every phase (and the final entry) ending at t.

@@ -1,0 +1,386 @@
+// bsw_agent: one UAV of the swarm as its own process. It runs the core's dynamics for its own
+// airframe (the simulated plant), a simulated sensor of each neighbour, and exactly the core's
+// controller (bsw::AgentRuntime, the same code as the in-process simulator), exchanging data with
+// its neighbours only, over DDS.
+#include <chrono>
+#include <cmath>
+#include <condition_variable>
+#include <cstdio>
+#include <map>
+#include <mutex>
+#include <optional>
+#include <thread>
+
+#include <CLI/CLI.hpp>
+#include <spdlog/spdlog.h>
+
+#include "bsw/agent_runtime.hpp"
+#include "bsw/reference.hpp"
+#include "convert.hpp"
+#include "dds.hpp"
+
+namespace {
+
+using namespace bsw;
+using namespace bsw::dds;
+using Clock = std::chrono::steady_clock;
+
+struct Options {
+  int id = 0;
+  std::string scenario;
+  int domain = 0;
+  std::string qos_file = BSW_DEFAULT_QOS_FILE;
+  std::string clock = "real";
+  std::string log_level = "info";
+  double duration = 0.0;
+  double land_settle_s = 20.0;
+  double stale_periods = 5.0;
+};
+
+double wall_seconds() {
+  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+}
+
+/// What arrives from the neighbours and the leader process, filled by DDS listener threads.
+struct Inbox {
+  struct Slot {
+    std::map<std::uint64_t, RigidBodyState> truth;   // by step
+    std::map<std::uint64_t, NeighborBroadcast> msg;  // by step
+    Clock::time_point truth_rx{}, msg_rx{};
+  };
+  std::mutex m;
+  std::condition_variable cv;
+  std::vector<Slot> slots;                        // one per neighbour, in AgentRuntime order
+  std::map<std::uint64_t, LeaderReference> ref;   // leaders only
+  Clock::time_point ref_rx{};
+  std::optional<v1::SwarmCommand> command;        // the newest
+};
+
+class AgentNode {
+ public:
+  AgentNode(const Options& opt, const Scenario& s, int index)
+      : opt_(opt), s_(s), index_(index), rt_(s, index, initial_states(s)[static_cast<size_t>(index)]),
+        lockstep_(opt.clock == "sim"), dds_(ParticipantOptions{opt.domain, opt.qos_file, "bsw_agent_" + std::to_string(opt.id)}) {
+    const std::string prof = lockstep_ ? "bsw.lockstep" : "bsw.realtime";
+    state_w_ = dds_.writer<v1::AgentState>(state_topic(opt.id), prof);
+    truth_w_ = dds_.writer<v1::SimTruth>(truth_topic(opt.id), prof);
+    meas_w_ = dds_.writer<v1::Measurements>(measurements_topic(opt.id), prof);
+    status_w_ = dds_.writer<v1::AgentStatus>(status_topic(opt.id), "bsw.status");
+    inbox_.slots.resize(rt_.neighbors().size());
+    nbr_truth_.resize(rt_.neighbors().size());
+    nbr_msg_.resize(rt_.neighbors().size());
+    truth_buf_.resize(rt_.neighbors().size());
+    msg_buf_.resize(rt_.neighbors().size());
+    // Agent i subscribes only to its neighbours' topics: traffic follows the graph's edges.
+    for (size_t k = 0; k < rt_.neighbors().size(); ++k) {
+      const int jid = s.agents[static_cast<size_t>(rt_.neighbors()[k])].id;
+      truth_r_.push_back(dds_.reader<v1::SimTruth>(truth_topic(jid), prof, [this, k](const Reader<v1::SimTruth>& r) {
+        std::lock_guard<std::mutex> lock(inbox_.m);
+        r.take_each([&](const v1::SimTruth& t) {
+          inbox_.slots[k].truth[t.step()] = from_truth(t);
+          inbox_.slots[k].truth_rx = Clock::now();
+        });
+        inbox_.cv.notify_all();
+      }));
+      state_r_.push_back(dds_.reader<v1::AgentState>(state_topic(jid), prof, [this, k](const Reader<v1::AgentState>& r) {
+        std::lock_guard<std::mutex> lock(inbox_.m);
+        r.take_each([&](const v1::AgentState& st) {
+          inbox_.slots[k].msg[st.step()] = from_state(st);
+          inbox_.slots[k].msg_rx = Clock::now();
+        });
+        inbox_.cv.notify_all();
+      }));
+    }
+    if (rt_.role() == Role::leader) {
+      ref_r_ = dds_.reader<v1::LeaderReference>(reference_topic(opt.id), lockstep_ ? "bsw.lockstep" : "bsw.reference", [this](const Reader<v1::LeaderReference>& r) {
+        std::lock_guard<std::mutex> lock(inbox_.m);
+        r.take_each([&](const v1::LeaderReference& ref) {
+          inbox_.ref[ref.step()] = from_reference(ref);
+          inbox_.ref_rx = Clock::now();
+        });
+        inbox_.cv.notify_all();
+      });
+    }
+    cmd_r_ = dds_.reader<v1::SwarmCommand>(command_topic(), "bsw.command", [this](const Reader<v1::SwarmCommand>& r) {
+      std::lock_guard<std::mutex> lock(inbox_.m);
+      r.take_each([&](const v1::SwarmCommand& c) {
+        if (!inbox_.command || c.sequence_number() > inbox_.command->sequence_number()) inbox_.command = c;
+      });
+      inbox_.cv.notify_all();
+    });
+  }
+
+  int run() {
+    const double hz = s_.rates.control_hz;
+    const std::int64_t k_end = std::llround((opt_.duration > 0 ? opt_.duration : s_.duration_s) * hz);
+    spdlog::info("agent {} ({}), {} neighbours, {} clock, {} steps at {} Hz", opt_.id,
+                 rt_.role() == Role::leader ? "leader" : "follower", rt_.neighbors().size(), opt_.clock, k_end, hz);
+    const int rc = lockstep_ ? run_lockstep(k_end) : run_realtime(k_end);
+    publish(last_health_ = v1::HEALTH_STOPPED, true);
+    // Let reliable readers (the monitor) receive the last samples before the writers go away.
+    truth_w_.flush(2.0);
+    state_w_.flush(2.0);
+    spdlog::info("agent {}: stopped at step {} ({} missed deadlines)", opt_.id, k_, missed_);
+    return rc;
+  }
+
+ private:
+  /// Step k_'s messages: its truth for the neighbours' sensors, its state for their controllers.
+  void publish(v1::Health health, bool final_status = false) {
+    const double stamp = lockstep_ ? tick_time(k_, s_.rates.control_hz) : wall_seconds();
+    const auto step = static_cast<std::uint64_t>(k_);
+    fill_truth(truth_msg_, opt_.id, step, stamp, rt_.truth());
+    truth_w_.write(truth_msg_);
+    fill_state(state_msg_, opt_.id, step, stamp, rt_.truth(), rt_.broadcast(), health);
+    state_w_.write(state_msg_);
+    if (final_status) publish_status(health, stamp);
+  }
+
+  void publish_measurements() {
+    v1::Measurements& m = meas_msg_;
+    m.agent_id(static_cast<std::uint32_t>(opt_.id));
+    m.step(static_cast<std::uint64_t>(k_));
+    m.stamp_s(lockstep_ ? tick_time(k_, s_.rates.control_hz) : wall_seconds());
+    const auto& in = rt_.last_inputs();
+    m.items().resize(in.size());  // constructs the items once; later steps refill them
+    for (size_t k = 0; k < in.size(); ++k) {
+      fill_measurement(m.items()[k], s_.agents[static_cast<size_t>(rt_.neighbors()[k])].id, in[k]);
+    }
+    meas_w_.write(m);
+  }
+
+  void publish_status(v1::Health health, double stamp) {
+    const auto now = Clock::now();
+    const double dt = std::chrono::duration<double>(now - status_t0_).count();
+    v1::AgentStatus& st = status_msg_;
+    st.agent_id(static_cast<std::uint32_t>(opt_.id));
+    st.step(static_cast<std::uint64_t>(k_));
+    st.stamp_s(stamp);
+    st.health(health);
+    st.loop_rate_hz(dt > 0 ? static_cast<double>(k_ - status_k0_) / dt : 0.0);
+    st.missed_deadlines(static_cast<std::uint64_t>(missed_));
+    st.steps_degraded(static_cast<std::uint64_t>(degraded_));
+    st.max_data_age_s(max_age_);
+    status_w_.write(st);
+    status_t0_ = now;
+    status_k0_ = k_;
+    max_age_ = 0.0;
+  }
+
+  void maybe_status() {
+    if (Clock::now() - status_t0_ >= std::chrono::seconds(1)) {
+      publish_status(last_health_, lockstep_ ? tick_time(k_, s_.rates.control_hz) : wall_seconds());
+    }
+  }
+
+  /// The newest command, applied by agents only for LAND (HOLD and RESUME act through the
+  /// leader process's reference). Returns the step at which the loop ends after a LAND.
+  void check_command(std::int64_t* k_stop) {
+    std::optional<v1::SwarmCommand> c;
+    {
+      std::lock_guard<std::mutex> lock(inbox_.m);
+      c = inbox_.command;
+    }
+    if (!c || c->kind() != v1::COMMAND_LAND || land_seen_) return;
+    const std::int64_t from = c->effective_step() > 0 ? static_cast<std::int64_t>(c->effective_step()) : k_;
+    if (from > k_) return;
+    land_seen_ = true;
+    *k_stop = std::min<std::int64_t>(*k_stop, from + std::llround(opt_.land_settle_s * s_.rates.control_hz));
+    spdlog::info("agent {}: LAND at step {}, stopping at step {}", opt_.id, from, *k_stop);
+  }
+
+  void do_step(const LeaderReference* ref) {
+    rt_.step(nbr_truth_, nbr_msg_, ref);
+    publish_measurements();
+    const StepStatus st = rt_.last_output().status;
+    if (st != StepStatus::ok) ++degraded_;
+    last_health_ = to_health(st);
+    ++k_;
+  }
+
+  int run_lockstep(std::int64_t k_end) {
+    std::int64_t k_stop = k_end;
+    LeaderReference ref;
+    for (;;) {
+      publish(last_health_);
+      check_command(&k_stop);
+      if (k_ >= k_stop) break;
+      // Wait for every neighbour's step-k truth and state (and the leader's reference k).
+      const auto step = static_cast<std::uint64_t>(k_);
+      std::unique_lock<std::mutex> lock(inbox_.m);
+      const auto ready = [&] {
+        for (const auto& slot : inbox_.slots) {
+          if (!slot.truth.count(step) || !slot.msg.count(step)) return false;
+        }
+        return rt_.role() != Role::leader || inbox_.ref.count(step) > 0;
+      };
+      auto waited = Clock::now();
+      while (!ready()) {
+        if (shutdown_requested()) return 130;
+        inbox_.cv.wait_for(lock, std::chrono::milliseconds(50));
+        if (Clock::now() - waited > std::chrono::seconds(5)) {
+          spdlog::warn("agent {}: still waiting for step {} data from its neighbours{}", opt_.id, k_,
+                       rt_.role() == Role::leader ? " or the leader process" : "");
+          waited = Clock::now();
+        }
+      }
+      for (size_t k = 0; k < inbox_.slots.size(); ++k) {
+        auto& slot = inbox_.slots[k];
+        truth_buf_[k] = slot.truth[step];
+        msg_buf_[k] = slot.msg[step];
+        slot.truth.erase(slot.truth.begin(), slot.truth.upper_bound(step));
+        slot.msg.erase(slot.msg.begin(), slot.msg.upper_bound(step));
+        nbr_truth_[k] = &truth_buf_[k];
+        nbr_msg_[k] = &msg_buf_[k];
+      }
+      if (rt_.role() == Role::leader) {
+        ref = inbox_.ref[step];
+        inbox_.ref.erase(inbox_.ref.begin(), inbox_.ref.upper_bound(step));
+      }
+      lock.unlock();
+      do_step(&ref);
+      maybe_status();
+      if (shutdown_requested()) return 130;
+    }
+    return 0;
+  }
+
+  int run_realtime(std::int64_t k_end) {
+    const double hz = s_.rates.control_hz;
+    const auto period = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / hz));
+    const auto stale = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(opt_.stale_periods / hz));
+    // Start when the neighbours are discovered (and, for a leader, its reference has arrived),
+    // so that the first steps are not flown blind; give up waiting after 30 s.
+    const auto t_wait = Clock::now();
+    for (;;) {
+      bool ok = true;
+      for (size_t k = 0; k < truth_r_.size(); ++k) ok = ok && truth_r_[k].matched() > 0 && state_r_[k].matched() > 0;
+      if (rt_.role() == Role::leader) {
+        std::lock_guard<std::mutex> lock(inbox_.m);
+        ok = ok && !inbox_.ref.empty();
+      }
+      if (ok || shutdown_requested() || Clock::now() - t_wait > std::chrono::seconds(30)) break;
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    spdlog::info("agent {}: neighbours discovered after {:.2f} s", opt_.id,
+                 std::chrono::duration<double>(Clock::now() - t_wait).count());
+    std::int64_t k_stop = k_end;
+    auto next = Clock::now();
+    status_t0_ = next;
+    LeaderReference ref;
+    bool have_ref = false;
+    while (!shutdown_requested()) {
+      const auto start = Clock::now();
+      if (start - next > period) ++missed_;  // started more than one period late
+      publish(last_health_);
+      check_command(&k_stop);
+      if (k_ >= k_stop) break;
+      {
+        // The newest data of each neighbour, if fresh enough; its age is measured on this host's
+        // clock from its arrival, so it needs no clock synchronization between hosts.
+        std::lock_guard<std::mutex> lock(inbox_.m);
+        for (size_t k = 0; k < inbox_.slots.size(); ++k) {
+          auto& slot = inbox_.slots[k];
+          const bool fresh = !slot.truth.empty() && !slot.msg.empty() && start - slot.truth_rx < stale && start - slot.msg_rx < stale;
+          if (fresh) {
+            truth_buf_[k] = slot.truth.rbegin()->second;
+            msg_buf_[k] = slot.msg.rbegin()->second;
+            max_age_ = std::max(max_age_, std::chrono::duration<double>(start - std::min(slot.truth_rx, slot.msg_rx)).count());
+          }
+          slot.truth.erase(slot.truth.begin(), slot.truth.empty() ? slot.truth.end() : std::prev(slot.truth.end()));
+          slot.msg.erase(slot.msg.begin(), slot.msg.empty() ? slot.msg.end() : std::prev(slot.msg.end()));
+          nbr_truth_[k] = fresh ? &truth_buf_[k] : nullptr;
+          nbr_msg_[k] = fresh ? &msg_buf_[k] : nullptr;
+        }
+        if (!inbox_.ref.empty()) {
+          ref = inbox_.ref.rbegin()->second;
+          have_ref = true;
+          inbox_.ref.erase(inbox_.ref.begin(), std::prev(inbox_.ref.end()));
+        }
+      }
+      if (rt_.role() == Role::leader && !have_ref) {
+        // No reference yet: hold position where the airframe started.
+        ref = LeaderReference{};
+        ref.p_W = rt_.truth().p_W;
+        ref.q_WD = heading_of(rt_.truth().q_WB);
+      }
+      do_step(&ref);
+      maybe_status();
+      next += period;
+      std::this_thread::sleep_until(next);
+    }
+    return shutdown_requested() ? 130 : 0;
+  }
+
+  Options opt_;
+  const Scenario& s_;
+  int index_;
+  AgentRuntime rt_;
+  bool lockstep_;
+  Participant dds_;
+  Writer<v1::AgentState> state_w_;
+  Writer<v1::SimTruth> truth_w_;
+  Writer<v1::Measurements> meas_w_;
+  Writer<v1::AgentStatus> status_w_;
+  std::vector<Reader<v1::SimTruth>> truth_r_;
+  std::vector<Reader<v1::AgentState>> state_r_;
+  Reader<v1::LeaderReference> ref_r_;
+  Reader<v1::SwarmCommand> cmd_r_;
+  Inbox inbox_;
+  v1::SimTruth truth_msg_;  // samples reused every step
+  v1::AgentState state_msg_;
+  v1::Measurements meas_msg_;
+  v1::AgentStatus status_msg_;
+  std::vector<const RigidBodyState*> nbr_truth_;
+  std::vector<const NeighborBroadcast*> nbr_msg_;
+  std::vector<RigidBodyState> truth_buf_;
+  std::vector<NeighborBroadcast> msg_buf_;
+  std::int64_t k_ = 0;
+  std::int64_t missed_ = 0, degraded_ = 0;
+  double max_age_ = 0.0;
+  Clock::time_point status_t0_ = Clock::now();
+  std::int64_t status_k0_ = 0;
+  v1::Health last_health_ = v1::HEALTH_OK;
+  bool land_seen_ = false;
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Options opt;
+  CLI::App app{"One UAV of the swarm: its simulated airframe and sensor and the core's controller, talking to its neighbours over DDS."};
+  app.add_option("--id", opt.id, "This agent's id in the scenario")->required();
+  app.add_option("--scenario", opt.scenario, "Scenario file (YAML)")->required()->check(CLI::ExistingFile);
+  app.add_option("--domain", opt.domain, "DDS domain id")->check(CLI::Range(0, 232));
+  app.add_option("--qos-file", opt.qos_file, "QoS profile file (Fast DDS XML)")->check(CLI::ExistingFile);
+  app.add_option("--clock", opt.clock, "sim: lockstep on a simulated clock (deterministic); real: fixed-rate loop on the wall clock")
+      ->check(CLI::IsMember({"sim", "real"}));
+  app.add_option("--duration", opt.duration, "Run for this long [s of simulated time] instead of the scenario's duration")->check(CLI::PositiveNumber);
+  app.add_option("--land-settle", opt.land_settle_s, "After LAND, keep controlling this long [s] before stopping")->check(CLI::NonNegativeNumber);
+  app.add_option("--stale-periods", opt.stale_periods, "Real time: neighbour data older than this many periods is treated as missing")->check(CLI::PositiveNumber);
+  app.add_option("--log-level", opt.log_level, "trace, debug, info, warn, error")->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}));
+  CLI11_PARSE(app, argc, argv);
+  spdlog::set_level(spdlog::level::from_str(opt.log_level));
+  spdlog::set_pattern("[%H:%M:%S.%e] [%^%l%$] %v");
+
+  bsw::Scenario s;
+  try {
+    s = bsw::load_scenario(opt.scenario);
+  } catch (const bsw::ScenarioError& e) {
+    std::fprintf(stderr, "error: %s\n", e.what());
+    return 2;
+  }
+  const int index = s.index_of(opt.id);
+  if (index < 0) {
+    std::fprintf(stderr, "error: %s: agents: no agent with id %d\n", opt.scenario.c_str(), opt.id);
+    return 2;
+  }
+  bsw::dds::install_shutdown_handlers();
+  try {
+    AgentNode node(opt, s, index);
+    return node.run();
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "error: agent %d: %s\n", opt.id, e.what());
+    return 3;
+  }
+}

@@ -1,0 +1,34 @@
+# Wire types, generated at build time by fastddsgen (with TypeObjects, so that tools and other
+# vendors can discover them), and the DDS support library shared by agent, leader and monitor.
+find_package(fastcdr REQUIRED)
+find_package(fastrtps REQUIRED)
+find_program(FASTDDSGEN fastddsgen REQUIRED)
+
+set(BSW_IDL ${CMAKE_CURRENT_SOURCE_DIR}/bearingswarm.idl)
+set(BSW_GEN_DIR ${CMAKE_CURRENT_BINARY_DIR}/gen)
+set(BSW_GEN_SOURCES
+  ${BSW_GEN_DIR}/bearingswarm.cxx
+  ${BSW_GEN_DIR}/bearingswarmPubSubTypes.cxx
+  ${BSW_GEN_DIR}/bearingswarmTypeObject.cxx)
+add_custom_command(
+  OUTPUT ${BSW_GEN_SOURCES} ${BSW_GEN_DIR}/bearingswarm.h ${BSW_GEN_DIR}/bearingswarmPubSubTypes.h
+         ${BSW_GEN_DIR}/bearingswarmTypeObject.h
+  COMMAND ${CMAKE_COMMAND} -E make_directory ${BSW_GEN_DIR}
+  COMMAND ${FASTDDSGEN} -typeobject -replace -d ${BSW_GEN_DIR} ${BSW_IDL} > ${BSW_GEN_DIR}/fastddsgen.log
+  DEPENDS ${BSW_IDL}
+  COMMENT "fastddsgen ${BSW_IDL}"
+  VERBATIM)
+
+# Generated code: compiled without the project's warnings-as-errors.
+add_library(bsw_idl STATIC ${BSW_GEN_SOURCES})
+add_library(bearingswarm::idl ALIAS bsw_idl)
+target_include_directories(bsw_idl SYSTEM PUBLIC ${BSW_GEN_DIR})
+target_compile_features(bsw_idl PUBLIC cxx_std_17)
+target_link_libraries(bsw_idl PUBLIC fastrtps fastcdr)
+set_target_properties(bsw_idl PROPERTIES POSITION_INDEPENDENT_CODE ON)
+
+add_library(bsw_dds STATIC support/dds.cpp support/convert.cpp)
+add_library(bearingswarm::dds ALIAS bsw_dds)
+target_include_directories(bsw_dds PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support)
+target_link_libraries(bsw_dds PUBLIC bsw_idl bearingswarm::core spdlog::spdlog PRIVATE bsw_flags)
+target_compile_definitions(bsw_dds PUBLIC BSW_DEFAULT_QOS_FILE="${CMAKE_CURRENT_SOURCE_DIR}/bearingswarm_qos.xml")

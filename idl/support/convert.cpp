@@ -1,0 +1,95 @@
+#include "convert.hpp"
+
+namespace bsw::dds {
+
+void fill(v1::Vec3& o, const Vec3& v) {
+  o.x(v.x());
+  o.y(v.y());
+  o.z(v.z());
+}
+void fill(v1::Quat& o, const Quat& q) {
+  o.qw(q.w());
+  o.qx(q.x());
+  o.qy(q.y());
+  o.qz(q.z());
+}
+Vec3 from_idl(const v1::Vec3& v) { return {v.x(), v.y(), v.z()}; }
+Quat from_idl(const v1::Quat& q) { return {q.qw(), q.qx(), q.qy(), q.qz()}; }
+
+void fill_truth(v1::SimTruth& t, int id, std::uint64_t step, double stamp, const RigidBodyState& x) {
+  t.agent_id(static_cast<std::uint32_t>(id));
+  t.step(step);
+  t.stamp_s(stamp);
+  fill(t.position_W(), x.p_W);
+  fill(t.velocity_W(), x.v_W);
+  fill(t.attitude_WB(), x.q_WB);
+  fill(t.omega_B(), x.omega_B);
+}
+
+RigidBodyState from_truth(const v1::SimTruth& t) {
+  RigidBodyState x;
+  x.p_W = from_idl(t.position_W());
+  x.v_W = from_idl(t.velocity_W());
+  x.q_WB = from_idl(t.attitude_WB());
+  x.omega_B = from_idl(t.omega_B());
+  return x;
+}
+
+void fill_state(v1::AgentState& s, int id, std::uint64_t step, double stamp, const RigidBodyState& x,
+                const NeighborBroadcast& b, v1::Health health) {
+  s.agent_id(static_cast<std::uint32_t>(id));
+  s.step(step);
+  s.stamp_s(stamp);
+  fill(s.attitude_WB(), x.q_WB);
+  fill(s.omega_B(), b.omega_B);
+  fill(s.accel_B(), b.accel_B);
+  s.health(health);
+}
+
+NeighborBroadcast from_state(const v1::AgentState& s) { return {from_idl(s.omega_B()), from_idl(s.accel_B())}; }
+
+void fill_reference(v1::LeaderReference& o, int id, std::uint64_t step, double stamp, const LeaderReference& r,
+                    double scale, std::uint32_t phase) {
+  o.leader_id(static_cast<std::uint32_t>(id));
+  o.step(step);
+  o.stamp_s(stamp);
+  fill(o.position_W(), r.p_W);
+  fill(o.velocity_W(), r.v_W);
+  fill(o.accel_W(), r.a_W);
+  fill(o.attitude_WD(), r.q_WD);
+  fill(o.omega_D(), r.omega_D);
+  fill(o.domega_D(), r.domega_D);
+  o.scale(scale);
+  o.phase_index(phase);
+}
+
+LeaderReference from_reference(const v1::LeaderReference& r) {
+  LeaderReference o;
+  o.p_W = from_idl(r.position_W());
+  o.v_W = from_idl(r.velocity_W());
+  o.a_W = from_idl(r.accel_W());
+  o.q_WD = from_idl(r.attitude_WD());
+  o.omega_D = from_idl(r.omega_D());
+  o.domega_D = from_idl(r.domega_D());
+  return o;
+}
+
+void fill_measurement(v1::NeighborMeasurement& m, int neighbor_id, const NeighborInput& in) {
+  m.neighbor_id(static_cast<std::uint32_t>(neighbor_id));
+  m.valid(in.valid);
+  fill(m.bearing_B(), in.meas.bearing_B);
+  m.range_m(in.meas.range_m);
+  fill(m.rel_velocity_B(), in.meas.rel_velocity_B);
+  fill(m.relative_attitude(), in.meas.q_ij);
+}
+
+v1::Health to_health(StepStatus s) {
+  switch (s) {
+    case StepStatus::ok: return v1::HEALTH_OK;
+    case StepStatus::degraded: return v1::HEALTH_DEGRADED;
+    case StepStatus::hold: return v1::HEALTH_HOLD;
+  }
+  return v1::HEALTH_OK;
+}
+
+}  // namespace bsw::dds

@@ -1,0 +1,37 @@
+// IDL <-> Eigen/core translations at the executables' edges. Doubles travel unchanged, so a value
+// that crosses DDS is bit-identical on the other side.
+//
+// The fill_* functions write into an existing sample: the generated types' constructors register
+// every TypeObject again (fastddsgen 2.3), which costs milliseconds, so hot loops keep one sample
+// per topic and refill it.
+#pragma once
+
+#include "bearingswarm.h"
+#include "bsw/control.hpp"
+#include "bsw/dynamics.hpp"
+
+namespace bsw::dds {
+
+namespace v1 = bearingswarm::v1;
+
+void fill(v1::Vec3& o, const Vec3& v);
+void fill(v1::Quat& o, const Quat& q);
+Vec3 from_idl(const v1::Vec3& v);
+Quat from_idl(const v1::Quat& q);
+
+void fill_truth(v1::SimTruth& t, int id, std::uint64_t step, double stamp, const RigidBodyState& x);
+RigidBodyState from_truth(const v1::SimTruth& t);
+
+void fill_state(v1::AgentState& s, int id, std::uint64_t step, double stamp, const RigidBodyState& x,
+                const NeighborBroadcast& b, v1::Health health);
+NeighborBroadcast from_state(const v1::AgentState& s);
+
+void fill_reference(v1::LeaderReference& o, int id, std::uint64_t step, double stamp, const LeaderReference& r,
+                    double scale, std::uint32_t phase);
+LeaderReference from_reference(const v1::LeaderReference& r);
+
+void fill_measurement(v1::NeighborMeasurement& m, int neighbor_id, const NeighborInput& in);
+
+v1::Health to_health(StepStatus s);
+
+}  // namespace bsw::dds

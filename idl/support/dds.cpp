@@ -1,0 +1,80 @@
+#include "dds.hpp"
+
+#include <csignal>
+
+#include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+
+namespace bsw::dds {
+
+using namespace eprosima::fastdds::dds;
+
+std::string state_topic(int id) { return "bsw/v1/agent/" + std::to_string(id) + "/state"; }
+std::string measurements_topic(int id) { return "bsw/v1/agent/" + std::to_string(id) + "/measurements"; }
+std::string status_topic(int id) { return "bsw/v1/agent/" + std::to_string(id) + "/status"; }
+std::string truth_topic(int id) { return "bsw/v1/sim/agent/" + std::to_string(id) + "/truth"; }
+std::string reference_topic(int id) { return "bsw/v1/leader/" + std::to_string(id) + "/reference"; }
+std::string command_topic() { return "bsw/v1/swarm/command"; }
+std::string summary_topic() { return "bsw/v1/monitor/summary"; }
+
+Participant::Participant(const ParticipantOptions& opt) {
+  auto* factory = DomainParticipantFactory::get_instance();
+  // Profiles must be loaded before any QoS is read (see ../shared/NOTES.md on lazy loading).
+  if (factory->load_XML_profiles_file(opt.qos_file) != ReturnCode_t::RETCODE_OK) {
+    throw std::runtime_error(opt.qos_file + ": cannot load the QoS profiles");
+  }
+  DomainParticipantQos qos;
+  if (factory->get_participant_qos_from_profile("bsw.participant", qos) != ReturnCode_t::RETCODE_OK) {
+    throw std::runtime_error(opt.qos_file + ": no participant profile 'bsw.participant'");
+  }
+  qos.name(opt.name);
+  participant_ = factory->create_participant(opt.domain, qos);
+  if (participant_ == nullptr) throw std::runtime_error("cannot create a DDS participant on domain " + std::to_string(opt.domain));
+  publisher_ = participant_->create_publisher(PUBLISHER_QOS_DEFAULT);
+  subscriber_ = participant_->create_subscriber(SUBSCRIBER_QOS_DEFAULT);
+  if (publisher_ == nullptr || subscriber_ == nullptr) throw std::runtime_error("cannot create a DDS publisher/subscriber");
+}
+
+Participant::~Participant() {
+  if (participant_ == nullptr) return;
+  participant_->delete_contained_entities();
+  DomainParticipantFactory::get_instance()->delete_participant(participant_);
+}
+
+Topic* Participant::topic(const std::string& name, TypeSupport type) {
+  const auto it = topics_.find(name);
+  if (it != topics_.end()) return it->second;
+  if (participant_->find_type(type.get_type_name()).empty()) {
+    if (type.register_type(participant_) != ReturnCode_t::RETCODE_OK) throw std::runtime_error("cannot register type " + type.get_type_name());
+  }
+  Topic* t = participant_->create_topic(name, type.get_type_name(), TOPIC_QOS_DEFAULT);
+  if (t == nullptr) throw std::runtime_error("cannot create topic " + name);
+  topics_[name] = t;
+  return t;
+}
+
+DataWriter* Participant::make_writer(Topic* t, const std::string& profile) {
+  DataWriter* w = publisher_->create_datawriter_with_profile(t, profile);
+  if (w == nullptr) throw std::runtime_error("cannot create a writer on " + t->get_name() + " with profile " + profile);
+  return w;
+}
+
+DataReader* Participant::make_reader(Topic* t, const std::string& profile, DataReaderListener* listener) {
+  DataReader* r = subscriber_->create_datareader_with_profile(t, profile, listener,
+                                                              listener ? StatusMask::data_available() : StatusMask::none());
+  if (r == nullptr) throw std::runtime_error("cannot create a reader on " + t->get_name() + " with profile " + profile);
+  return r;
+}
+
+namespace {
+std::atomic<bool> g_shutdown{false};
+extern "C" void on_signal(int) { g_shutdown.store(true); }
+}  // namespace
+
+void install_shutdown_handlers() {
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
+}
+bool shutdown_requested() { return g_shutdown.load(); }
+void request_shutdown() { g_shutdown.store(true); }
+
+}  // namespace bsw::dds

@@ -1,0 +1,177 @@
+// Thin RAII layer over Fast DDS shared by the agent, leader and monitor processes: one
+// participant with a publisher and a subscriber, QoS from the project's XML profiles, the topic
+// names of the wire format, and typed writers and readers. Nothing here does control math.
+#pragma once
+
+#include <atomic>
+#include <functional>
+#include <map>
+#include <memory>
+#include <stdexcept>
+#include <string>
+
+#include <fastdds/dds/domain/DomainParticipant.hpp>
+#include <fastdds/dds/publisher/DataWriter.hpp>
+#include <fastdds/dds/publisher/Publisher.hpp>
+#include <fastdds/dds/subscriber/DataReader.hpp>
+#include <fastdds/dds/subscriber/DataReaderListener.hpp>
+#include <fastdds/dds/subscriber/SampleInfo.hpp>
+#include <fastdds/dds/subscriber/Subscriber.hpp>
+#include <fastdds/dds/topic/Topic.hpp>
+#include <fastdds/dds/topic/TypeSupport.hpp>
+
+#include "bearingswarm.h"
+#include "bearingswarmPubSubTypes.h"
+
+namespace bsw::dds {
+
+namespace v1 = bearingswarm::v1;
+
+/// Topic names of wire format v1 (README, "Topics").
+std::string state_topic(int agent_id);
+std::string measurements_topic(int agent_id);
+std::string status_topic(int agent_id);
+std::string truth_topic(int agent_id);
+std::string reference_topic(int leader_id);
+std::string command_topic();
+std::string summary_topic();
+
+/// Traits: the generated PubSubType of each wire type.
+template <class T> struct PubSub;
+template <> struct PubSub<v1::AgentState> { using type = v1::AgentStatePubSubType; };
+template <> struct PubSub<v1::Measurements> { using type = v1::MeasurementsPubSubType; };
+template <> struct PubSub<v1::SimTruth> { using type = v1::SimTruthPubSubType; };
+template <> struct PubSub<v1::AgentStatus> { using type = v1::AgentStatusPubSubType; };
+template <> struct PubSub<v1::LeaderReference> { using type = v1::LeaderReferencePubSubType; };
+template <> struct PubSub<v1::SwarmCommand> { using type = v1::SwarmCommandPubSubType; };
+template <> struct PubSub<v1::MonitorSummary> { using type = v1::MonitorSummaryPubSubType; };
+
+struct ParticipantOptions {
+  int domain = 0;
+  std::string qos_file = BSW_DEFAULT_QOS_FILE;
+  std::string name = "bearingswarm";
+};
+
+template <class T> class Writer;
+template <class T> class Reader;
+
+/// One DomainParticipant with one Publisher and one Subscriber. Throws std::runtime_error when an
+/// entity cannot be created; deletes everything it created in its destructor.
+class Participant {
+ public:
+  explicit Participant(const ParticipantOptions& opt);
+  ~Participant();
+  Participant(const Participant&) = delete;
+  Participant& operator=(const Participant&) = delete;
+
+  template <class T> Writer<T> writer(const std::string& topic, const std::string& profile);
+  /// on_data(reader) is called from the middleware's thread whenever samples are available.
+  template <class T>
+  Reader<T> reader(const std::string& topic, const std::string& profile,
+                   std::function<void(const Reader<T>&)> on_data = {});
+
+  eprosima::fastdds::dds::DomainParticipant* get() const { return participant_; }
+
+ private:
+  eprosima::fastdds::dds::Topic* topic(const std::string& name, eprosima::fastdds::dds::TypeSupport type);
+  eprosima::fastdds::dds::DataWriter* make_writer(eprosima::fastdds::dds::Topic* t, const std::string& profile);
+  eprosima::fastdds::dds::DataReader* make_reader(eprosima::fastdds::dds::Topic* t, const std::string& profile,
+                                                  eprosima::fastdds::dds::DataReaderListener* listener);
+
+  class Listener;
+  eprosima::fastdds::dds::DomainParticipant* participant_ = nullptr;
+  eprosima::fastdds::dds::Publisher* publisher_ = nullptr;
+  eprosima::fastdds::dds::Subscriber* subscriber_ = nullptr;
+  std::map<std::string, eprosima::fastdds::dds::Topic*> topics_;
+  std::vector<std::unique_ptr<Listener>> listeners_;
+};
+
+/// A typed writer; copies are handles to the same DataWriter, owned by the Participant.
+template <class T> class Writer {
+ public:
+  Writer() = default;
+  explicit Writer(eprosima::fastdds::dds::DataWriter* w) : w_(w) {}
+  bool write(const T& sample) const { return w_->write(const_cast<T*>(&sample)); }
+  int matched() const {
+    eprosima::fastdds::dds::PublicationMatchedStatus st;
+    w_->get_publication_matched_status(st);
+    return st.current_count;
+  }
+  /// Blocks until every matched reliable reader acknowledged everything written, or timeout.
+  bool flush(double timeout_s) const {
+    return w_->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(timeout_s)) == ReturnCode_t::RETCODE_OK;
+  }
+  explicit operator bool() const { return w_ != nullptr; }
+
+ private:
+  eprosima::fastdds::dds::DataWriter* w_ = nullptr;
+};
+
+/// A typed reader; copies are handles to the same DataReader, owned by the Participant.
+template <class T> class Reader {
+ public:
+  Reader() = default;
+  explicit Reader(eprosima::fastdds::dds::DataReader* r) : r_(r) {}
+  /// Takes every available sample, calling f(sample) for each valid one; returns the count.
+  /// Not reentrant per thread: the sample buffer is reused (constructing generated types is slow).
+  template <class F> int take_each(F&& f) const {
+    thread_local T sample;
+    eprosima::fastdds::dds::SampleInfo info;
+    int n = 0;
+    while (r_->take_next_sample(&sample, &info) == ReturnCode_t::RETCODE_OK) {
+      if (info.valid_data) {
+        f(static_cast<const T&>(sample));
+        ++n;
+      }
+    }
+    return n;
+  }
+  int matched() const {
+    eprosima::fastdds::dds::SubscriptionMatchedStatus st;
+    r_->get_subscription_matched_status(st);
+    return st.current_count;
+  }
+  std::uint32_t deadlines_missed() const {
+    eprosima::fastdds::dds::RequestedDeadlineMissedStatus st;
+    r_->get_requested_deadline_missed_status(st);
+    return static_cast<std::uint32_t>(st.total_count);
+  }
+  explicit operator bool() const { return r_ != nullptr; }
+
+ private:
+  eprosima::fastdds::dds::DataReader* r_ = nullptr;
+};
+
+class Participant::Listener : public eprosima::fastdds::dds::DataReaderListener {
+ public:
+  explicit Listener(std::function<void(eprosima::fastdds::dds::DataReader*)> f) : f_(std::move(f)) {}
+  void on_data_available(eprosima::fastdds::dds::DataReader* r) override { f_(r); }
+
+ private:
+  std::function<void(eprosima::fastdds::dds::DataReader*)> f_;
+};
+
+template <class T> Writer<T> Participant::writer(const std::string& name, const std::string& profile) {
+  using P = typename PubSub<T>::type;
+  return Writer<T>(make_writer(topic(name, eprosima::fastdds::dds::TypeSupport(new P())), profile));
+}
+
+template <class T>
+Reader<T> Participant::reader(const std::string& name, const std::string& profile,
+                              std::function<void(const Reader<T>&)> on_data) {
+  using P = typename PubSub<T>::type;
+  Listener* l = nullptr;
+  if (on_data) {
+    listeners_.push_back(std::make_unique<Listener>(
+        [f = std::move(on_data)](eprosima::fastdds::dds::DataReader* r) { f(Reader<T>(r)); }));
+    l = listeners_.back().get();
+  }
+  return Reader<T>(make_reader(topic(name, eprosima::fastdds::dds::TypeSupport(new P())), profile, l));
+}
+
+/// SIGINT and SIGTERM set a flag that every loop polls (no work in the signal handler).
+void install_shutdown_handlers();
+bool shutdown_requested();
+void request_shutdown();
+
+}  // namespace bsw::dds

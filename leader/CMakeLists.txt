@@ -1,0 +1,5 @@
+add_executable(bsw_leader leader.cpp)
+target_link_libraries(bsw_leader PRIVATE bearingswarm::dds CLI11::CLI11 bsw_flags)
+add_executable(bsw_command command.cpp)
+target_link_libraries(bsw_command PRIVATE bearingswarm::dds CLI11::CLI11 bsw_flags)
+install(TARGETS bsw_leader bsw_command RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

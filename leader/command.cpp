@@ -1,0 +1,53 @@
+// bsw_command: sends an operator command (hold, resume, land) to the whole swarm.
+#include <chrono>
+#include <cstdio>
+#include <thread>
+
+#include <CLI/CLI.hpp>
+
+#include "dds.hpp"
+
+int main(int argc, char** argv) {
+  std::string kind;
+  int domain = 0;
+  std::uint64_t at_step = 0;
+  std::uint32_t seq = 0;
+  double wait_s = 5.0;
+  std::string qos_file = BSW_DEFAULT_QOS_FILE;
+  CLI::App app{"Sends an operator command to the swarm: hold (keep formation, stop translating), resume (continue the schedule) or land (come to rest and stop)."};
+  app.add_option("command", kind, "hold, resume or land")->required()->check(CLI::IsMember({"hold", "resume", "land"}));
+  app.add_option("--domain", domain, "DDS domain id")->check(CLI::Range(0, 232));
+  app.add_option("--at-step", at_step, "Control step at which it applies (simulated clock: makes the run deterministic); default: at once");
+  app.add_option("--seq", seq, "Sequence number (default: milliseconds since the epoch, so that a newer command wins)");
+  app.add_option("--wait", wait_s, "How long to wait for the swarm's readers to acknowledge [s]")->check(CLI::PositiveNumber);
+  app.add_option("--qos-file", qos_file, "QoS profile file (Fast DDS XML)")->check(CLI::ExistingFile);
+  CLI11_PARSE(app, argc, argv);
+  namespace v1 = bearingswarm::v1;
+  try {
+    bsw::dds::Participant p(bsw::dds::ParticipantOptions{domain, qos_file, "bsw_command"});
+    auto w = p.writer<v1::SwarmCommand>(bsw::dds::command_topic(), "bsw.command");
+    v1::SwarmCommand c;
+    if (seq == 0) {
+      seq = static_cast<std::uint32_t>(std::chrono::duration_cast<std::chrono::milliseconds>(
+                                           std::chrono::system_clock::now().time_since_epoch()).count() % 4000000000ULL);
+    }
+    c.sequence_number(seq);
+    c.kind(kind == "hold" ? v1::COMMAND_HOLD : kind == "resume" ? v1::COMMAND_RESUME : v1::COMMAND_LAND);
+    c.effective_step(at_step);
+    // Give discovery a moment, then publish; transient-local durability delivers it to readers
+    // that match later too, for as long as this process lives.
+    const auto t0 = std::chrono::steady_clock::now();
+    while (w.matched() == 0 && std::chrono::steady_clock::now() - t0 < std::chrono::duration<double>(wait_s)) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    w.write(c);
+    const bool acked = w.flush(wait_s);
+    std::printf("%s sent (seq %u, step %llu) to %d readers%s\n", kind.c_str(), seq, static_cast<unsigned long long>(at_step),
+                w.matched(), acked ? "" : " (not all acknowledged)");
+    return w.matched() > 0 ? 0 : 1;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "error: %s\n", e.what());
+    return 3;
+  }
+}

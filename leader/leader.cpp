@@ -1,0 +1,205 @@
+// bsw_leader: issues the scenario's time-varying references (velocity, orientation, scale) to
+// the leader agents, one topic per leader, and applies the operator's HOLD / RESUME / LAND to
+// the schedule. Followers never see these topics.
+#include <algorithm>
+#include <chrono>
+#include <condition_variable>
+#include <set>
+#include <cmath>
+#include <cstdio>
+#include <mutex>
+#include <optional>
+#include <thread>
+
+#include <CLI/CLI.hpp>
+#include <spdlog/spdlog.h>
+
+#include "bsw/agent_runtime.hpp"
+#include "bsw/reference.hpp"
+#include "convert.hpp"
+#include "dds.hpp"
+
+namespace {
+
+using namespace bsw;
+using namespace bsw::dds;
+using Clock = std::chrono::steady_clock;
+
+struct Options {
+  std::string scenario;
+  int domain = 0;
+  std::string qos_file = BSW_DEFAULT_QOS_FILE;
+  std::string clock = "real";
+  std::string log_level = "info";
+  double duration = 0.0;
+  int window = 4;
+};
+
+class LeaderNode {
+ public:
+  LeaderNode(const Options& opt, const Scenario& s)
+      : opt_(opt), s_(s), lockstep_(opt.clock == "sim"), dds_(ParticipantOptions{opt.domain, opt.qos_file, "bsw_leader"}) {
+    for (size_t i = 0; i < s.agents.size(); ++i) {
+      if (s.agents[i].role != Role::leader) continue;
+      const int id = s.agents[i].id;
+      leaders_.push_back({id, leader_offset_F(s, static_cast<int>(i)),
+                          dds_.writer<v1::LeaderReference>(reference_topic(id), lockstep_ ? "bsw.lockstep" : "bsw.reference")});
+      progress_.push_back(-1);
+    }
+    // The leader agents' own states tell how far they got (sim clock) and when they stop.
+    for (size_t k = 0; k < leaders_.size(); ++k) {
+      state_r_.push_back(dds_.reader<v1::AgentState>(state_topic(leaders_[k].id), lockstep_ ? "bsw.lockstep" : "bsw.realtime",
+                                                     [this, k](const Reader<v1::AgentState>& r) {
+                                                       std::lock_guard<std::mutex> lock(m_);
+                                                       r.take_each([&](const v1::AgentState& st) {
+                                                         progress_[k] = std::max<std::int64_t>(progress_[k], static_cast<std::int64_t>(st.step()));
+                                                         if (st.health() == v1::HEALTH_STOPPED) stopped_.insert(k);
+                                                       });
+                                                       cv_.notify_all();
+                                                     }));
+    }
+    cmd_r_ = dds_.reader<v1::SwarmCommand>(command_topic(), "bsw.command", [this](const Reader<v1::SwarmCommand>& r) {
+      std::lock_guard<std::mutex> lock(m_);
+      r.take_each([&](const v1::SwarmCommand& c) { pending_.push_back(c); });
+    });
+  }
+
+  int run() {
+    const double hz = s_.rates.control_hz;
+    const std::int64_t k_end = std::llround((opt_.duration > 0 ? opt_.duration : s_.duration_s) * hz);
+    spdlog::info("leader process: {} leader agents, {} clock, {} steps at {} Hz", leaders_.size(), opt_.clock, k_end, hz);
+    if (!lockstep_) wait_for_leaders();
+    const auto period = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / hz));
+    auto next = Clock::now();
+    for (std::int64_t k = 0; k <= k_end; ++k) {
+      if (lockstep_) {
+        // Stay at most `window` steps ahead of the slowest leader agent.
+        std::unique_lock<std::mutex> lock(m_);
+        while (*std::min_element(progress_.begin(), progress_.end()) < k - opt_.window) {
+          if (shutdown_requested()) return 130;
+          if (stopped_.size() == leaders_.size()) return 0;
+          cv_.wait_for(lock, std::chrono::milliseconds(50));
+        }
+      } else {
+        if (shutdown_requested()) return 130;
+        std::this_thread::sleep_until(next);
+        next += period;
+      }
+      apply_commands(k);
+      publish(k);
+      if (!held_) ++k_sched_;
+    }
+    // Wait (bounded) until the leader agents are done with the last reference.
+    const auto t0 = Clock::now();
+    while (!shutdown_requested() && Clock::now() - t0 < std::chrono::seconds(lockstep_ ? 30 : 2)) {
+      {
+        std::lock_guard<std::mutex> lock(m_);
+        if (stopped_.size() == leaders_.size() || *std::min_element(progress_.begin(), progress_.end()) >= k_end) break;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    for (auto& l : leaders_) l.writer.flush(2.0);
+    return shutdown_requested() ? 130 : 0;
+  }
+
+ private:
+  struct Leader {
+    int id;
+    Vec3 offset_F;
+    Writer<v1::LeaderReference> writer;
+  };
+
+  void wait_for_leaders() {
+    const auto t0 = Clock::now();
+    for (;;) {
+      bool all = true;
+      for (const auto& l : leaders_) all = all && l.writer.matched() > 0;
+      if (all || shutdown_requested() || Clock::now() - t0 > std::chrono::seconds(30)) break;
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    spdlog::info("leader process: leader agents matched after {:.2f} s",
+                 std::chrono::duration<double>(Clock::now() - t0).count());
+  }
+
+  /// HOLD freezes the schedule (zero velocity, same pose), RESUME continues it, LAND freezes it
+  /// for good. A command with an effective step applies there (deterministic on the simulated
+  /// clock); without one, at once.
+  void apply_commands(std::int64_t k) {
+    std::lock_guard<std::mutex> lock(m_);
+    for (auto it = pending_.begin(); it != pending_.end();) {
+      const auto at = static_cast<std::int64_t>(it->effective_step());
+      if (at > k) {
+        ++it;
+        continue;
+      }
+      if (it->kind() == v1::COMMAND_HOLD && !landed_) held_ = true;
+      if (it->kind() == v1::COMMAND_RESUME && !landed_) held_ = false;
+      if (it->kind() == v1::COMMAND_LAND) held_ = landed_ = true;
+      spdlog::info("leader process: command {} applied at step {}", static_cast<int>(it->kind()), k);
+      it = pending_.erase(it);
+    }
+  }
+
+  void publish(std::int64_t k) {
+    const double hz = s_.rates.control_hz;
+    const double tau = tick_time(k_sched_, hz);
+    const FormationState f = evaluate(s_.schedule, tau);
+    const auto phase = static_cast<std::uint32_t>(phase_at(s_.schedule, tau));
+    const double stamp = lockstep_ ? tick_time(k, hz)
+                                   : std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+    for (auto& l : leaders_) {
+      LeaderReference r = leader_reference(f, l.offset_F);
+      if (held_) r.v_W.setZero(), r.a_W.setZero(), r.omega_D.setZero(), r.domega_D.setZero();
+      fill_reference(msg_, l.id, static_cast<std::uint64_t>(k), stamp, r, f.scale, phase);
+      l.writer.write(msg_);
+    }
+  }
+
+  Options opt_;
+  const Scenario& s_;
+  bool lockstep_;
+  Participant dds_;
+  std::vector<Leader> leaders_;
+  std::vector<Reader<v1::AgentState>> state_r_;
+  Reader<v1::SwarmCommand> cmd_r_;
+  std::mutex m_;
+  std::condition_variable cv_;
+  std::vector<std::int64_t> progress_;
+  std::set<size_t> stopped_;
+  std::vector<v1::SwarmCommand> pending_;
+  v1::LeaderReference msg_;  // reused every step
+  std::int64_t k_sched_ = 0;  // schedule ticks: they do not advance while held
+  bool held_ = false, landed_ = false;
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Options opt;
+  CLI::App app{"The leader process: publishes each leader agent's time-varying reference (position, velocity, acceleration, orientation, angular velocity, scale) from the scenario's schedule, and applies HOLD / RESUME / LAND."};
+  app.add_option("--scenario", opt.scenario, "Scenario file (YAML)")->required()->check(CLI::ExistingFile);
+  app.add_option("--domain", opt.domain, "DDS domain id")->check(CLI::Range(0, 232));
+  app.add_option("--qos-file", opt.qos_file, "QoS profile file (Fast DDS XML)")->check(CLI::ExistingFile);
+  app.add_option("--clock", opt.clock, "sim: paced by the leader agents (lockstep); real: the wall clock")->check(CLI::IsMember({"sim", "real"}));
+  app.add_option("--duration", opt.duration, "Run for this long [s] instead of the scenario's duration")->check(CLI::PositiveNumber);
+  app.add_option("--window", opt.window, "Simulated clock: how many steps ahead of the slowest leader agent to publish")->check(CLI::Range(1, 8));
+  app.add_option("--log-level", opt.log_level, "trace, debug, info, warn, error")->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}));
+  CLI11_PARSE(app, argc, argv);
+  spdlog::set_level(spdlog::level::from_str(opt.log_level));
+  spdlog::set_pattern("[%H:%M:%S.%e] [%^%l%$] %v");
+  bsw::Scenario s;
+  try {
+    s = bsw::load_scenario(opt.scenario);
+  } catch (const bsw::ScenarioError& e) {
+    std::fprintf(stderr, "error: %s\n", e.what());
+    return 2;
+  }
+  bsw::dds::install_shutdown_handlers();
+  try {
+    LeaderNode node(opt, s);
+    return node.run();
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "error: leader: %s\n", e.what());
+    return 3;
+  }
+}

@@ -1,0 +1,375 @@
+// bsw_monitor: watches the swarm over DDS, shows a live status in the terminal, publishes a
+// summary topic, and writes the same run folder as the in-process simulator. It only reads the
+// swarm's topics: nothing it does reaches a controller.
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <condition_variable>
+#include <cstdio>
+#include <map>
+#include <mutex>
+#include <optional>
+#include <set>
+#include <thread>
+
+#include <CLI/CLI.hpp>
+#include <spdlog/spdlog.h>
+
+#include "bsw/agent_runtime.hpp"
+#include "bsw/reference.hpp"
+#include "bsw/run_folder.hpp"
+#include "convert.hpp"
+#include "dds.hpp"
+
+namespace {
+
+using namespace bsw;
+using namespace bsw::dds;
+using Clock = std::chrono::steady_clock;
+
+struct Options {
+  std::string scenario;
+  int domain = 0;
+  std::string qos_file = BSW_DEFAULT_QOS_FILE;
+  std::string clock = "real";
+  std::string out;
+  std::string log_level = "info";
+  double duration = 0.0;
+  double log_hz = 0.0;
+  double timeout = 60.0;
+  bool quiet = false;
+};
+
+struct AgentView {
+  std::optional<v1::AgentStatus> status;
+  Clock::time_point status_rx{}, truth_rx{};
+  std::optional<RigidBodyState> latest;
+  std::int64_t latest_step = -1;
+  bool stopped = false;
+};
+
+class MonitorNode {
+ public:
+  MonitorNode(const Options& opt, const Scenario& s)
+      : opt_(opt), s_(s), n_(s.agents.size()), lockstep_(opt.clock == "sim"),
+        dds_(ParticipantOptions{opt.domain, opt.qos_file, "bsw_monitor"}) {
+    const double hz = s.rates.control_hz;
+    k_end_ = std::llround((opt.duration > 0 ? opt.duration : s.duration_s) * hz);
+    const double log_hz = opt.log_hz > 0 ? opt.log_hz : s.rates.log_hz;
+    log_every_ = std::max<std::int64_t>(1, std::llround(hz / log_hz));
+    summary_ = make_summary(s, "dds");
+    summary_.final.t_end = tick_time(k_end_, hz);
+    for (const auto& p : summary_.phases) end_ticks_.insert(std::llround(p.t_end * hz));
+    end_ticks_.insert(k_end_);
+    views_.resize(n_);
+    const std::string prof = lockstep_ ? "bsw.monitor.lockstep" : "bsw.monitor.realtime";
+    for (size_t i = 0; i < n_; ++i) {
+      const int id = s.agents[i].id;
+      truth_r_.push_back(dds_.reader<v1::SimTruth>(truth_topic(id), prof, [this, i](const Reader<v1::SimTruth>& r) {
+        std::lock_guard<std::mutex> lock(m_);
+        r.take_each([&](const v1::SimTruth& t) { on_truth(i, t); });
+        cv_.notify_all();
+      }));
+      status_r_.push_back(dds_.reader<v1::AgentStatus>(status_topic(id), "bsw.status", [this, i](const Reader<v1::AgentStatus>& r) {
+        std::lock_guard<std::mutex> lock(m_);
+        r.take_each([&](const v1::AgentStatus& st) {
+          views_[i].status = st;
+          views_[i].status_rx = Clock::now();
+          if (st.health() == v1::HEALTH_STOPPED) views_[i].stopped = true;
+        });
+        cv_.notify_all();
+      }));
+    }
+    const int anchor_id = s.agents[static_cast<size_t>(s.anchor)].id;
+    ref_r_ = dds_.reader<v1::LeaderReference>(reference_topic(anchor_id), lockstep_ ? "bsw.monitor.lockstep" : "bsw.reference",
+                                              [this](const Reader<v1::LeaderReference>& r) {
+                                                std::lock_guard<std::mutex> lock(m_);
+                                                r.take_each([&](const v1::LeaderReference& ref) { on_reference(ref); });
+                                                cv_.notify_all();
+                                              });
+    summary_w_ = dds_.writer<v1::MonitorSummary>(summary_topic(), "bsw.command");
+    if (!opt.out.empty()) writer_.emplace(opt.out, s);
+  }
+
+  int run() {
+    const auto wall0 = Clock::now();
+    spdlog::info("monitor: {} agents, {} edges, {} clock, run folder {}", n_, s_.graph.edges().size(), opt_.clock,
+                 opt_.out.empty() ? "(none)" : opt_.out);
+    const bool done = lockstep_ ? run_lockstep() : run_realtime();
+    summary_.wall_time_s = std::chrono::duration<double>(Clock::now() - wall0).count();
+    summary_.interrupted = !done;
+    publish_summary();
+    if (!opt_.quiet) std::fputc('\n', stderr);
+    if (writer_) writer_->finish(summary_);
+    std::fputs(summary_table(summary_).c_str(), stdout);
+    if (writer_) std::printf("run folder: %s\n", opt_.out.c_str());
+    std::fflush(stdout);
+    if (!done) return shutdown_requested() ? 130 : 4;
+    return summary_.pass() ? 0 : 1;
+  }
+
+ private:
+  bool needed(std::int64_t k) const { return k <= k_end_ && (k % log_every_ == 0 || end_ticks_.count(k) > 0); }
+
+  struct Pending {
+    std::vector<std::optional<RigidBodyState>> x;
+    size_t count = 0;
+    std::optional<Quat> q_WD;
+  };
+
+  void on_truth(size_t i, const v1::SimTruth& t) {
+    const auto k = static_cast<std::int64_t>(t.step());
+    AgentView& v = views_[i];
+    v.truth_rx = Clock::now();
+    if (k >= v.latest_step) {
+      v.latest = from_truth(t);
+      v.latest_step = k;
+    }
+    if (lockstep_ && needed(k) && k >= next_tick_) {
+      Pending& p = pending_[k];
+      if (p.x.empty()) p.x.resize(n_);
+      if (!p.x[i]) {
+        p.x[i] = from_truth(t);
+        ++p.count;
+      }
+    }
+  }
+
+  void on_reference(const v1::LeaderReference& r) {
+    const auto k = static_cast<std::int64_t>(r.step());
+    latest_q_WD_ = from_idl(r.attitude_WD());
+    phase_ = r.phase_index();
+    if (lockstep_ && needed(k) && k >= next_tick_) {
+      Pending& p = pending_[k];
+      if (p.x.empty()) p.x.resize(n_);
+      p.q_WD = from_idl(r.attitude_WD());
+    }
+  }
+
+  /// Logs one sample and records the phase ends it closes.
+  void record(double t, const std::vector<RigidBodyState>& x, const Quat& q_WD, const std::vector<bool>* present,
+              bool log, bool end, std::int64_t steps) {
+    edge_errors(s_, x, q_WD, &errors_);
+    double mb = 0.0, ma = 0.0;
+    for (size_t e = 0; e < errors_.size(); ++e) {
+      const auto& ed = s_.graph.edges()[e];
+      if (present && (!(*present)[static_cast<size_t>(ed.i)] || !(*present)[static_cast<size_t>(ed.j)])) continue;
+      mb = std::max(mb, errors_[e].bearing);
+      ma = std::max(ma, errors_[e].attitude);
+    }
+    max_bearing_ = mb;
+    max_attitude_ = ma;
+    t_ = t;
+    if (log && writer_) writer_->log(t, x, errors_, present);
+    if (end) record_phase_ends(summary_, t, errors_, 0.5 / s_.rates.control_hz);
+    summary_.t_end = t;
+    summary_.control_steps = steps;
+  }
+
+  bool run_lockstep() {
+    const double hz = s_.rates.control_hz;
+    auto last_show = Clock::now(), last_progress = Clock::now();
+    std::vector<RigidBodyState> x(n_);
+    std::unique_lock<std::mutex> lock(m_);
+    while (next_tick_ <= k_end_) {
+      if (shutdown_requested()) return false;
+      // Process complete ticks in order.
+      bool progressed = false;
+      while (!pending_.empty()) {
+        auto it = pending_.begin();
+        if (it->first != next_needed() || it->second.count < n_ || !it->second.q_WD) break;
+        for (size_t i = 0; i < n_; ++i) x[i] = *it->second.x[i];
+        const std::int64_t k = it->first;
+        const Quat q = *it->second.q_WD;
+        pending_.erase(it);
+        record(tick_time(k, hz), x, q, nullptr, k % log_every_ == 0, end_ticks_.count(k) > 0, k);
+        next_tick_ = k + 1;
+        progressed = true;
+      }
+      if (progressed) last_progress = Clock::now();
+      if (next_tick_ > k_end_) break;
+      if (Clock::now() - last_show > std::chrono::milliseconds(500)) {
+        lock.unlock();
+        show();
+        publish_summary();
+        lock.lock();
+        last_show = Clock::now();
+      }
+      if (Clock::now() - last_progress > std::chrono::duration<double>(opt_.timeout)) {
+        spdlog::error("monitor: no progress for {} s at step {}", opt_.timeout, next_needed());
+        return false;
+      }
+      cv_.wait_for(lock, std::chrono::milliseconds(100));
+    }
+    return true;
+  }
+
+  std::int64_t next_needed() const {
+    std::int64_t k = next_tick_;
+    const std::int64_t l = ((k + log_every_ - 1) / log_every_) * log_every_;
+    const auto e = end_ticks_.lower_bound(k);
+    return std::min(l, e == end_ticks_.end() ? l : *e);
+  }
+
+  bool run_realtime() {
+    const double duration = tick_time(k_end_, s_.rates.control_hz);
+    const auto log_period = std::chrono::duration_cast<Clock::duration>(
+        std::chrono::duration<double>(static_cast<double>(log_every_) / s_.rates.control_hz));
+    // The run starts with the first truth sample from any agent.
+    const auto t_wait = Clock::now();
+    for (;;) {
+      if (shutdown_requested()) return false;
+      {
+        std::lock_guard<std::mutex> lock(m_);
+        bool any = false;
+        for (const auto& v : views_) any = any || v.latest.has_value();
+        if (any) break;
+      }
+      if (Clock::now() - t_wait > std::chrono::duration<double>(opt_.timeout)) {
+        spdlog::error("monitor: no agent heard within {} s", opt_.timeout);
+        return false;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    const auto t0 = Clock::now();
+    auto next = t0;
+    auto last_show = t0;
+    std::vector<RigidBodyState> x(n_);
+    std::vector<bool> present(n_);
+    std::set<std::int64_t> ends_left;
+    for (const auto& p : summary_.phases) ends_left.insert(std::llround(p.t_end * 1e6));
+    for (;;) {
+      if (shutdown_requested()) return false;
+      const double t = std::chrono::duration<double>(Clock::now() - t0).count();
+      bool all_stopped = true;
+      std::int64_t steps = 0;
+      {
+        std::lock_guard<std::mutex> lock(m_);
+        for (size_t i = 0; i < n_; ++i) {
+          const AgentView& v = views_[i];
+          present[i] = v.latest && Clock::now() - v.truth_rx < std::chrono::seconds(1);
+          if (v.latest) x[i] = *v.latest;
+          all_stopped = all_stopped && v.stopped;
+          steps = std::max(steps, v.latest_step);
+        }
+      }
+      const Quat q = latest_q_WD_.value_or(evaluate(s_.schedule, t).orientation());
+      const double tq = std::round(t * 1e6) / 1e6;
+      bool end = false;
+      while (!ends_left.empty() && *ends_left.begin() <= std::llround(tq * 1e6)) {
+        // Real time: a phase's end is recorded at the first sample at or after it.
+        for (auto& p : summary_.phases) {
+          if (std::llround(p.t_end * 1e6) == *ends_left.begin()) p.t_end = tq;
+        }
+        ends_left.erase(ends_left.begin());
+        end = true;
+      }
+      const bool last = t >= duration || all_stopped;
+      if (last) summary_.final.t_end = tq;
+      record(tq, x, q, &present, true, end || last, steps);
+      if (last) return true;
+      if (Clock::now() - last_show > std::chrono::milliseconds(500)) {
+        show();
+        publish_summary();
+        last_show = Clock::now();
+      }
+      next += log_period;
+      std::this_thread::sleep_until(next);
+    }
+  }
+
+  void show() {
+    if (opt_.quiet) return;
+    std::string rates;
+    size_t alive = 0;
+    {
+      std::lock_guard<std::mutex> lock(m_);
+      for (const auto& v : views_) {
+        const bool up = v.truth_rx != Clock::time_point{} && Clock::now() - v.truth_rx < std::chrono::seconds(2) && !v.stopped;
+        alive += up ? 1 : 0;
+        if (rates.size() < 60) rates += (rates.empty() ? "" : " ") + (v.status ? std::to_string(std::lround(v.status->loop_rate_hz())) : std::string("-"));
+      }
+    }
+    const auto& ph = s_.schedule.phases[std::min<size_t>(phase_, s_.schedule.phases.size() - 1)];
+    const bool tty = isatty(fileno(stderr)) != 0;
+    std::fprintf(stderr, "%st=%8.2f s  alive %zu/%zu  loop Hz [%s]  max bearing %.2e  max attitude %.2e  phase %s%s",
+                 tty ? "\r" : "", t_, alive, n_, rates.c_str(), max_bearing_, max_attitude_, ph.name.c_str(), tty ? "   " : "\n");
+  }
+
+  void publish_summary() {
+    v1::MonitorSummary& m = summary_msg_;
+    m.step(static_cast<std::uint64_t>(std::max<std::int64_t>(0, summary_.control_steps)));
+    m.stamp_s(t_);
+    m.agents_expected(static_cast<std::uint32_t>(n_));
+    std::uint32_t alive = 0;
+    {
+      std::lock_guard<std::mutex> lock(m_);
+      for (const auto& v : views_) alive += v.truth_rx != Clock::time_point{} && Clock::now() - v.truth_rx < std::chrono::seconds(2) ? 1 : 0;
+    }
+    m.agents_alive(alive);
+    m.max_bearing_error(max_bearing_);
+    m.max_attitude_error(max_attitude_);
+    m.phase_index(phase_);
+    m.formation_ok(summary_.pass());
+    summary_w_.write(m);
+  }
+
+  Options opt_;
+  const Scenario& s_;
+  size_t n_;
+  bool lockstep_;
+  Participant dds_;
+  std::vector<Reader<v1::SimTruth>> truth_r_;
+  std::vector<Reader<v1::AgentStatus>> status_r_;
+  Reader<v1::LeaderReference> ref_r_;
+  Writer<v1::MonitorSummary> summary_w_;
+  std::optional<RunFolderWriter> writer_;
+  RunSummary summary_;
+  v1::MonitorSummary summary_msg_;
+  std::int64_t k_end_ = 0, log_every_ = 1, next_tick_ = 0;
+  std::set<std::int64_t> end_ticks_;
+  std::mutex m_;
+  std::condition_variable cv_;
+  std::vector<AgentView> views_;
+  std::map<std::int64_t, Pending> pending_;
+  std::optional<Quat> latest_q_WD_;
+  std::uint32_t phase_ = 0;
+  std::vector<EdgeError> errors_;
+  double max_bearing_ = 0.0, max_attitude_ = 0.0, t_ = 0.0;
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Options opt;
+  CLI::App app{"The monitor: subscribes to the swarm, shows a live status, publishes a summary topic and writes the run folder (agents.csv, edges.csv, summary.json, scenario.yaml). It never influences the control."};
+  app.add_option("--scenario", opt.scenario, "Scenario file (YAML)")->required()->check(CLI::ExistingFile);
+  app.add_option("--out", opt.out, "Run folder to write (created if missing); none when omitted");
+  app.add_option("--domain", opt.domain, "DDS domain id")->check(CLI::Range(0, 232));
+  app.add_option("--qos-file", opt.qos_file, "QoS profile file (Fast DDS XML)")->check(CLI::ExistingFile);
+  app.add_option("--clock", opt.clock, "sim: log every agent at exactly the logged steps; real: sample the newest data on the wall clock")->check(CLI::IsMember({"sim", "real"}));
+  app.add_option("--duration", opt.duration, "Expected run length [s] instead of the scenario's duration")->check(CLI::PositiveNumber);
+  app.add_option("--log-hz", opt.log_hz, "Logging rate [Hz] (default: the scenario's)")->check(CLI::PositiveNumber);
+  app.add_option("--timeout", opt.timeout, "Give up after this long without progress [s]")->check(CLI::PositiveNumber);
+  app.add_flag("--quiet,-q", opt.quiet, "No live status line");
+  app.add_option("--log-level", opt.log_level, "trace, debug, info, warn, error")->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}));
+  CLI11_PARSE(app, argc, argv);
+  spdlog::set_level(spdlog::level::from_str(opt.log_level));
+  spdlog::set_pattern("[%H:%M:%S.%e] [%^%l%$] %v");
+  bsw::Scenario s;
+  try {
+    s = bsw::load_scenario(opt.scenario);
+  } catch (const bsw::ScenarioError& e) {
+    std::fprintf(stderr, "error: %s\n", e.what());
+    return 2;
+  }
+  bsw::dds::install_shutdown_handlers();
+  try {
+    MonitorNode node(opt, s);
+    return node.run();
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "error: monitor: %s\n", e.what());
+    return 3;
+  }
+}

@@ -1,0 +1,94 @@
+#!/usr/bin/env bash
+# The main job: the paper's square flown by the distributed system on this machine. Builds if
+# needed, starts the four agents, the leader process and the monitor (one process each, over Fast
+# DDS on loopback), shows the monitor's live status, prints a summary per phase with pass/fail,
+# and stops everything cleanly at the end or on Ctrl-C. Exits 0 when every phase passed.
+#
+#   scripts/run_square.sh [--out DIR] [--clock sim|real] [--duration SECONDS] [--domain ID]
+#                         [--scenario FILE]
+#
+#   --out DIR        run folder (default runs/square-<clock>-<date>)
+#   --clock sim      lockstep on a simulated clock: deterministic, agents.csv equals the
+#                    in-process simulator's bit for bit (default)
+#   --clock real     every process on the wall clock at the scenario's control rate
+#   --duration S     simulated seconds (default: the scenario's, 210 s)
+#   --domain ID      DDS domain (default: derived from this shell's PID, so runs do not meet)
+#   --scenario FILE  another scenario (default scenarios/square.yaml)
+set -euo pipefail
+root=$(cd "$(dirname "$0")/.." && pwd)
+build=${BUILD_DIR:-$root/build}
+scenario=$root/scenarios/square.yaml
+clock=sim duration="" out="" domain=$(( 10 + $$ % 200 ))
+while [ $# -gt 0 ]; do
+  case $1 in
+    --out) out=$2; shift 2 ;;
+    --clock) clock=$2; shift 2 ;;
+    --duration) duration=$2; shift 2 ;;
+    --domain) domain=$2; shift 2 ;;
+    --scenario) scenario=$2; shift 2 ;;
+    -h|--help) sed -n '2,18p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    *) echo "run_square.sh: unknown option '$1' (see --help)" >&2; exit 2 ;;
+  esac
+done
+case $clock in sim|real) ;; *) echo "run_square.sh: --clock must be sim or real" >&2; exit 2 ;; esac
+[ -f "$scenario" ] || { echo "run_square.sh: $scenario: no such file" >&2; exit 2; }
+[ -n "$out" ] || out=$root/runs/square-$clock-$(date +%Y%m%d-%H%M%S)
+
+"$root/scripts/build.sh"
+"$build/sim/bsw_simulate" "$scenario" --check --log-level error || exit 2
+ids=$(sed -n 's/^ *- *{ *id: *\([0-9][0-9]*\).*/\1/p' "$scenario")
+mkdir -p "$out/logs"
+common=(--scenario "$scenario" --clock "$clock" --domain "$domain")
+[ -n "$duration" ] && common+=(--duration "$duration")
+
+pids=()
+stop_all() {
+  # Terminate, give every process 10 s to stop cleanly (it flushes and removes its DDS
+  # resources), then kill what is left and remove the shared memory it leaves behind.
+  local p alive
+  for p in "${pids[@]}"; do kill -TERM "$p" 2>/dev/null || true; done
+  for _ in $(seq 100); do
+    alive=0
+    for p in "${pids[@]}"; do kill -0 "$p" 2>/dev/null && alive=1; done
+    [ $alive -eq 0 ] && break
+    sleep 0.1
+  done
+  for p in "${pids[@]}"; do
+    if kill -0 "$p" 2>/dev/null; then
+      echo "run_square.sh: process $p did not stop; killing it" >&2
+      kill -KILL "$p" 2>/dev/null || true
+      killed=1
+    fi
+  done
+  wait 2>/dev/null || true
+  # Only segments whose owners are gone are removed, so other runs are not disturbed.
+  [ "${killed:-0}" -eq 1 ] && command -v fastdds > /dev/null && fastdds shm clean > /dev/null 2>&1 || true
+}
+trap stop_all EXIT
+trap 'echo; echo "run_square.sh: interrupted, stopping every process" >&2; exit 130' INT TERM
+
+echo "square over DDS: agents $(echo $ids | tr '\n' ' '), leader, monitor; $clock clock, domain $domain"
+echo "run folder: $out (process logs in $out/logs)"
+"$build/monitor/bsw_monitor" "${common[@]}" --out "$out" > "$out/logs/monitor.log" 2> >(tee "$out/logs/monitor.err" >&2) &
+monitor=$!
+pids+=("$monitor")
+"$build/leader/bsw_leader" "${common[@]}" > "$out/logs/leader.log" 2>&1 &
+pids+=($!)
+for id in $ids; do
+  "$build/agent/bsw_agent" --id "$id" "${common[@]}" > "$out/logs/agent_$id.log" 2>&1 &
+  pids+=($!)
+done
+
+set +e
+wait "$monitor"
+rc=$?
+set -e
+echo
+cat "$out/logs/monitor.log"
+case $rc in
+  0) echo "run_square.sh: every phase passed" ;;
+  1) echo "run_square.sh: the formation FAILED a threshold (see above)" ;;
+  130) echo "run_square.sh: interrupted" ;;
+  *) echo "run_square.sh: the monitor failed (exit $rc); see $out/logs" ;;
+esac
+exit $rc
