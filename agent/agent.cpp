@@ -2,6 +2,7 @@
 // airframe (the simulated plant), a simulated sensor of each neighbour, and exactly the core's
 // controller (bsw::AgentRuntime, the same code as the in-process simulator), exchanging data with
 // its neighbours only, over DDS.
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
@@ -67,6 +68,7 @@ class AgentNode {
     meas_w_ = dds_.writer<v1::Measurements>(measurements_topic(opt.id), prof);
     status_w_ = dds_.writer<v1::AgentStatus>(status_topic(opt.id), "bsw.status");
     inbox_.slots.resize(rt_.neighbors().size());
+    received_.assign(rt_.neighbors().size(), 0);
     nbr_truth_.resize(rt_.neighbors().size());
     nbr_msg_.resize(rt_.neighbors().size());
     truth_buf_.resize(rt_.neighbors().size());
@@ -77,18 +79,20 @@ class AgentNode {
       truth_r_.push_back(dds_.reader<v1::SimTruth>(truth_topic(jid), prof, [this, k](const Reader<v1::SimTruth>& r) {
         std::lock_guard<std::mutex> lock(inbox_.m);
         r.take_each([&](const v1::SimTruth& t) {
+          count_received(k, t.agent_id());
           inbox_.slots[k].truth[t.step()] = from_truth(t);
           inbox_.slots[k].truth_rx = Clock::now();
         });
-        inbox_.cv.notify_all();
+        wake_if_ready();
       }));
       state_r_.push_back(dds_.reader<v1::AgentState>(state_topic(jid), prof, [this, k](const Reader<v1::AgentState>& r) {
         std::lock_guard<std::mutex> lock(inbox_.m);
         r.take_each([&](const v1::AgentState& st) {
+          count_received(k, st.agent_id());
           inbox_.slots[k].msg[st.step()] = from_state(st);
           inbox_.slots[k].msg_rx = Clock::now();
         });
-        inbox_.cv.notify_all();
+        wake_if_ready();
       }));
     }
     if (rt_.role() == Role::leader) {
@@ -98,7 +102,7 @@ class AgentNode {
           inbox_.ref[ref.step()] = from_reference(ref);
           inbox_.ref_rx = Clock::now();
         });
-        inbox_.cv.notify_all();
+        wake_if_ready();
       });
     }
     cmd_r_ = dds_.reader<v1::SwarmCommand>(command_topic(), "bsw.command", [this](const Reader<v1::SwarmCommand>& r) {
@@ -121,10 +125,41 @@ class AgentNode {
     truth_w_.flush(2.0);
     state_w_.flush(2.0);
     spdlog::info("agent {}: stopped at step {} ({} missed deadlines)", opt_.id, k_, missed_);
+    // What arrived from whom: tests check that only neighbours were heard from.
+    std::string from;
+    for (size_t k = 0; k < received_.size(); ++k) {
+      from += (from.empty() ? "" : ", ") + std::to_string(s_.agents[static_cast<size_t>(rt_.neighbors()[k])].id) + ": " + std::to_string(received_[k]);
+    }
+    std::printf("received {%s} foreign %llu\n", from.c_str(), static_cast<unsigned long long>(foreign_));
+    std::fflush(stdout);
     return rc;
   }
 
  private:
+  /// Counts a neighbour sample (truth or state); a sample whose sender is not the neighbour the
+  /// topic belongs to would be counted as foreign. Call with inbox_.m held.
+  void count_received(size_t k, std::uint32_t sender) {
+    if (static_cast<int>(sender) == s_.agents[static_cast<size_t>(rt_.neighbors()[k])].id) {
+      ++received_[k];
+    } else {
+      ++foreign_;
+    }
+  }
+
+  /// Lockstep: everything step `step` needs has arrived. Call with inbox_.m held.
+  bool ready(std::uint64_t step) const {
+    for (const auto& slot : inbox_.slots) {
+      if (!slot.truth.count(step) || !slot.msg.count(step)) return false;
+    }
+    return rt_.role() != Role::leader || inbox_.ref.count(step) > 0;
+  }
+
+  /// Called by listeners with inbox_.m held: in lockstep the control thread is woken only once
+  /// the step it waits for is complete (each wake-up is a context switch on a loaded machine).
+  void wake_if_ready() {
+    if (!lockstep_ || ready(waiting_for_.load(std::memory_order_relaxed))) inbox_.cv.notify_one();
+  }
+
   /// Step k_'s messages: its truth for the neighbours' sensors, its state for their controllers.
   void publish(v1::Health health, bool final_status = false) {
     const double stamp = lockstep_ ? tick_time(k_, s_.rates.control_hz) : wall_seconds();
@@ -208,14 +243,9 @@ class AgentNode {
       // Wait for every neighbour's step-k truth and state (and the leader's reference k).
       const auto step = static_cast<std::uint64_t>(k_);
       std::unique_lock<std::mutex> lock(inbox_.m);
-      const auto ready = [&] {
-        for (const auto& slot : inbox_.slots) {
-          if (!slot.truth.count(step) || !slot.msg.count(step)) return false;
-        }
-        return rt_.role() != Role::leader || inbox_.ref.count(step) > 0;
-      };
+      waiting_for_.store(step, std::memory_order_relaxed);
       auto waited = Clock::now();
-      while (!ready()) {
+      while (!ready(step)) {
         if (shutdown_requested()) return 130;
         inbox_.cv.wait_for(lock, std::chrono::milliseconds(50));
         if (Clock::now() - waited > std::chrono::seconds(5)) {
@@ -342,6 +372,9 @@ class AgentNode {
   std::int64_t status_k0_ = 0;
   v1::Health last_health_ = v1::HEALTH_OK;
   bool land_seen_ = false;
+  std::atomic<std::uint64_t> waiting_for_{0};
+  std::vector<std::uint64_t> received_;  // truth + state samples per neighbour
+  std::uint64_t foreign_ = 0;
 };
 
 }  // namespace

@@ -184,11 +184,21 @@ class MonitorNode {
         const Quat q = *it->second.q_WD;
         pending_.erase(it);
         record(tick_time(k, hz), x, q, nullptr, k % log_every_ == 0, end_ticks_.count(k) > 0, k);
+        last_t_ = tick_time(k, hz);
+        have_last_ = true;
         next_tick_ = k + 1;
         progressed = true;
       }
       if (progressed) last_progress = Clock::now();
       if (next_tick_ > k_end_) break;
+      // Every agent stopped early (LAND): the run ends at the last complete sample.
+      if (all_stopped() && Clock::now() - last_progress > std::chrono::milliseconds(500)) {
+        if (have_last_) {
+          summary_.final.t_end = last_t_;
+          record_phase_ends(summary_, last_t_, errors_, 0.5 / hz);
+        }
+        return true;
+      }
       if (Clock::now() - last_show > std::chrono::milliseconds(500)) {
         lock.unlock();
         show();
@@ -201,6 +211,13 @@ class MonitorNode {
         return false;
       }
       cv_.wait_for(lock, std::chrono::milliseconds(100));
+    }
+    return true;
+  }
+
+  bool all_stopped() const {
+    for (const auto& v : views_) {
+      if (!v.stopped) return false;
     }
     return true;
   }
@@ -336,7 +353,8 @@ class MonitorNode {
   std::optional<Quat> latest_q_WD_;
   std::uint32_t phase_ = 0;
   std::vector<EdgeError> errors_;
-  double max_bearing_ = 0.0, max_attitude_ = 0.0, t_ = 0.0;
+  double max_bearing_ = 0.0, max_attitude_ = 0.0, t_ = 0.0, last_t_ = 0.0;
+  bool have_last_ = false;
 };
 
 }  // namespace

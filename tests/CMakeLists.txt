@@ -20,3 +20,14 @@ set_tests_properties(cli.executables PROPERTIES TIMEOUT 300)
 # The installed package works for a project that builds on the core.
 add_test(NAME package.find_package COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/package_test.sh ${PROJECT_BINARY_DIR})
 set_tests_properties(package.find_package PROPERTIES TIMEOUT 300 PASS_REGULAR_EXPRESSION "rank 8 of 8")
+
+# The swarm over DDS: several processes on loopback, each case on its own domain.
+if(BSW_WITH_DDS)
+  set(bsw_dds_domain 101)
+  foreach(case lockstep_equals_inprocess realtime_converges signals neighbours_only commands)
+    add_test(NAME dds.${case} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/dds_test.sh ${case}
+             ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR} ${bsw_dds_domain})
+    set_tests_properties(dds.${case} PROPERTIES TIMEOUT 900 RUN_SERIAL TRUE)
+    math(EXPR bsw_dds_domain "${bsw_dds_domain} + 1")
+  endforeach()
+endif()

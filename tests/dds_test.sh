@@ -1,0 +1,134 @@
+#!/usr/bin/env bash
+# Multi-process tests of the swarm over DDS, on loopback. Each case uses its own DDS domain (given
+# by CTest) and its own temporary folder, bounds its time, and stops every process it started.
+#   dds_test.sh CASE BUILD_DIR SOURCE_DIR DOMAIN
+set -u
+case_name=$1 build=$2 src=$3 domain=$4
+tmp=$(mktemp -d)
+pids=()
+cleanup() {
+  for p in "${pids[@]}"; do kill -TERM "$p" 2>/dev/null; done
+  sleep 0.5
+  for p in "${pids[@]}"; do kill -KILL "$p" 2>/dev/null; done
+  wait 2>/dev/null
+  rm -rf "$tmp"
+}
+trap cleanup EXIT
+fail=0
+check() { if eval "$2"; then echo "ok: $1"; else echo "FAILED: $1"; fail=1; fi; }
+sim=$build/sim/bsw_simulate
+run_square() { BUILD_DIR=$build "$src/scripts/run_square.sh" --domain "$domain" "$@"; }
+
+# Column of agents.csv at time t for agent id: value T ID COLUMN FILE
+value() { awk -F, -v t="$1" -v id="$2" -v c="$3" 'NR > 1 && $1 == t && $2 == id { print $c }' "$4"; }
+
+case $case_name in
+  lockstep_equals_inprocess)
+    # The simulated-clock DDS run of square.yaml equals the in-process simulator, bit for bit.
+    duration=${BSW_LOCKSTEP_DURATION:-210}
+    run_square --clock sim --duration "$duration" --out "$tmp/dds" > "$tmp/dds.log" 2>&1; rc=$?
+    tail -n 9 "$tmp/dds.log"
+    "$sim" "$src/scenarios/square.yaml" --duration "$duration" --out "$tmp/inproc" -q > "$tmp/inproc.log" 2>&1; rc_in=$?
+    check "the DDS run and the in-process run agree on pass/fail ($rc, $rc_in)" "[ $rc -eq $rc_in ]"
+    check "agents.csv is identical, byte for byte" "cmp $tmp/dds/agents.csv $tmp/inproc/agents.csv"
+    check "edges.csv is identical, byte for byte" "cmp $tmp/dds/edges.csv $tmp/inproc/edges.csv"
+    check "agents.csv has every sample ($(wc -l < $tmp/dds/agents.csv) lines)" \
+      "[ \$(wc -l < $tmp/dds/agents.csv) -eq \$(( (${duration%.*} * 100 + 1) * 4 + 1 )) ]"
+    # The summaries agree on every measured number (wall time and source aside).
+    strip() { grep -v -E '"source"|"run"' "$1"; }
+    check "summary.json agrees except source and wall time" "diff <(strip $tmp/dds/summary.json) <(strip $tmp/inproc/summary.json)"
+    check "summary.json says source dds" "grep -q '\"source\": \"dds\"' $tmp/dds/summary.json"
+    ;;
+
+  realtime_converges)
+    # A short real-time run converges; loose bounds, for a loaded 2-core machine.
+    run_square --clock real --duration 45 --out "$tmp/rt" > "$tmp/rt.log" 2>&1; rc=$?
+    tail -n 9 "$tmp/rt.log"
+    check "the real-time square passes its phases (exit $rc)" "[ $rc -eq 0 ]"
+    final=$(grep -A1 '"final"' "$tmp/rt/summary.json" | sed -n 's/.*"max_bearing_error_end": \([^,]*\),.*/\1/p')
+    check "final max bearing error $final < 1e-2" "awk -v x='$final' 'BEGIN { exit !(x != \"\" && x < 1e-2) }'"
+    for id in 1 2 3 4; do
+      line=$(grep "stopped at step" "$tmp/rt/logs/agent_$id.log")
+      echo "  agent $id: $line"
+    done
+    ;;
+
+  signals)
+    # Every executable shuts down cleanly, with exit status 130, on SIGINT and on SIGTERM.
+    sq=$src/scenarios/square.yaml
+    for sig in INT TERM; do
+      for exe in "agent/bsw_agent --id 3" "leader/bsw_leader" "monitor/bsw_monitor --out $tmp/mon_$sig" "sim/bsw_simulate"; do
+        set -- $exe
+        bin=$1; shift
+        if [ "$bin" = sim/bsw_simulate ]; then
+          "$build/$bin" "$sq" -q --duration 100000 --out "$tmp/sim_$sig" > "$tmp/sig.log" 2>&1 &
+        else
+          "$build/$bin" "$@" --scenario "$sq" --clock real --domain "$domain" > "$tmp/sig.log" 2>&1 &
+        fi
+        p=$!
+        pids+=("$p")
+        sleep 1.5
+        kill -$sig $p
+        t0=$(date +%s)
+        while kill -0 $p 2>/dev/null && [ $(( $(date +%s) - t0 )) -lt 10 ]; do sleep 0.05; done
+        wait $p; rc=$?
+        check "$(basename $bin) stops on SIG$sig with exit 130 (got $rc)" "[ $rc -eq 130 ]"
+      done
+    done
+    check "the interrupted monitor still wrote a summary" "grep -q '\"interrupted\": true' $tmp/mon_INT/summary.json"
+    ;;
+
+  neighbours_only)
+    # Agent i only ever receives its neighbours' samples, and the samples delivered per step are
+    # 2 topics x 2 directions x edges: they grow with the edges, not with N^2.
+    for n in 8 27; do
+      "$build/sim/bsw_generate" --n $n --k 4 --out "$tmp/lattice_$n.yaml" > /dev/null 2>&1
+      run_square --scenario "$tmp/lattice_$n.yaml" --clock sim --duration 1 --out "$tmp/run_$n" > "$tmp/run_$n.log" 2>&1
+      edges=$(awk '/^  edges:/ { e = 1; next } e && /^    - \[/ { c++ } e && !/^    - \[/ { e = 0 } END { print c }' "$tmp/lattice_$n.yaml")
+      total=0 bad=0
+      for log in "$tmp/run_$n"/logs/agent_*.log; do
+        id=$(basename "$log" .log); id=${id#agent_}
+        line=$(grep '^received' "$log")
+        heard=$(echo "$line" | grep -o '[0-9]*: ' | tr -d ': ' | sort -n | tr '\n' ' ')
+        expect=$(awk -v id=$id '/^    - \[/ { gsub(/[\[\],]/, " "); if ($2 == id) print $3; if ($3 == id) print $2 }' "$tmp/lattice_$n.yaml" | sort -n | tr '\n' ' ')
+        [ "$heard" = "$expect" ] || { echo "  agent $id heard from [$heard], neighbours [$expect]"; bad=1; }
+        echo "$line" | grep -q 'foreign 0$' || bad=1
+        for c in $(echo "$line" | grep -o ': [0-9]*' | tr -d ': '); do total=$((total + c)); done
+      done
+      steps=1000
+      per_step=$(awk -v t=$total -v s=$steps 'BEGIN { printf "%.3f", t / s }')
+      echo "  N = $n: $edges edges, N(N-1) = $((n * (n - 1))), samples delivered per step $per_step (4 x edges = $((4 * edges)))"
+      check "N = $n: every agent heard exactly its neighbours, nothing foreign" "[ $bad -eq 0 ]"
+      check "N = $n: deliveries per step = 4 x edges (+- 1 %)" \
+        "awk -v p=$per_step -v e=$edges 'BEGIN { exit !(p >= 4 * e && p <= 4.04 * e) }'"
+    done
+    ;;
+
+  commands)
+    # HOLD freezes the translation and keeps the formation, RESUME continues the schedule, LAND
+    # brings every agent to rest. Simulated clock, commands at fixed steps: deterministic.
+    out=$tmp/cmd
+    ( sleep 2
+      "$build/leader/bsw_command" hold --at-step 30000 --domain "$domain" --seq 1 > "$tmp/c1.log" 2>&1
+      "$build/leader/bsw_command" resume --at-step 40000 --domain "$domain" --seq 2 > "$tmp/c2.log" 2>&1
+      "$build/leader/bsw_command" land --at-step 50000 --domain "$domain" --seq 3 > "$tmp/c3.log" 2>&1 ) &
+    pids+=($!)
+    run_square --clock sim --duration 80 --out "$out" > "$tmp/cmd.log" 2>&1; rc=$?
+    tail -n 4 "$tmp/cmd.log"
+    cat "$tmp"/c?.log
+    speed() { awk -F, -v t="$1" 'NR > 1 && $1 == t { s = sqrt($7*$7 + $8*$8 + $9*$9); if (s > m) m = s } END { printf "%.6f", m }' "$out/agents.csv"; }
+    bearing() { awk -F, -v t="$1" 'NR > 1 && $1 == t { if ($4 > m) m = $4 } END { printf "%.3e", m }' "$out/edges.csv"; }
+    echo "  max speed at 29 s $(speed 29), at 40 s $(speed 40), at 49 s $(speed 49), at 70 s $(speed 70)"
+    echo "  max bearing error at 40 s $(bearing 40)"
+    check "before HOLD the swarm translates (> 0.4 m/s)" "awk 'BEGIN { exit !($(speed 29) > 0.4) }'"
+    check "HOLD stops the translation (< 0.05 m/s after 10 s)" "awk 'BEGIN { exit !($(speed 40) < 0.05) }'"
+    check "HOLD keeps the formation (bearing error < 1e-3)" "awk 'BEGIN { exit !($(bearing 40) < 1e-3) }'"
+    check "RESUME continues the schedule (> 0.4 m/s again)" "awk 'BEGIN { exit !($(speed 49) > 0.4) }'"
+    check "LAND brings every agent to rest (< 0.01 m/s)" "awk 'BEGIN { exit !($(speed 70) < 0.01) }'"
+    last=$(tail -n 1 "$out/agents.csv" | cut -d, -f1)
+    check "after LAND every loop stopped (last sample at $last s, before the 80 s end)" "awk 'BEGIN { exit !($last < 75) }'"
+    ;;
+
+  *) echo "unknown case $case_name"; exit 2 ;;
+esac
+exit $fail
