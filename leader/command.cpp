@@ -13,13 +13,15 @@ int main(int argc, char** argv) {
   std::uint64_t at_step = 0;
   std::uint32_t seq = 0;
   double wait_s = 5.0;
+  int readers = 1;
   std::string qos_file = BSW_DEFAULT_QOS_FILE;
   CLI::App app{"Sends an operator command to the swarm: hold (keep formation, stop translating), resume (continue the schedule) or land (come to rest and stop)."};
   app.add_option("command", kind, "hold, resume or land")->required()->check(CLI::IsMember({"hold", "resume", "land"}));
   app.add_option("--domain", domain, "DDS domain id")->check(CLI::Range(0, 232));
   app.add_option("--at-step", at_step, "Control step at which it applies (simulated clock: makes the run deterministic); default: at once");
   app.add_option("--seq", seq, "Sequence number (default: milliseconds since the epoch, so that a newer command wins)");
-  app.add_option("--wait", wait_s, "How long to wait for the swarm's readers to acknowledge [s]")->check(CLI::PositiveNumber);
+  app.add_option("--wait", wait_s, "How long to wait for the swarm's readers to match and acknowledge [s]")->check(CLI::PositiveNumber);
+  app.add_option("--readers", readers, "Wait until this many readers (agents and the leader process) have matched")->check(CLI::PositiveNumber);
   app.add_option("--qos-file", qos_file, "QoS profile file (Fast DDS XML)")->check(CLI::ExistingFile);
   CLI11_PARSE(app, argc, argv);
   namespace v1 = bearingswarm::v1;
@@ -37,15 +39,18 @@ int main(int argc, char** argv) {
     // Give discovery a moment, then publish; transient-local durability delivers it to readers
     // that match later too, for as long as this process lives.
     const auto t0 = std::chrono::steady_clock::now();
-    while (w.matched() == 0 && std::chrono::steady_clock::now() - t0 < std::chrono::duration<double>(wait_s)) {
+    while (w.matched() < readers && std::chrono::steady_clock::now() - t0 < std::chrono::duration<double>(wait_s)) {
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
     }
-    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    // Readers still discovering this writer's participant get the sample through transient-local
+    // durability, as long as this process lives: stay a moment.
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
     w.write(c);
     const bool acked = w.flush(wait_s);
     std::printf("%s sent (seq %u, step %llu) to %d readers%s\n", kind.c_str(), seq, static_cast<unsigned long long>(at_step),
                 w.matched(), acked ? "" : " (not all acknowledged)");
-    return w.matched() > 0 ? 0 : 1;
+    if (w.matched() < readers) std::fprintf(stderr, "warning: only %d of %d readers matched\n", w.matched(), readers);
+    return w.matched() >= readers ? 0 : 1;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "error: %s\n", e.what());
     return 3;

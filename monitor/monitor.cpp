@@ -122,6 +122,7 @@ class MonitorNode {
     const auto k = static_cast<std::int64_t>(t.step());
     AgentView& v = views_[i];
     v.truth_rx = Clock::now();
+    last_truth_rx_ = v.truth_rx;
     if (k >= v.latest_step) {
       v.latest = from_truth(t);
       v.latest_step = k;
@@ -191,8 +192,10 @@ class MonitorNode {
       }
       if (progressed) last_progress = Clock::now();
       if (next_tick_ > k_end_) break;
-      // Every agent stopped early (LAND): the run ends at the last complete sample.
-      if (all_stopped() && Clock::now() - last_progress > std::chrono::milliseconds(500)) {
+      // Every agent stopped early (LAND): the run ends at the last complete sample. A stopped
+      // agent says so on its status topic; silence on every truth topic says it too.
+      const bool silent = last_truth_rx_ != Clock::time_point{} && Clock::now() - last_truth_rx_ > std::chrono::seconds(3);
+      if ((all_stopped() || silent) && Clock::now() - last_progress > std::chrono::milliseconds(500)) {
         if (have_last_) {
           summary_.final.t_end = last_t_;
           record_phase_ends(summary_, last_t_, errors_, 0.5 / hz);
@@ -355,6 +358,7 @@ class MonitorNode {
   std::vector<EdgeError> errors_;
   double max_bearing_ = 0.0, max_attitude_ = 0.0, t_ = 0.0, last_t_ = 0.0;
   bool have_last_ = false;
+  Clock::time_point last_truth_rx_{};
 };
 
 }  // namespace

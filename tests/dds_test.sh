@@ -109,12 +109,13 @@ case $case_name in
     # brings every agent to rest. Simulated clock, commands at fixed steps: deterministic.
     out=$tmp/cmd
     ( sleep 2
-      "$build/leader/bsw_command" hold --at-step 30000 --domain "$domain" --seq 1 > "$tmp/c1.log" 2>&1
-      "$build/leader/bsw_command" resume --at-step 40000 --domain "$domain" --seq 2 > "$tmp/c2.log" 2>&1
-      "$build/leader/bsw_command" land --at-step 50000 --domain "$domain" --seq 3 > "$tmp/c3.log" 2>&1 ) &
+      "$build/leader/bsw_command" hold --at-step 30000 --domain "$domain" --seq 1 --readers 5 --wait 30 > "$tmp/c1.log" 2>&1
+      "$build/leader/bsw_command" resume --at-step 40000 --domain "$domain" --seq 2 --readers 5 --wait 30 > "$tmp/c2.log" 2>&1
+      "$build/leader/bsw_command" land --at-step 50000 --domain "$domain" --seq 3 --readers 5 --wait 30 > "$tmp/c3.log" 2>&1 ) &
     pids+=($!)
     run_square --clock sim --duration 80 --out "$out" > "$tmp/cmd.log" 2>&1; rc=$?
     tail -n 4 "$tmp/cmd.log"
+    check "the monitor ends the run when the landed agents stop (exit $rc)" "[ $rc -eq 0 ] || [ $rc -eq 1 ]"
     cat "$tmp"/c?.log
     speed() { awk -F, -v t="$1" 'NR > 1 && $1 == t { s = sqrt($7*$7 + $8*$8 + $9*$9); if (s > m) m = s } END { printf "%.6f", m }' "$out/agents.csv"; }
     bearing() { awk -F, -v t="$1" 'NR > 1 && $1 == t { if ($4 > m) m = $4 } END { printf "%.3e", m }' "$out/edges.csv"; }
