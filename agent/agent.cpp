@@ -161,7 +161,7 @@ class AgentNode {
   }
 
   /// Step k_'s messages: its truth for the neighbours' sensors, its state for their controllers.
-  void publish(v1::Health health, bool final_status = false) {
+  void publish(v1::LoopHealth health, bool final_status = false) {
     const double stamp = lockstep_ ? tick_time(k_, s_.rates.control_hz) : wall_seconds();
     const auto step = static_cast<std::uint64_t>(k_);
     fill_truth(truth_msg_, opt_.id, step, stamp, rt_.truth());
@@ -184,7 +184,7 @@ class AgentNode {
     meas_w_.write(m);
   }
 
-  void publish_status(v1::Health health, double stamp) {
+  void publish_status(v1::LoopHealth health, double stamp) {
     const auto now = Clock::now();
     const double dt = std::chrono::duration<double>(now - status_t0_).count();
     v1::AgentStatus& st = status_msg_;
@@ -370,7 +370,7 @@ class AgentNode {
   double max_age_ = 0.0;
   Clock::time_point status_t0_ = Clock::now();
   std::int64_t status_k0_ = 0;
-  v1::Health last_health_ = v1::HEALTH_OK;
+  v1::LoopHealth last_health_ = v1::HEALTH_OK;
   bool land_seen_ = false;
   std::atomic<std::uint64_t> waiting_for_{0};
   std::vector<std::uint64_t> received_;  // truth + state samples per neighbour

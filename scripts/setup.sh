@@ -7,6 +7,8 @@ packages=(
   build-essential cmake pkg-config      # gcc 12, CMake 3.25
   libeigen3-dev libyaml-cpp-dev libspdlog-dev libcli11-dev catch2
   libfastrtps-dev libfastcdr-dev fastddsgen fastdds-tools   # Fast DDS 2.9 and its IDL generator
+  cyclonedds-dev cyclonedds-tools                           # another vendor's DDS, for the interop test
+  bc
 )
 
 missing=()

@@ -23,8 +23,12 @@ set_tests_properties(package.find_package PROPERTIES TIMEOUT 300 PASS_REGULAR_EX
 
 # The swarm over DDS: several processes on loopback, each case on its own domain.
 if(BSW_WITH_DDS)
+  # Another vendor's subscriber (Cyclone DDS from Debian) on the project's IDL.
+  find_package(CycloneDDS REQUIRED)
+  find_program(BSW_IDLC idlc REQUIRED)
+  add_subdirectory(cyclone)
   set(bsw_dds_domain 101)
-  foreach(case lockstep_equals_inprocess realtime_converges signals neighbours_only commands)
+  foreach(case lockstep_equals_inprocess realtime_converges signals neighbours_only commands cyclone_subscriber)
     add_test(NAME dds.${case} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/dds_test.sh ${case}
              ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR} ${bsw_dds_domain})
     set_tests_properties(dds.${case} PROPERTIES TIMEOUT 900 RUN_SERIAL TRUE)

@@ -130,6 +130,30 @@ case $case_name in
     check "after LAND every loop stopped (last sample at $last s, before the 80 s end)" "awk 'BEGIN { exit !($last < 75) }'"
     ;;
 
+  cyclone_subscriber)
+    # A subscriber built with another vendor's DDS (Cyclone, its idlc on our IDL) receives every
+    # documented topic, with values that check out and equal the run folder's bit for bit.
+    listener=$build/tests/cyclone/bsw_cyclone_listener
+    "$listener" "$domain" 120 5000 3 1000 1:leader 2:leader 3 4 > "$tmp/cyclone.log" 2>&1 &
+    lp=$!
+    pids+=($lp)
+    sleep 1
+    ( sleep 3; "$build/leader/bsw_command" hold --at-step 999999999 --domain "$domain" --readers 5 --wait 30 > "$tmp/cmd.log" 2>&1 ) &
+    pids+=($!)
+    run_square --clock sim --duration 5 --out "$tmp/run" > "$tmp/run.log" 2>&1
+    wait $lp; rc=$?
+    cat "$tmp/cyclone.log"
+    check "the Cyclone subscriber saw every topic, no wrong sample (exit $rc)" "[ $rc -eq 0 ]"
+    check "it saw all $((4 * 4 + 2 + 2)) topics" "[ \$(grep -c '^topic ' $tmp/cyclone.log) -eq 20 ]"
+    probe=$(grep '^probe 3 1000 ' "$tmp/cyclone.log" | cut -d' ' -f4-)
+    csv=$(awk -F, 'NR > 1 && $1 == 1 && $2 == 3 { for (c = 4; c <= 16; ++c) printf "%s ", $c }' "$tmp/run/agents.csv")
+    same=$(awk -v a="$probe" -v b="$csv" 'BEGIN { n = split(a, x, " "); m = split(b, y, " "); if (n != 13 || m != 13) { print 0; exit }
+                                                   for (i = 1; i <= n; ++i) if (x[i] + 0 != y[i] + 0) { print 0; exit } print 1 }')
+    echo "  Cyclone: $probe"
+    echo "  csv:     $csv"
+    check "agent 3's truth at step 1000 seen by Cyclone equals agents.csv at t = 1 s" "[ '$same' = 1 ]"
+    ;;
+
   *) echo "unknown case $case_name"; exit 2 ;;
 esac
 exit $fail

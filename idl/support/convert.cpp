@@ -36,7 +36,7 @@ RigidBodyState from_truth(const v1::SimTruth& t) {
 }
 
 void fill_state(v1::AgentState& s, int id, std::uint64_t step, double stamp, const RigidBodyState& x,
-                const NeighborBroadcast& b, v1::Health health) {
+                const NeighborBroadcast& b, v1::LoopHealth health) {
   s.agent_id(static_cast<std::uint32_t>(id));
   s.step(step);
   s.stamp_s(stamp);
@@ -83,7 +83,7 @@ void fill_measurement(v1::NeighborMeasurement& m, int neighbor_id, const Neighbo
   fill(m.relative_attitude(), in.meas.q_ij);
 }
 
-v1::Health to_health(StepStatus s) {
+v1::LoopHealth to_health(StepStatus s) {
   switch (s) {
     case StepStatus::ok: return v1::HEALTH_OK;
     case StepStatus::degraded: return v1::HEALTH_DEGRADED;

@@ -23,7 +23,7 @@ void fill_truth(v1::SimTruth& t, int id, std::uint64_t step, double stamp, const
 RigidBodyState from_truth(const v1::SimTruth& t);
 
 void fill_state(v1::AgentState& s, int id, std::uint64_t step, double stamp, const RigidBodyState& x,
-                const NeighborBroadcast& b, v1::Health health);
+                const NeighborBroadcast& b, v1::LoopHealth health);
 NeighborBroadcast from_state(const v1::AgentState& s);
 
 void fill_reference(v1::LeaderReference& o, int id, std::uint64_t step, double stamp, const LeaderReference& r,
@@ -32,6 +32,6 @@ LeaderReference from_reference(const v1::LeaderReference& r);
 
 void fill_measurement(v1::NeighborMeasurement& m, int neighbor_id, const NeighborInput& in);
 
-v1::Health to_health(StepStatus s);
+v1::LoopHealth to_health(StepStatus s);
 
 }  // namespace bsw::dds

@@ -44,6 +44,11 @@ Topic* Participant::topic(const std::string& name, TypeSupport type) {
   const auto it = topics_.find(name);
   if (it != topics_.end()) return it->second;
   if (participant_->find_type(type.get_type_name()).empty()) {
+    // Discovery announces the TypeObject (tools can discover the types) but not the XTypes 1.3
+    // TypeInformation: Fast DDS 2.9 encodes it for nested structs in a way Cyclone DDS 0.10
+    // rejects, which would hide every endpoint from other vendors (found by the interop test).
+    type->auto_fill_type_object(true);
+    type->auto_fill_type_information(false);
     if (type.register_type(participant_) != ReturnCode_t::RETCODE_OK) throw std::runtime_error("cannot register type " + type.get_type_name());
   }
   Topic* t = participant_->create_topic(name, type.get_type_name(), TOPIC_QOS_DEFAULT);
