@@ -2,6 +2,7 @@
 // airframe (the simulated plant), a simulated sensor of each neighbour, and exactly the core's
 // controller (bsw::AgentRuntime, the same code as the in-process simulator), exchanging data with
 // its neighbours only, over DDS.
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -48,6 +49,7 @@ struct Inbox {
     std::map<std::uint64_t, RigidBodyState> truth;   // by step
     std::map<std::uint64_t, NeighborBroadcast> msg;  // by step
     Clock::time_point truth_rx{}, msg_rx{};
+    double msg_stamp = 0.0;  // sender's system clock at publish (real time)
   };
   std::mutex m;
   std::condition_variable cv;
@@ -69,6 +71,7 @@ class AgentNode {
     status_w_ = dds_.writer<v1::AgentStatus>(status_topic(opt.id), "bsw.status");
     inbox_.slots.resize(rt_.neighbors().size());
     received_.assign(rt_.neighbors().size(), 0);
+    last_used_stamp_.assign(rt_.neighbors().size(), 0.0);
     nbr_truth_.resize(rt_.neighbors().size());
     nbr_msg_.resize(rt_.neighbors().size());
     truth_buf_.resize(rt_.neighbors().size());
@@ -89,6 +92,7 @@ class AgentNode {
         std::lock_guard<std::mutex> lock(inbox_.m);
         r.take_each([&](const v1::AgentState& st) {
           count_received(k, st.agent_id());
+          if (!lockstep_) inbox_.slots[k].msg_stamp = st.stamp_s(), arrival_.add(wall_seconds() - st.stamp_s());
           inbox_.slots[k].msg[st.step()] = from_state(st);
           inbox_.slots[k].msg_rx = Clock::now();
         });
@@ -131,6 +135,15 @@ class AgentNode {
       from += (from.empty() ? "" : ", ") + std::to_string(s_.agents[static_cast<size_t>(rt_.neighbors()[k])].id) + ": " + std::to_string(received_[k]);
     }
     std::printf("received {%s} foreign %llu\n", from.c_str(), static_cast<unsigned long long>(foreign_));
+    if (!lockstep_) {
+      std::lock_guard<std::mutex> lock(inbox_.m);  // listeners add arrival samples under it
+      // One-way latency of the neighbours' state messages on this host's clock (same host: exact;
+      // across hosts only as good as the clock synchronization).
+      std::printf("latency publish->arrival p50 %.1f us p99 %.1f us, publish->use p50 %.1f us p99 %.1f us (%zu messages)\n",
+                  arrival_.quantile(0.5) * 1e6, arrival_.quantile(0.99) * 1e6, use_.quantile(0.5) * 1e6,
+                  use_.quantile(0.99) * 1e6, use_.count());
+      std::printf("missed deadlines %lld of %lld steps\n", static_cast<long long>(missed_), static_cast<long long>(k_));
+    }
     std::fflush(stdout);
     return rc;
   }
@@ -315,6 +328,10 @@ class AgentNode {
           if (fresh) {
             truth_buf_[k] = slot.truth.rbegin()->second;
             msg_buf_[k] = slot.msg.rbegin()->second;
+            if (slot.msg_stamp > 0.0 && slot.msg_stamp != last_used_stamp_[k]) {
+              use_.add(wall_seconds() - slot.msg_stamp);  // each message once, when first used
+              last_used_stamp_[k] = slot.msg_stamp;
+            }
             max_age_ = std::max(max_age_, std::chrono::duration<double>(start - std::min(slot.truth_rx, slot.msg_rx)).count());
           }
           slot.truth.erase(slot.truth.begin(), slot.truth.empty() ? slot.truth.end() : std::prev(slot.truth.end()));
@@ -375,6 +392,24 @@ class AgentNode {
   std::atomic<std::uint64_t> waiting_for_{0};
   std::vector<std::uint64_t> received_;  // truth + state samples per neighbour
   std::uint64_t foreign_ = 0;
+  /// Latency samples [s], kept as a bounded reservoir for quantiles.
+  struct Samples {
+    std::vector<double> v;
+    std::size_t seen = 0;
+    void add(double x) {
+      ++seen;
+      if (v.size() < 200000) v.push_back(x);
+    }
+    std::size_t count() const { return v.size(); }
+    double quantile(double q) {
+      if (v.empty()) return 0.0;
+      const auto k = static_cast<std::ptrdiff_t>(q * static_cast<double>(v.size() - 1));
+      std::nth_element(v.begin(), v.begin() + k, v.end());
+      return v[static_cast<std::size_t>(k)];
+    }
+  };
+  Samples arrival_, use_;
+  std::vector<double> last_used_stamp_;
 };
 
 }  // namespace

@@ -27,6 +27,7 @@ if(BSW_WITH_DDS)
   find_package(CycloneDDS REQUIRED)
   find_program(BSW_IDLC idlc REQUIRED)
   add_subdirectory(cyclone)
+  add_subdirectory(bench)
   set(bsw_dds_domain 101)
   foreach(case lockstep_equals_inprocess realtime_converges signals neighbours_only commands cyclone_subscriber)
     add_test(NAME dds.${case} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/dds_test.sh ${case}

@@ -1,0 +1,61 @@
+#!/usr/bin/env bash
+# Benchmarks of the swarm over DDS on this machine (figures quoted in BENCHMARKS.md):
+#   1. one-way latency of a neighbour's state message, publish->arrival and publish->use, p50/p99,
+#      beside a raw Fast DDS ping-pong run at the same time on the same type and QoS;
+#   2. real time: the square at a 500 Hz control rate, missed deadlines;
+#   3. simulated clock: the 200 s square at 1 kHz, wall time;
+#   4. scale: a generated 32-agent formation at 50 Hz in real time: discovery, missed deadlines,
+#      convergence.
+#   scripts/bench_dds.sh [latency|realtime500|lockstep|scale ...]   (default: all four)
+set -euo pipefail
+root=$(cd "$(dirname "$0")/.." && pwd)
+build=${BUILD_DIR:-$root/build}
+"$root/scripts/build.sh"
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+cases=${*:-latency realtime500 lockstep scale}
+run_square() { BUILD_DIR=$build "$root/scripts/run_square.sh" "$@"; }
+missed() {  # total missed deadlines and steps over the agents' logs of a run folder
+  cat "$1"/logs/agent_*.log | awk '/^missed deadlines/ { m += $3; s += $5 } END { printf "%d of %d steps (%.3f %%)", m, s, s ? 100 * m / s : 0 }'
+}
+echo "machine: $(nproc) cores, $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ *//')"
+
+for c in $cases; do
+  case $c in
+    latency)
+      echo "== latency: square in real time at 1 kHz for 30 s, raw ping-pong (1 kHz) beside it"
+      "$build/tests/bench/bsw_pingpong" --pong --domain 91 --timeout 40 > /dev/null 2>&1 &
+      pong=$!
+      ( sleep 5; "$build/tests/bench/bsw_pingpong" --ping --domain 91 --count 20000 --period-us 1000 > "$tmp/ping.log" 2>&1 ) &
+      ping=$!
+      run_square --clock real --duration 30 --domain 92 --out "$tmp/lat" > "$tmp/lat.log" 2>&1 || true
+      wait $ping || true
+      kill $pong 2>/dev/null || true
+      wait $pong 2>/dev/null || true
+      for log in "$tmp"/lat/logs/agent_*.log; do echo "  $(basename "$log" .log): $(grep '^latency' "$log")"; done
+      echo "  $(cat "$tmp/ping.log")"
+      ;;
+    realtime500)
+      echo "== real time: square at 500 Hz for 60 s"
+      sed 's/^rates: .*/rates: {control_hz: 500, integration_hz: 500, log_hz: 100}/' "$root/scenarios/square.yaml" > "$tmp/square500.yaml"
+      rc=0; run_square --scenario "$tmp/square500.yaml" --clock real --duration 60 --out "$tmp/rt500" > "$tmp/rt500.log" 2>&1 || rc=$?
+      echo "  missed deadlines: $(missed "$tmp/rt500"); run exit $rc; $(grep -E '^final' "$tmp/rt500/logs/monitor.log")"
+      ;;
+    lockstep)
+      echo "== simulated clock: square, 200 s at 1 kHz"
+      t0=$(date +%s.%N)
+      rc=0; run_square --clock sim --duration 200 --out "$tmp/ls" > "$tmp/ls.log" 2>&1 || rc=$?
+      t1=$(date +%s.%N)
+      echo "  wall $(echo "$t1 - $t0" | bc -l | xargs printf '%.1f') s for 200000 steps (run exit $rc)"
+      ;;
+    scale)
+      echo "== scale: generated 32-agent formation, 50 Hz, real time, 100 s"
+      "$build/sim/bsw_generate" --n 32 --control-hz 50 --log-hz 10 --duration 100 --out "$tmp/l32.yaml" > /dev/null 2>&1
+      rc=0; run_square --scenario "$tmp/l32.yaml" --clock real --out "$tmp/s32" > "$tmp/s32.log" 2>&1 || rc=$?
+      disc=$(cat "$tmp"/s32/logs/agent_*.log | awk '/neighbours discovered after/ { x = $(NF - 1) + 0; if (x > m) m = x } END { printf "%.2f", m }')
+      echo "  slowest discovery ${disc} s; missed deadlines: $(missed "$tmp/s32"); run exit $rc (0: every phase passed)"
+      grep -E '^(rotation|final)' "$tmp/s32/logs/monitor.log" | sed 's/^/  /'
+      ;;
+    *) echo "unknown case $c" >&2; exit 2 ;;
+  esac
+done

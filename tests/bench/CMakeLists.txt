@@ -1,0 +1,2 @@
+add_executable(bsw_pingpong pingpong.cpp)
+target_link_libraries(bsw_pingpong PRIVATE bearingswarm::dds CLI11::CLI11 bsw_flags)
