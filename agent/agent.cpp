@@ -364,7 +364,6 @@ class AgentNode {
   int index_;
   AgentRuntime rt_;
   bool lockstep_;
-  Participant dds_;
   Writer<v1::AgentState> state_w_;
   Writer<v1::SimTruth> truth_w_;
   Writer<v1::Measurements> meas_w_;
@@ -410,6 +409,8 @@ class AgentNode {
   };
   Samples arrival_, use_;
   std::vector<double> last_used_stamp_;
+  // Last member: destroyed first, so that no DDS listener thread outlives the state it uses.
+  Participant dds_;
 };
 
 }  // namespace

@@ -158,7 +158,6 @@ class LeaderNode {
   Options opt_;
   const Scenario& s_;
   bool lockstep_;
-  Participant dds_;
   std::vector<Leader> leaders_;
   std::vector<Reader<v1::AgentState>> state_r_;
   Reader<v1::SwarmCommand> cmd_r_;
@@ -170,6 +169,8 @@ class LeaderNode {
   v1::LeaderReference msg_;  // reused every step
   std::int64_t k_sched_ = 0;  // schedule ticks: they do not advance while held
   bool held_ = false, landed_ = false;
+  // Last member: destroyed first, so that no DDS listener thread outlives the state it uses.
+  Participant dds_;
 };
 
 }  // namespace

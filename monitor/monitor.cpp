@@ -339,7 +339,6 @@ class MonitorNode {
   const Scenario& s_;
   size_t n_;
   bool lockstep_;
-  Participant dds_;
   std::vector<Reader<v1::SimTruth>> truth_r_;
   std::vector<Reader<v1::AgentStatus>> status_r_;
   Reader<v1::LeaderReference> ref_r_;
@@ -359,6 +358,8 @@ class MonitorNode {
   double max_bearing_ = 0.0, max_attitude_ = 0.0, t_ = 0.0, last_t_ = 0.0;
   bool have_last_ = false;
   Clock::time_point last_truth_rx_{};
+  // Last member: destroyed first, so that no DDS listener thread outlives the state it uses.
+  Participant dds_;
 };
 
 }  // namespace

@@ -42,6 +42,16 @@ common=(--scenario "$scenario" --clock "$clock" --domain "$domain")
 [ -n "$duration" ] && common+=(--duration "$duration")
 
 pids=()
+# Fast DDS's shared-memory ports of this run's domain: 7400 + 250 * domain + [0, 250).
+domain_shm() {
+  local f n lo=$((7400 + 250 * domain))
+  for f in /dev/shm/fastrtps_port* /dev/shm/sem.fastrtps_port*; do
+    [ -e "$f" ] || continue
+    n=${f##*port}; n=${n%%_*}
+    [ "$n" -ge "$lo" ] && [ "$n" -lt $((lo + 250)) ] && echo "$f"
+  done
+  return 0
+}
 stop_all() {
   # Terminate, give every process 10 s to stop cleanly (it flushes and removes its DDS
   # resources), then kill what is left and remove the shared memory it leaves behind.
@@ -61,8 +71,12 @@ stop_all() {
     fi
   done
   wait 2>/dev/null || true
-  # Only segments whose owners are gone are removed, so other runs are not disturbed.
-  [ "${killed:-0}" -eq 1 ] && command -v fastdds > /dev/null && fastdds shm clean > /dev/null 2>&1 || true
+  # A killed process cannot remove its shared memory: remove this domain's (no other run uses
+  # the domain), and let Fast DDS clean any other zombie segment it recognises as such.
+  if [ "${killed:-0}" -eq 1 ]; then
+    domain_shm | xargs -r rm -f
+    command -v fastdds > /dev/null && fastdds shm clean > /dev/null 2>&1 || true
+  fi
 }
 trap stop_all EXIT
 trap 'echo; echo "run_square.sh: interrupted, stopping every process" >&2; exit 130' INT TERM

@@ -156,4 +156,9 @@ case $case_name in
 
   *) echo "unknown case $case_name"; exit 2 ;;
 esac
+# Every process stopped cleanly: none left shared memory behind on this case's domain.
+for p in "${pids[@]}"; do wait "$p" 2>/dev/null; done
+lo=$((7400 + 250 * domain))
+left=$(ls /dev/shm 2>/dev/null | sed -n 's/^\(sem\.\)\{0,1\}fastrtps_port\([0-9]*\).*/\2/p' | awk -v lo=$lo '$1 >= lo && $1 < lo + 250' | wc -l)
+check "no shared-memory files left on domain $domain" "[ $left -eq 0 ]"
 exit $fail
