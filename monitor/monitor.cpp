@@ -3,7 +3,9 @@
 // swarm's topics: nothing it does reaches a controller.
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
+#include <limits>
 #include <cmath>
 #include <condition_variable>
 #include <cstdio>
@@ -156,14 +158,24 @@ class MonitorNode {
     for (size_t e = 0; e < errors_.size(); ++e) {
       const auto& ed = s_.graph.edges()[e];
       if (present && (!(*present)[static_cast<size_t>(ed.i)] || !(*present)[static_cast<size_t>(ed.j)])) continue;
-      mb = std::max(mb, errors_[e].bearing);
-      ma = std::max(ma, errors_[e].attitude);
+      mb = max_keep_nan(mb, errors_[e].bearing);
+      ma = max_keep_nan(ma, errors_[e].attitude);
     }
     max_bearing_ = mb;
     max_attitude_ = ma;
     t_ = t;
     if (log && writer_) writer_->log(t, x, errors_, present);
-    if (end) record_phase_ends(summary_, t, errors_, 0.5 / s_.rates.control_hz);
+    if (end) {
+      // An edge whose agent is missing cannot be judged: it makes the phase fail, not pass.
+      std::vector<EdgeError> judged = errors_;
+      for (size_t e = 0; present && e < judged.size(); ++e) {
+        const auto& ed = s_.graph.edges()[e];
+        if (!(*present)[static_cast<size_t>(ed.i)] || !(*present)[static_cast<size_t>(ed.j)]) {
+          judged[e].bearing = judged[e].attitude = std::numeric_limits<double>::infinity();
+        }
+      }
+      record_phase_ends(summary_, t, judged, 0.5 / s_.rates.control_hz);
+    }
     summary_.t_end = t;
     summary_.control_steps = steps;
   }
@@ -262,7 +274,7 @@ class MonitorNode {
     for (;;) {
       if (shutdown_requested()) return false;
       const double t = std::chrono::duration<double>(Clock::now() - t0).count();
-      bool all_stopped = true;
+      bool any_stopped = false;
       std::int64_t steps = 0;
       {
         std::lock_guard<std::mutex> lock(m_);
@@ -270,7 +282,7 @@ class MonitorNode {
           const AgentView& v = views_[i];
           present[i] = v.latest && Clock::now() - v.truth_rx < std::chrono::seconds(1);
           if (v.latest) x[i] = *v.latest;
-          all_stopped = all_stopped && v.stopped;
+          any_stopped = any_stopped || v.stopped;
           steps = std::max(steps, v.latest_step);
         }
       }
@@ -285,10 +297,23 @@ class MonitorNode {
         ends_left.erase(ends_left.begin());
         end = true;
       }
-      const bool last = t >= duration || all_stopped;
-      if (last) summary_.final.t_end = tq;
-      record(tq, x, q, &present, true, end || last, steps);
-      if (last) return true;
+      // The run ends with the duration, or when the first agent stops (they all fly the same
+      // duration from their own start): the final figures are those of the last sample at which
+      // every agent was present.
+      const bool last = t >= duration || any_stopped;
+      if (last) {
+        if (have_complete_) {
+          summary_.final.t_end = complete_t_;
+          record_phase_ends(summary_, complete_t_, complete_errors_, 1e-9);
+        }
+        return true;
+      }
+      record(tq, x, q, &present, true, end, steps);
+      if (std::all_of(present.begin(), present.end(), [](bool b) { return b; })) {
+        complete_t_ = tq;
+        complete_errors_ = errors_;
+        have_complete_ = true;
+      }
       if (Clock::now() - last_show > std::chrono::milliseconds(500)) {
         show();
         publish_summary();
@@ -358,6 +383,9 @@ class MonitorNode {
   double max_bearing_ = 0.0, max_attitude_ = 0.0, t_ = 0.0, last_t_ = 0.0;
   bool have_last_ = false;
   Clock::time_point last_truth_rx_{};
+  double complete_t_ = 0.0;  // real time: the last sample with every agent present
+  std::vector<EdgeError> complete_errors_;
+  bool have_complete_ = false;
   // Last member: destroyed first, so that no DDS listener thread outlives the state it uses.
   Participant dds_;
 };

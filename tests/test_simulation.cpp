@@ -160,3 +160,19 @@ TEST_CASE("Run folder: columns, sample counts, full-precision numbers, summary",
   CHECK(copy.str() == s.source_text);
   fs::remove_all(dir);
 }
+
+TEST_CASE("A diverged (NaN) error fails its phase instead of reading as zero", "[simulation][runfolder]") {
+  CHECK(std::isnan(max_keep_nan(0.0, std::nan(""))));
+  CHECK(std::isnan(max_keep_nan(std::nan(""), 1.0)));
+  CHECK(max_keep_nan(0.5, 0.25) == 0.5);
+  CHECK(max_keep_nan(0.25, 0.5) == 0.5);
+  const Scenario s = load_scenario(kDir + "square.yaml");
+  RunSummary r = make_summary(s, "test");
+  std::vector<EdgeError> e(6);
+  e[3].bearing = std::nan("");
+  record_phase_ends(r, s.duration_s, e, 1e-9);
+  REQUIRE(r.final.measured);
+  CHECK(std::isnan(r.final.max_bearing_error_end));
+  CHECK_FALSE(r.final.pass());
+  CHECK_FALSE(r.pass());
+}

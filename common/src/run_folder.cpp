@@ -130,8 +130,8 @@ RunSummary make_summary(const Scenario& s, const std::string& source) {
 void record_phase_ends(RunSummary& summary, double t, const std::vector<EdgeError>& errors, double tol) {
   double mb = 0.0, ma = 0.0;
   for (const EdgeError& e : errors) {
-    mb = std::max(mb, e.bearing);
-    ma = std::max(ma, e.attitude);
+    mb = max_keep_nan(mb, e.bearing);
+    ma = max_keep_nan(ma, e.attitude);
   }
   const auto rec = [&](PhaseResult& p) {
     if (std::abs(p.t_end - t) <= tol) {

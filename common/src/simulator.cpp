@@ -81,7 +81,7 @@ RunSummary simulate(const Scenario& s, const SimOptions& opt) {
       if (end) record_phase_ends(summary, sim.time(), err, 0.5 / hz);
       if (prog) {
         double mb = 0.0, ma = 0.0;
-        for (const auto& e : err) mb = std::max(mb, e.bearing), ma = std::max(ma, e.attitude);
+        for (const auto& e : err) mb = max_keep_nan(mb, e.bearing), ma = max_keep_nan(ma, e.attitude);
         opt.progress(sim.time(), mb, ma);
       }
     }

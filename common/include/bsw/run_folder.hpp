@@ -19,6 +19,9 @@ namespace bsw {
 
 constexpr int kRunFolderFormatVersion = 1;
 
+/// max(a, b) that keeps NaN: a diverged error must never read as zero.
+inline double max_keep_nan(double a, double b) { return (b > a || b != b) && a == a ? b : a; }
+
 /// Appends the shortest decimal text that reads back as exactly v.
 void append_number(std::string& out, double v);
 
