@@ -53,11 +53,11 @@ domain_shm() {
   return 0
 }
 stop_all() {
-  # Terminate, give every process 10 s to stop cleanly (it flushes and removes its DDS
+  # Terminate, give every process 20 s to stop cleanly (it flushes and removes its DDS
   # resources), then kill what is left and remove the shared memory it leaves behind.
   local p alive
   for p in "${pids[@]}"; do kill -TERM "$p" 2>/dev/null || true; done
-  for _ in $(seq 100); do
+  for _ in $(seq 200); do
     alive=0
     for p in "${pids[@]}"; do kill -0 "$p" 2>/dev/null && alive=1; done
     [ $alive -eq 0 ] && break

@@ -54,8 +54,13 @@ case $case_name in
     ;;
 
   signals)
-    # Every executable shuts down cleanly, with exit status 130, on SIGINT and on SIGTERM.
+    # Every executable answers --help, and shuts down cleanly, with exit status 130, on SIGINT and
+    # on SIGTERM.
     sq=$src/scenarios/square.yaml
+    for exe in agent/bsw_agent leader/bsw_leader leader/bsw_command monitor/bsw_monitor tests/bench/bsw_pingpong; do
+      "$build/$exe" --help > "$tmp/help.log" 2>&1; rc=$?
+      check "$(basename $exe) --help exits 0 and describes its options" "[ $rc -eq 0 ] && grep -q -- '--domain' $tmp/help.log"
+    done
     for sig in INT TERM; do
       for exe in "agent/bsw_agent --id 3" "leader/bsw_leader" "monitor/bsw_monitor --out $tmp/mon_$sig" "sim/bsw_simulate"; do
         set -- $exe

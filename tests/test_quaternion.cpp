@@ -64,7 +64,7 @@ TEST_CASE("Canonical sign: Q and -Q give the same relative attitude", "[quaterni
   }
 }
 
-TEST_CASE("S(x) is the cross product; T(Q) gives the Hamilton kinematics 1/2 Q (x) (w, 0)", "[quaternion]") {
+TEST_CASE("S(x) is the cross product, T(Q) gives the Hamilton kinematics 1/2 Q (x) (w, 0)", "[quaternion]") {
   SplitMix64 r(14);
   for (int k = 0; k < kTrials; ++k) {
     const Vec3 x = random_vec(r), y = random_vec(r);
