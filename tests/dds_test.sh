@@ -139,7 +139,7 @@ case $case_name in
     # A subscriber built with another vendor's DDS (Cyclone, its idlc on our IDL) receives every
     # documented topic, with values that check out and equal the run folder's bit for bit.
     listener=$build/tests/cyclone/bsw_cyclone_listener
-    "$listener" "$domain" 120 5000 3 1000 1:leader 2:leader 3 4 > "$tmp/cyclone.log" 2>&1 &
+    "$listener" "$domain" 120 5000 3 4000 1:leader 2:leader 3 4 > "$tmp/cyclone.log" 2>&1 &
     lp=$!
     pids+=($lp)
     sleep 1
@@ -150,13 +150,13 @@ case $case_name in
     cat "$tmp/cyclone.log"
     check "the Cyclone subscriber saw every topic, no wrong sample (exit $rc)" "[ $rc -eq 0 ]"
     check "it saw all $((4 * 4 + 2 + 2)) topics" "[ \$(grep -c '^topic ' $tmp/cyclone.log) -eq 20 ]"
-    probe=$(grep '^probe 3 1000 ' "$tmp/cyclone.log" | cut -d' ' -f4-)
-    csv=$(awk -F, 'NR > 1 && $1 == 1 && $2 == 3 { for (c = 4; c <= 16; ++c) printf "%s ", $c }' "$tmp/run/agents.csv")
+    probe=$(grep '^probe 3 4000 ' "$tmp/cyclone.log" | cut -d' ' -f4-)
+    csv=$(awk -F, 'NR > 1 && $1 == 4 && $2 == 3 { for (c = 4; c <= 16; ++c) printf "%s ", $c }' "$tmp/run/agents.csv")
     same=$(awk -v a="$probe" -v b="$csv" 'BEGIN { n = split(a, x, " "); m = split(b, y, " "); if (n != 13 || m != 13) { print 0; exit }
                                                    for (i = 1; i <= n; ++i) if (x[i] + 0 != y[i] + 0) { print 0; exit } print 1 }')
     echo "  Cyclone: $probe"
     echo "  csv:     $csv"
-    check "agent 3's truth at step 1000 seen by Cyclone equals agents.csv at t = 1 s" "[ '$same' = 1 ]"
+    check "agent 3's truth at step 4000 seen by Cyclone equals agents.csv at t = 4 s" "[ '$same' = 1 ]"
     ;;
 
   *) echo "unknown case $case_name"; exit 2 ;;

@@ -54,7 +54,9 @@ static void add(dds_entity_t participant, enum kind kind, unsigned id, const cha
   } else {
     dds_qset_reliability(qos, DDS_RELIABILITY_BEST_EFFORT, 0);
   }
-  if (kind == K_CMD || kind == K_SUMMARY) dds_qset_durability(qos, DDS_DURABILITY_TRANSIENT_LOCAL);
+  /* Reliable readers are transient-local: one discovered late still gets the writers' history
+   * (the simulated-clock profile keeps 4096 samples), so no step is missed. */
+  if (reliable) dds_qset_durability(qos, DDS_DURABILITY_TRANSIENT_LOCAL);
   dds_qset_history(qos, DDS_HISTORY_KEEP_LAST, 4096);
   t->reader = dds_create_reader(participant, topic, qos, NULL);
   dds_delete_qos(qos);
