@@ -49,7 +49,8 @@ struct Inbox {
     std::map<std::uint64_t, RigidBodyState> truth;   // by step
     std::map<std::uint64_t, NeighborBroadcast> msg;  // by step
     Clock::time_point truth_rx{}, msg_rx{};
-    double msg_stamp = 0.0;  // sender's system clock at publish (real time)
+    double msg_stamp = 0.0;    // sender's system clock at publish (real time)
+    double truth_stamp = 0.0;  // the same for the newest truth
   };
   std::mutex m;
   std::condition_variable cv;
@@ -84,6 +85,7 @@ class AgentNode {
         r.take_each([&](const v1::SimTruth& t) {
           count_received(k, t.agent_id());
           inbox_.slots[k].truth[t.step()] = from_truth(t);
+          inbox_.slots[k].truth_stamp = t.stamp_s();
           inbox_.slots[k].truth_rx = Clock::now();
         });
         wake_if_ready();
@@ -326,7 +328,9 @@ class AgentNode {
           auto& slot = inbox_.slots[k];
           const bool fresh = !slot.truth.empty() && !slot.msg.empty() && start - slot.truth_rx < stale && start - slot.msg_rx < stale;
           if (fresh) {
-            truth_buf_[k] = slot.truth.rbegin()->second;
+            // The simulated sensor measures the neighbour now: its truth moved on since it was
+            // published (same host: exact age; across hosts: as good as the clock sync).
+            truth_buf_[k] = extrapolate(slot.truth.rbegin()->second, std::max(0.0, wall_seconds() - slot.truth_stamp));
             msg_buf_[k] = slot.msg.rbegin()->second;
             if (slot.msg_stamp > 0.0 && slot.msg_stamp != last_used_stamp_[k]) {
               use_.add(wall_seconds() - slot.msg_stamp);  // each message once, when first used

@@ -259,3 +259,17 @@ TEST_CASE("The paper model integrates torque-free rotation conserving energy and
   CHECK(std::abs(x.p_W.z() - 200.0) < 1e-9);
   CHECK(std::abs(x.v_W.z() - 20.0) < 1e-9);
 }
+
+TEST_CASE("extrapolate moves a state by its velocity and body rate", "[dynamics]") {
+  RigidBodyState x;
+  x.p_W = Vec3(1, 2, 3);
+  x.v_W = Vec3(0.5, 0, -1);
+  x.omega_B = Vec3(0, 0, 0.2);
+  const RigidBodyState y = extrapolate(x, 0.5);
+  CHECK((y.p_W - Vec3(1.25, 2, 2.5)).norm() < 1e-15);
+  CHECK(std::abs(yaw_of(y.q_WB) - 0.1) < 1e-12);
+  CHECK(y.v_W == x.v_W);
+  const RigidBodyState z = extrapolate(x, 0.0);
+  CHECK(z.p_W == x.p_W);
+  CHECK(z.q_WB.coeffs() == x.q_WB.coeffs());
+}

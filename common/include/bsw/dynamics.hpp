@@ -58,6 +58,11 @@ class PaperModel final : public DynamicsModel {
 /// velocity and relative attitude, expressed in B_i.
 RelativeMeasurement sense(const RigidBodyState& self, const RigidBodyState& other);
 
+/// The state dt_s later under constant velocity and body rate (first order). The real-time agent
+/// uses it so that its simulated sensor sees a neighbour where it is now, not where its last
+/// message left it: a real sensor measures the present.
+RigidBodyState extrapolate(const RigidBodyState& x, double dt_s);
+
 /// What an agent broadcasts about itself at the start of a step: its body rate and the
 /// acceleration it has been applying (the held command of the previous period), in B.
 NeighborBroadcast make_broadcast(const RigidBodyState& x, const HeldCommand& last);
