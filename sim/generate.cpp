@@ -136,7 +136,17 @@ int main(int argc, char** argv) {
   const double limit = gains.kv / gains.kp;
   // Attitude synchronization decays at k_q / (2 k_w) only if every mode of the grounded Laplacian
   // is overdamped, mu >= 2 k_q / k_w^2 (see README); below that the slow modes oscillate.
-  const bsw::AttitudeGains att;
+  // Attitude gains: Table 1's, unless the held torque would make the fastest mode ring
+  // (h k_w lambda_max > 0.5, with lambda_max(L + D) <= lambda_max(L) + 1); then k_w is lowered and
+  // k_q with it, keeping the slow rate k_q / (2 k_w).
+  bsw::AttitudeGains att;
+  const double lambda_bound = bsw::grounded_laplacian_max_eigenvalue(graph, std::vector<bool>(static_cast<size_t>(c.n), false), 1.0) + 1.0;
+  if (att.kw * lambda_bound / c.control_hz > 0.5) {
+    const double scale = 0.5 * c.control_hz / (att.kw * lambda_bound);
+    att.kw *= scale;
+    att.kq *= scale;
+    spdlog::info("attitude gains lowered to k_q = {:.3g}, k_w = {:.3g} for {} Hz (lambda_max <= {:.3g})", att.kq, att.kw, c.control_hz, lambda_bound);
+  }
   const double mu_wanted = 2.0 * att.kq / (att.kw * att.kw);
   for (int count = c.leaders > 0 ? c.leaders : 2;; count *= 2) {
     leader = spread_leaders(p, std::min(count, c.n - 1));
@@ -160,7 +170,7 @@ int main(int argc, char** argv) {
     << "description: >\n  Generated lattice of " << c.n << " agents: acquisition from +-0.3 m, scale down, a climb and a 30 degree turn.\n"
     << "seed: " << c.seed << "\nduration: " << num(c.duration) << "\n"
     << "rates: {control_hz: " << num(c.control_hz) << ", integration_hz: " << num(c.control_hz) << ", log_hz: " << num(c.log_hz) << "}\n"
-    << "gains:\n  formation: {kp: " << num(gains.kp) << ", kv: " << num(gains.kv) << "}\n  attitude: {kq: 1.0, kw: 10.0}\n"
+    << "gains:\n  formation: {kp: " << num(gains.kp) << ", kv: " << num(gains.kv) << "}\n  attitude: {kq: " << num(att.kq) << ", kw: " << num(att.kw) << "}\n"
     << "defaults:\n  mass: 0.80\n  inertia: [[0.0082, 0.0, 0.0], [0.0, 0.0082, 0.0], [0.0, 0.0, 0.0149]]\n"
     << "  initial: {position_spread: 0.3}\nagents:\n";
   for (int i = 0; i < c.n; ++i) {

@@ -215,3 +215,16 @@ TEST_CASE("The feed-forward loop of (22): a lag beyond k_v / k_p is refused", "[
   t = t.replace(t.find("formation: {kp: 0.5, kv: 2.0}"), 29, "formation: {kp: 2.0, kv: 0.5}");
   refused(t, {"rates.control_hz", "feed-forward", "diverge"});
 }
+
+TEST_CASE("Refused: a control rate at which the held torque of (34) diverges", "[scenario][refuse]") {
+  // K4 grounded at two leaders: lambda_max = 5, so h k_w lambda_max = 10 * 5 / 20 = 2.5 at 20 Hz.
+  refused(square_with("rates: {control_hz: 1000, integration_hz: 1000, log_hz: 100}",
+                      "rates: {control_hz: 20, integration_hz: 1000, log_hz: 10}"),
+          {"rates.control_hz", "attitude synchronization (34) diverges", "lower gains.attitude.kw"});
+  // At 50 Hz it is 1.0: accepted, with a warning that it rings.
+  const Scenario s = parse_scenario(square_with("rates: {control_hz: 1000, integration_hz: 1000, log_hz: 100}",
+                                                "rates: {control_hz: 50, integration_hz: 1000, log_hz: 10}"),
+                                    "ok.yaml");
+  CHECK(s.checks.sync_lambda_max == Approx(5.0).epsilon(1e-6));
+  CHECK(s.checks.sync_zoh == Approx(1.0).epsilon(1e-6));
+}

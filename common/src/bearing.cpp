@@ -250,6 +250,28 @@ double grounded_laplacian_min_eigenvalue(const Graph& graph, const std::vector<b
   return mu;
 }
 
+double grounded_laplacian_max_eigenvalue(const Graph& graph, const std::vector<bool>& is_leader,
+                                         double leader_weight) {
+  const int n = graph.size();
+  // Power iteration on (L + D) x, applied edge by edge.
+  Eigen::VectorXd x(n), y(n);
+  for (int i = 0; i < n; ++i) x(i) = 1.0 + 0.37 * std::sin(1.3 * i);  // not orthogonal to the top mode
+  double lambda = 0.0;
+  for (int it = 0; it < 5000; ++it) {
+    for (int i = 0; i < n; ++i) y(i) = is_leader[static_cast<size_t>(i)] ? leader_weight * x(i) : 0.0;
+    for (const Edge& e : graph.edges()) {
+      const double d = e.weight * (x(e.i) - x(e.j));
+      y(e.i) += d;
+      y(e.j) -= d;
+    }
+    const double next = x.dot(y) / x.squaredNorm();
+    x = y / y.norm();
+    if (std::abs(next - lambda) <= 1e-10 * std::abs(next)) return next;
+    lambda = next;
+  }
+  return lambda;
+}
+
 double attitude_sync_slow_rate(double kq, double kw, double mu_min) {
   const double b = kw * mu_min, c = 0.5 * kq * mu_min;
   const double disc = b * b - 4.0 * c;

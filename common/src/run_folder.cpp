@@ -306,7 +306,8 @@ void RunFolderWriter::finish(const RunSummary& r) {
        ", \"b_ff_min_pivot_ratio\": " + json_number(c.b_ff_min_pivot_ratio) + "},\n";
   j += "    \"feedforward\": {\"nu_min\": " + json_number(c.ff_nu_min) + ", \"lag_s\": " + json_number(c.ff_lag_s) +
        ", \"limit_s\": " + json_number(c.ff_lag_limit_s) + "},\n";
-  j += "    \"attitude_sync\": {\"mu_min\": " + json_number(c.sync_mu_min) + ", \"slow_rate\": " + json_number(c.sync_slow_rate) + "}\n  },\n";
+  j += "    \"attitude_sync\": {\"mu_min\": " + json_number(c.sync_mu_min) + ", \"slow_rate\": " + json_number(c.sync_slow_rate) +
+       ", \"lambda_max\": " + json_number(c.sync_lambda_max) + ", \"zoh\": " + json_number(c.sync_zoh) + "}\n  },\n";
   j += "  \"run\": {\"control_steps\": " + std::to_string(r.control_steps) + ", \"wall_time_s\": " + json_number(r.wall_time_s) +
        ", \"interrupted\": " + (r.interrupted ? "true" : "false") + "},\n";
   j += "  \"pass\": " + std::string(r.pass() ? "true" : "false") + "\n}\n";

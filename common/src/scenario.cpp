@@ -441,6 +441,16 @@ Scenario parse_scenario(const std::string& text, const std::string& file) {
   // Attitude synchronization with the leaders tracking Q_d: the slowest linearised mode.
   s.checks.sync_mu_min = grounded_laplacian_min_eigenvalue(s.graph, s.leader_mask(), s.leader_attitude.kq / s.sync.kq);
   s.checks.sync_slow_rate = attitude_sync_slow_rate(s.sync.kq, s.sync.kw, s.checks.sync_mu_min);
+  // The fastest attitude mode under the zero-order hold: omega_{k+1} = (1 - h k_w lambda) omega_k.
+  s.checks.sync_lambda_max = grounded_laplacian_max_eigenvalue(s.graph, s.leader_mask(), s.leader_attitude.kq / s.sync.kq);
+  s.checks.sync_zoh = h * s.sync.kw * s.checks.sync_lambda_max;
+  if (s.checks.sync_zoh >= 2.0) {
+    rd.fail("rates.control_hz", "attitude synchronization (34) diverges at this rate: h k_omega lambda_max = " +
+            std::to_string(s.checks.sync_zoh) + " >= 2 (lambda_max " + std::to_string(s.checks.sync_lambda_max) +
+            " of the grounded Laplacian); raise the control rate above " +
+            std::to_string(0.5 * s.sync.kw * s.checks.sync_lambda_max) + " Hz (twice that to avoid oscillation) or lower gains.attitude.kw");
+  }
+  if (s.checks.sync_zoh >= 1.0) s.warnings.push_back("attitude synchronization oscillates at this control rate (h k_omega lambda_max = " + std::to_string(s.checks.sync_zoh) + ")");
 
   // Schedule.
   const YAML::Node sch = root["schedule"];

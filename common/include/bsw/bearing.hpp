@@ -128,6 +128,11 @@ double xi_min_eigenvalue(const Graph& graph, const std::vector<Vec3>& edge_beari
 double grounded_laplacian_min_eigenvalue(const Graph& graph, const std::vector<bool>& is_leader,
                                          double leader_weight);
 
+/// Largest eigenvalue of the same grounded Laplacian: the fastest attitude mode. With the torque
+/// held over a period h, omega' = -k_w lambda omega is only stable while h k_w lambda_max < 2.
+double grounded_laplacian_max_eigenvalue(const Graph& graph, const std::vector<bool>& is_leader,
+                                         double leader_weight);
+
 /// The slowest decay rate [1/s] of s^2 + k_w mu s + k_q mu / 2 = 0 over mu >= mu_min: about
 /// k_q / (2 k_w) when k_w^2 mu_min >> 2 k_q, and k_w mu_min / 2 (oscillating) below that.
 double attitude_sync_slow_rate(double kq, double kw, double mu_min);

@@ -56,6 +56,8 @@ struct ScenarioChecks {
   double ff_lag_limit_s = 0.0; ///< k_v / k_p: the linearised loop diverges beyond it
   double sync_mu_min = 0.0;    ///< see grounded_laplacian_min_eigenvalue
   double sync_slow_rate = 0.0; ///< slowest attitude synchronization decay rate [1/s]
+  double sync_lambda_max = 0.0; ///< see grounded_laplacian_max_eigenvalue
+  double sync_zoh = 0.0;        ///< h k_w lambda_max: the held torque diverges from 2
 };
 
 struct Scenario {
