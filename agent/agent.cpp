@@ -20,6 +20,7 @@
 #include "bsw/reference.hpp"
 #include "convert.hpp"
 #include "dds.hpp"
+#include "process.hpp"
 
 namespace {
 
@@ -27,14 +28,8 @@ using namespace bsw;
 using namespace bsw::dds;
 using Clock = std::chrono::steady_clock;
 
-struct Options {
+struct Options : ProcessOptions {
   int id = 0;
-  std::string scenario;
-  int domain = 0;
-  std::string qos_file = BSW_DEFAULT_QOS_FILE;
-  std::string clock = "real";
-  std::string log_level = "info";
-  double duration = 0.0;
   double land_settle_s = 20.0;
   double stale_periods = 5.0;
 };
@@ -423,37 +418,18 @@ int main(int argc, char** argv) {
   Options opt;
   CLI::App app{"One UAV of the swarm: its simulated airframe and sensor and the core's controller, talking to its neighbours over DDS."};
   app.add_option("--id", opt.id, "This agent's id in the scenario")->required();
-  app.add_option("--scenario", opt.scenario, "Scenario file (YAML)")->required()->check(CLI::ExistingFile);
-  app.add_option("--domain", opt.domain, "DDS domain id")->check(CLI::Range(0, 232));
-  app.add_option("--qos-file", opt.qos_file, "QoS profile file (Fast DDS XML)")->check(CLI::ExistingFile);
-  app.add_option("--clock", opt.clock, "sim: lockstep on a simulated clock (deterministic); real: fixed-rate loop on the wall clock")
-      ->check(CLI::IsMember({"sim", "real"}));
-  app.add_option("--duration", opt.duration, "Run for this long [s of simulated time] instead of the scenario's duration")->check(CLI::PositiveNumber);
+  add_process_options(app, opt, "sim: lockstep on a simulated clock (deterministic); real: fixed-rate loop on the wall clock",
+                      "Run for this long [s of simulated time] instead of the scenario's duration");
   app.add_option("--land-settle", opt.land_settle_s, "After LAND, keep controlling this long [s] before stopping")->check(CLI::NonNegativeNumber);
   app.add_option("--stale-periods", opt.stale_periods, "Real time: neighbour data older than this many periods is treated as missing")->check(CLI::PositiveNumber);
-  app.add_option("--log-level", opt.log_level, "trace, debug, info, warn, error")->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}));
   CLI11_PARSE(app, argc, argv);
-  spdlog::set_level(spdlog::level::from_str(opt.log_level));
-  spdlog::set_pattern("[%H:%M:%S.%e] [%^%l%$] %v");
-
   bsw::Scenario s;
-  try {
-    s = bsw::load_scenario(opt.scenario);
-  } catch (const bsw::ScenarioError& e) {
-    std::fprintf(stderr, "error: %s\n", e.what());
-    return 2;
-  }
+  if (!start_process(opt, &s)) return 2;
   const int index = s.index_of(opt.id);
   if (index < 0) {
     std::fprintf(stderr, "error: %s: agents: no agent with id %d\n", opt.scenario.c_str(), opt.id);
     return 2;
   }
-  bsw::dds::install_shutdown_handlers();
-  try {
-    AgentNode node(opt, s, index);
-    return node.run();
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "error: agent %d: %s\n", opt.id, e.what());
-    return 3;
-  }
+  const std::string who = "agent " + std::to_string(opt.id);
+  return run_guarded(who.c_str(), [&] { return AgentNode(opt, s, index).run(); });
 }

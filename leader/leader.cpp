@@ -18,6 +18,7 @@
 #include "bsw/reference.hpp"
 #include "convert.hpp"
 #include "dds.hpp"
+#include "process.hpp"
 
 namespace {
 
@@ -25,13 +26,7 @@ using namespace bsw;
 using namespace bsw::dds;
 using Clock = std::chrono::steady_clock;
 
-struct Options {
-  std::string scenario;
-  int domain = 0;
-  std::string qos_file = BSW_DEFAULT_QOS_FILE;
-  std::string clock = "real";
-  std::string log_level = "info";
-  double duration = 0.0;
+struct Options : ProcessOptions {
   int window = 4;
 };
 
@@ -178,29 +173,11 @@ class LeaderNode {
 int main(int argc, char** argv) {
   Options opt;
   CLI::App app{"The leader process: publishes each leader agent's time-varying reference (position, velocity, acceleration, orientation, angular velocity, scale) from the scenario's schedule, and applies HOLD / RESUME / LAND."};
-  app.add_option("--scenario", opt.scenario, "Scenario file (YAML)")->required()->check(CLI::ExistingFile);
-  app.add_option("--domain", opt.domain, "DDS domain id")->check(CLI::Range(0, 232));
-  app.add_option("--qos-file", opt.qos_file, "QoS profile file (Fast DDS XML)")->check(CLI::ExistingFile);
-  app.add_option("--clock", opt.clock, "sim: paced by the leader agents (lockstep); real: the wall clock")->check(CLI::IsMember({"sim", "real"}));
-  app.add_option("--duration", opt.duration, "Run for this long [s] instead of the scenario's duration")->check(CLI::PositiveNumber);
+  add_process_options(app, opt, "sim: paced by the leader agents (lockstep); real: the wall clock",
+                      "Run for this long [s] instead of the scenario's duration");
   app.add_option("--window", opt.window, "Simulated clock: how many steps ahead of the slowest leader agent to publish")->check(CLI::Range(1, 8));
-  app.add_option("--log-level", opt.log_level, "trace, debug, info, warn, error")->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}));
   CLI11_PARSE(app, argc, argv);
-  spdlog::set_level(spdlog::level::from_str(opt.log_level));
-  spdlog::set_pattern("[%H:%M:%S.%e] [%^%l%$] %v");
   bsw::Scenario s;
-  try {
-    s = bsw::load_scenario(opt.scenario);
-  } catch (const bsw::ScenarioError& e) {
-    std::fprintf(stderr, "error: %s\n", e.what());
-    return 2;
-  }
-  bsw::dds::install_shutdown_handlers();
-  try {
-    LeaderNode node(opt, s);
-    return node.run();
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "error: leader: %s\n", e.what());
-    return 3;
-  }
+  if (!start_process(opt, &s)) return 2;
+  return run_guarded("leader", [&] { return LeaderNode(opt, s).run(); });
 }

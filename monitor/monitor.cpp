@@ -23,6 +23,7 @@
 #include "bsw/run_folder.hpp"
 #include "convert.hpp"
 #include "dds.hpp"
+#include "process.hpp"
 
 namespace {
 
@@ -30,14 +31,8 @@ using namespace bsw;
 using namespace bsw::dds;
 using Clock = std::chrono::steady_clock;
 
-struct Options {
-  std::string scenario;
-  int domain = 0;
-  std::string qos_file = BSW_DEFAULT_QOS_FILE;
-  std::string clock = "real";
+struct Options : ProcessOptions {
   std::string out;
-  std::string log_level = "info";
-  double duration = 0.0;
   double log_hz = 0.0;
   double timeout = 60.0;
   bool quiet = false;
@@ -395,32 +390,14 @@ class MonitorNode {
 int main(int argc, char** argv) {
   Options opt;
   CLI::App app{"The monitor: subscribes to the swarm, shows a live status, publishes a summary topic and writes the run folder (agents.csv, edges.csv, summary.json, scenario.yaml). It never influences the control."};
-  app.add_option("--scenario", opt.scenario, "Scenario file (YAML)")->required()->check(CLI::ExistingFile);
+  add_process_options(app, opt, "sim: log every agent at exactly the logged steps; real: sample the newest data on the wall clock",
+                      "Expected run length [s] instead of the scenario's duration");
   app.add_option("--out", opt.out, "Run folder to write (created if missing); none when omitted");
-  app.add_option("--domain", opt.domain, "DDS domain id")->check(CLI::Range(0, 232));
-  app.add_option("--qos-file", opt.qos_file, "QoS profile file (Fast DDS XML)")->check(CLI::ExistingFile);
-  app.add_option("--clock", opt.clock, "sim: log every agent at exactly the logged steps; real: sample the newest data on the wall clock")->check(CLI::IsMember({"sim", "real"}));
-  app.add_option("--duration", opt.duration, "Expected run length [s] instead of the scenario's duration")->check(CLI::PositiveNumber);
   app.add_option("--log-hz", opt.log_hz, "Logging rate [Hz] (default: the scenario's)")->check(CLI::PositiveNumber);
   app.add_option("--timeout", opt.timeout, "Give up after this long without progress [s]")->check(CLI::PositiveNumber);
   app.add_flag("--quiet,-q", opt.quiet, "No live status line");
-  app.add_option("--log-level", opt.log_level, "trace, debug, info, warn, error")->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}));
   CLI11_PARSE(app, argc, argv);
-  spdlog::set_level(spdlog::level::from_str(opt.log_level));
-  spdlog::set_pattern("[%H:%M:%S.%e] [%^%l%$] %v");
   bsw::Scenario s;
-  try {
-    s = bsw::load_scenario(opt.scenario);
-  } catch (const bsw::ScenarioError& e) {
-    std::fprintf(stderr, "error: %s\n", e.what());
-    return 2;
-  }
-  bsw::dds::install_shutdown_handlers();
-  try {
-    MonitorNode node(opt, s);
-    return node.run();
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "error: monitor: %s\n", e.what());
-    return 3;
-  }
+  if (!start_process(opt, &s)) return 2;
+  return run_guarded("monitor", [&] { return MonitorNode(opt, s).run(); });
 }
