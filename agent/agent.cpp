@@ -58,7 +58,7 @@ struct Inbox {
 class AgentNode {
  public:
   AgentNode(const Options& opt, const Scenario& s, int index)
-      : opt_(opt), s_(s), index_(index), rt_(s, index, initial_states(s)[static_cast<size_t>(index)]),
+      : opt_(opt), s_(s), rt_(s, index, initial_states(s)[static_cast<size_t>(index)]),
         lockstep_(opt.clock == "sim"), dds_(ParticipantOptions{opt.domain, opt.qos_file, "bsw_agent_" + std::to_string(opt.id)}) {
     const std::string prof = lockstep_ ? "bsw.lockstep" : "bsw.realtime";
     state_w_ = dds_.writer<v1::AgentState>(state_topic(opt.id), prof);
@@ -360,7 +360,6 @@ class AgentNode {
 
   Options opt_;
   const Scenario& s_;
-  int index_;
   AgentRuntime rt_;
   bool lockstep_;
   Writer<v1::AgentState> state_w_;

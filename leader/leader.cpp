@@ -143,8 +143,8 @@ class LeaderNode {
     const double stamp = lockstep_ ? tick_time(k, hz)
                                    : std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
     for (auto& l : leaders_) {
-      LeaderReference r = leader_reference(f, l.offset_F);
-      if (held_) r.v_W.setZero(), r.a_W.setZero(), r.omega_D.setZero(), r.domega_D.setZero();
+      const LeaderReference moving = leader_reference(f, l.offset_F);
+      const LeaderReference r = held_ ? frozen(moving) : moving;
       fill_reference(msg_, l.id, static_cast<std::uint64_t>(k), stamp, r, f.scale, phase);
       l.writer.write(msg_);
     }

@@ -7,6 +7,7 @@
 #include "bsw/bearing.hpp"
 #include "bsw/control.hpp"
 #include "bsw/dynamics.hpp"
+#include "bsw/reference.hpp"
 #include "bsw/rng.hpp"
 #include "bsw/scenario.hpp"
 #include "bsw/simulator.hpp"
@@ -272,4 +273,24 @@ TEST_CASE("extrapolate moves a state by its velocity and body rate", "[dynamics]
   const RigidBodyState z = extrapolate(x, 0.0);
   CHECK(z.p_W == x.p_W);
   CHECK(z.q_WB.coeffs() == x.q_WB.coeffs());
+}
+
+TEST_CASE("A frozen reference keeps the pose and is at rest", "[reference]") {
+  Schedule sch;
+  sch.base_velocity_W = Vec3(0.5, 0, 0);
+  Phase turn;
+  turn.name = "turn";
+  turn.heading = Maneuver{1.0, 10.0};
+  turn.t_end = 20.0;
+  sch.phases.push_back(turn);
+  const LeaderReference r = leader_reference(evaluate(sch, 5.0), Vec3(1, 0, 0));
+  const LeaderReference z = frozen(r);
+  CHECK(r.v_W.norm() > 0.4);
+  CHECK(r.omega_D.norm() > 0.0);
+  CHECK(z.p_W == r.p_W);
+  CHECK(z.q_WD.coeffs() == r.q_WD.coeffs());
+  CHECK(z.v_W == Vec3::Zero());
+  CHECK(z.a_W == Vec3::Zero());
+  CHECK(z.omega_D == Vec3::Zero());
+  CHECK(z.domega_D == Vec3::Zero());
 }

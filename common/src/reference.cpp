@@ -63,6 +63,14 @@ LeaderReference leader_reference(const FormationState& f, const Vec3& r_F) {
   return ref;
 }
 
+LeaderReference frozen(LeaderReference r) {
+  r.v_W.setZero();
+  r.a_W.setZero();
+  r.omega_D.setZero();
+  r.domega_D.setZero();
+  return r;
+}
+
 int phase_at(const Schedule& schedule, double t) {
   int k = 0;
   for (size_t i = 0; i < schedule.phases.size(); ++i) {

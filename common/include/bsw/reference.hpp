@@ -49,6 +49,9 @@ FormationState evaluate(const Schedule& schedule, double t);
 /// p = o + s R_d r_F, with v and a its exact derivatives, Q_d = R_d, omega_d = heading rate.
 LeaderReference leader_reference(const FormationState& f, const Vec3& r_F);
 
+/// A held reference (operator HOLD or LAND): the same pose, at rest.
+LeaderReference frozen(LeaderReference r);
+
 /// The index of the phase active at t (the last with t_start <= t).
 int phase_at(const Schedule& schedule, double t);
 
