@@ -159,7 +159,7 @@ class MonitorNode {
     max_bearing_ = mb;
     max_attitude_ = ma;
     t_ = t;
-    if (log && writer_) writer_->log(t, x, errors_, present);
+    if (log && writer_) writer_->log(t, x, q_WD, errors_, present);
     if (end) {
       // An edge whose agent is missing cannot be judged: it makes the phase fail, not pass.
       std::vector<EdgeError> judged = errors_;

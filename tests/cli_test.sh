@@ -35,6 +35,6 @@ for sig in INT TERM; do
   wait $pid; rc=$?
   check "SIG$sig stops a run with exit 130" "[ $rc -eq 130 ]"
   check "SIG$sig: summary.json says interrupted" "grep -q '\"interrupted\": true' $tmp/int_$sig/summary.json"
-  check "SIG$sig: agents.csv ends with a complete line" "[ \"\$(tail -c1 $tmp/int_$sig/agents.csv | od -An -c | tr -d ' ')\" = '\\n' ] && [ \$(tail -1 $tmp/int_$sig/agents.csv | tr ',' '\n' | wc -l) -eq 16 ]"
+  check "SIG$sig: agents.csv ends with a complete line" "[ \"\$(tail -c1 $tmp/int_$sig/agents.csv | od -An -c | tr -d ' ')\" = '\\n' ] && [ \$(tail -1 $tmp/int_$sig/agents.csv | tr ',' '\n' | wc -l) -eq 17 ]"
 done
 exit $fail

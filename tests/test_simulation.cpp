@@ -115,16 +115,31 @@ TEST_CASE("Run folder: columns, sample counts, full-precision numbers, summary",
   std::ifstream agents(dir / "agents.csv");
   std::string line;
   std::getline(agents, line);
-  CHECK(line == "t,agent,role,px,py,pz,vx,vy,vz,qw,qx,qy,qz,wx,wy,wz");
+  CHECK(line == "t,agent,role,px,py,pz,vx,vy,vz,qw,qx,qy,qz,wx,wy,wz,position_error");
   std::vector<std::vector<std::string>> rows;
-  while (std::getline(agents, line)) rows.push_back(split(line));
+  std::vector<std::string> raw;
+  while (std::getline(agents, line)) rows.push_back(split(line)), raw.push_back(line);
   CHECK(rows.size() == 101 * 4);  // 0, 0.02, ..., 2.0 s
   // The last rows are the states at 2.0 s, and the text reads back to exactly the same doubles.
   Simulation sim(s);
   while (sim.tick() < 2000) sim.step();
+  // delta_i against the followers' unique targets given the leaders, in the desired frame.
+  const TargetSolver solver(s.graph, s.edge_bearings_F, s.leader_mask());
+  const Quat q_DW = sim.desired_orientation().conjugate();
+  std::vector<Vec3> target(4);
+  for (size_t i = 0; i < 4; ++i) target[i] = q_DW * sim.states()[i].p_W;
+  solver.solve(target);
   for (size_t i = 0; i < 4; ++i) {
     const auto& row = rows[rows.size() - 4 + i];
-    REQUIRE(row.size() == 16);
+    if (i < 2) {
+      REQUIRE(row.size() == 16);  // a leader's position_error is empty (undefined)
+      CHECK(raw[raw.size() - 4 + i].back() == ',');
+    } else {
+      REQUIRE(row.size() == 17);
+      const double delta = (q_DW * sim.states()[i].p_W - target[i]).norm();
+      CHECK(std::strtod(row[16].c_str(), nullptr) == delta);
+      CHECK(delta > 1e-3);  // 2 s into the acquisition from random positions: not there yet
+    }
     CHECK(std::strtod(row[0].c_str(), nullptr) == 2.0);
     CHECK(std::stoi(row[1]) == s.agents[i].id);
     CHECK(row[2] == (i < 2 ? "leader" : "follower"));
@@ -147,7 +162,7 @@ TEST_CASE("Run folder: columns, sample counts, full-precision numbers, summary",
   std::stringstream summary;
   summary << std::ifstream(dir / "summary.json").rdbuf();
   const std::string j = summary.str();
-  for (const char* key : {"\"format_version\": 1", "\"scenario\": \"square\"", "\"phases\"", "\"max_bearing_error_end\"",
+  for (const char* key : {"\"format_version\": 2", "\"scenario\": \"square\"", "\"phases\"", "\"max_bearing_error_end\"",
                           "\"max_attitude_error_end\"", "\"final\"", "\"infinitesimally_rigid\": true", "\"unique\": true",
                           "\"threshold_bearing_error\"", "\"pass\""}) {
     CHECK(j.find(key) != std::string::npos);

@@ -144,7 +144,8 @@ void record_phase_ends(RunSummary& summary, double t, const std::vector<EdgeErro
   rec(summary.final);
 }
 
-RunFolderWriter::RunFolderWriter(const std::string& dir, const Scenario& s) : s_(s), dir_(dir) {
+RunFolderWriter::RunFolderWriter(const std::string& dir, const Scenario& s)
+    : s_(s), targets_(s.graph, s.edge_bearings_F, s.leader_mask()), dir_(dir) {
   fs::create_directories(dir_);
   {
     std::ofstream copy(fs::path(dir_) / "scenario.yaml", std::ios::binary);
@@ -153,7 +154,7 @@ RunFolderWriter::RunFolderWriter(const std::string& dir, const Scenario& s) : s_
   }
   agents_ = open_or_throw(fs::path(dir_) / "agents.csv");
   edges_ = open_or_throw(fs::path(dir_) / "edges.csv");
-  abuf_ = "t,agent,role,px,py,pz,vx,vy,vz,qw,qx,qy,qz,wx,wy,wz\n";
+  abuf_ = "t,agent,role,px,py,pz,vx,vy,vz,qw,qx,qy,qz,wx,wy,wz,position_error\n";
   ebuf_ = "t,i,j,bearing_error,attitude_error\n";
   batch_size_ = std::max<size_t>(1, 2048 / std::max<size_t>(1, s.agents.size() + s.graph.edges().size()));
   thread_ = std::thread(&RunFolderWriter::worker, this);
@@ -179,11 +180,12 @@ void RunFolderWriter::stop_worker() {
   thread_.join();
 }
 
-void RunFolderWriter::log(double t, const std::vector<RigidBodyState>& x, const std::vector<EdgeError>& errors,
-                          const std::vector<bool>* present) {
+void RunFolderWriter::log(double t, const std::vector<RigidBodyState>& x, const Quat& q_WD,
+                          const std::vector<EdgeError>& errors, const std::vector<bool>* present) {
   pending_.emplace_back();
   Sample& sample = pending_.back();
   sample.t = t;
+  sample.q_WD = q_WD;
   sample.x = x;
   sample.errors = errors;
   if (present) {
@@ -237,6 +239,17 @@ void RunFolderWriter::format(const Sample& sample) {
   const double t = sample.t;
   const auto& x = sample.x;
   const auto& errors = sample.errors;
+  // delta_i = p_i - p*_i: the followers' unique targets given where the leaders are, solved in
+  // the desired formation frame (where the bearings g*_F are expressed) and rotated back. It is
+  // undefined (an empty field) for the leaders themselves, and while a leader is missing.
+  bool leaders_present = true;
+  target_buf_.resize(x.size());
+  const Quat q_DW = sample.q_WD.conjugate();
+  for (size_t i = 0; i < x.size(); ++i) {
+    target_buf_[i] = q_DW * x[i].p_W;
+    if (s_.agents[i].role == Role::leader) leaders_present = leaders_present && sample.present[i];
+  }
+  if (leaders_present) targets_.solve(target_buf_);
   for (size_t i = 0; i < x.size(); ++i) {
     if (!sample.present[i]) continue;
     const RigidBodyState& a = x[i];
@@ -248,6 +261,10 @@ void RunFolderWriter::format(const Sample& sample) {
                            a.q_WB.x(), a.q_WB.y(), a.q_WB.z(), a.omega_B.x(), a.omega_B.y(), a.omega_B.z()}) {
       abuf_ += ',';
       append_number(abuf_, v);
+    }
+    abuf_ += ',';
+    if (leaders_present && s_.agents[i].role == Role::follower) {
+      append_number(abuf_, (q_DW * a.p_W - target_buf_[i]).norm());
     }
     abuf_ += '\n';
   }

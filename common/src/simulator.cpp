@@ -44,8 +44,10 @@ void Simulation::step() {
   ++k_;
 }
 
+Quat Simulation::desired_orientation() const { return evaluate(s_.schedule, time()).orientation(); }
+
 const std::vector<EdgeError>& Simulation::errors() {
-  edge_errors(s_, x_, evaluate(s_.schedule, time()).orientation(), &errors_);
+  edge_errors(s_, x_, desired_orientation(), &errors_);
   return errors_;
 }
 
@@ -77,7 +79,7 @@ RunSummary simulate(const Scenario& s, const SimOptions& opt) {
     const bool prog = opt.progress && (k % progress_every == 0 || k == k_end);
     if (log || end || prog) {
       const auto& err = sim.errors();
-      if (log && writer) writer->log(sim.time(), sim.states(), err);
+      if (log && writer) writer->log(sim.time(), sim.states(), sim.desired_orientation(), err);
       if (end) record_phase_ends(summary, sim.time(), err, 0.5 / hz);
       if (prog) {
         double mb = 0.0, ma = 0.0;
@@ -88,7 +90,7 @@ RunSummary simulate(const Scenario& s, const SimOptions& opt) {
     if (k == k_end) break;
     if (opt.stop && opt.stop->load(std::memory_order_relaxed)) {
       // Log the last state reached, unless it was just logged.
-      if (!log && writer) writer->log(sim.time(), sim.states(), sim.errors());
+      if (!log && writer) writer->log(sim.time(), sim.states(), sim.desired_orientation(), sim.errors());
       summary.interrupted = true;
       break;
     }

@@ -13,11 +13,12 @@
 #include <vector>
 
 #include "bsw/agent_runtime.hpp"
+#include "bsw/bearing.hpp"
 #include "bsw/scenario.hpp"
 
 namespace bsw {
 
-constexpr int kRunFolderFormatVersion = 1;
+constexpr int kRunFolderFormatVersion = 2;  // 2: agents.csv gained position_error
 
 /// max(a, b) that keeps NaN: a diverged error must never read as zero.
 inline double max_keep_nan(double a, double b) { return (b > a || b != b) && a == a ? b : a; }
@@ -66,9 +67,10 @@ class RunFolderWriter {
   RunFolderWriter(const RunFolderWriter&) = delete;
   RunFolderWriter& operator=(const RunFolderWriter&) = delete;
 
-  /// One logged sample: every agent's state and every edge's errors at time t. Rows of agents
-  /// whose `present` flag is false are left out (a lost agent leaves a gap).
-  void log(double t, const std::vector<RigidBodyState>& x, const std::vector<EdgeError>& errors,
+  /// One logged sample: every agent's state and every edge's errors at time t, with q_WD the
+  /// desired formation orientation at t (for the followers' targets). Rows of agents whose
+  /// `present` flag is false are left out (a lost agent leaves a gap).
+  void log(double t, const std::vector<RigidBodyState>& x, const Quat& q_WD, const std::vector<EdgeError>& errors,
            const std::vector<bool>* present = nullptr);
   /// Writes every queued sample, closes the CSVs and writes summary.json. Throws on I/O errors.
   void finish(const RunSummary& summary);
@@ -77,6 +79,7 @@ class RunFolderWriter {
  private:
   struct Sample {
     double t = 0.0;
+    Quat q_WD = Quat::Identity();
     std::vector<RigidBodyState> x;
     std::vector<EdgeError> errors;
     std::vector<bool> present;
@@ -89,6 +92,8 @@ class RunFolderWriter {
   void stop_worker();
 
   const Scenario& s_;
+  TargetSolver targets_;          // followers' unique targets given the leaders (delta_i)
+  std::vector<Vec3> target_buf_;  // worker thread only
   std::string dir_;
   std::FILE* agents_ = nullptr;
   std::FILE* edges_ = nullptr;

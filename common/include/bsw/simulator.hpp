@@ -24,6 +24,8 @@ class Simulation {
   /// True states of every agent at the current tick.
   const std::vector<RigidBodyState>& states() const { return x_; }
   const std::vector<AgentRuntime>& agents() const { return agents_; }
+  /// The schedule's desired formation orientation q_WD at the current tick.
+  Quat desired_orientation() const;
   /// Per-edge errors at the current tick, against R_d of the current time.
   const std::vector<EdgeError>& errors();
 
