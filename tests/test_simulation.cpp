@@ -164,7 +164,8 @@ TEST_CASE("Run folder: columns, sample counts, full-precision numbers, summary",
   const std::string j = summary.str();
   for (const char* key : {"\"format_version\": 2", "\"scenario\": \"square\"", "\"phases\"", "\"max_bearing_error_end\"",
                           "\"max_attitude_error_end\"", "\"final\"", "\"infinitesimally_rigid\": true", "\"unique\": true",
-                          "\"threshold_bearing_error\"", "\"pass\""}) {
+                          "\"threshold_bearing_error\"", "\"pass\"",
+                          "\"leaders\": [1, 2]", "{\"i\": 3, \"j\": 4, \"weight\": 1, \"g_F\": [1, 0, 0]}"}) {
     CHECK(j.find(key) != std::string::npos);
   }
   // Phases after 2 s were not reached: null, and the run's pass covers what was reached.

@@ -325,6 +325,26 @@ void RunFolderWriter::finish(const RunSummary& r) {
        ", \"limit_s\": " + json_number(c.ff_lag_limit_s) + "},\n";
   j += "    \"attitude_sync\": {\"mu_min\": " + json_number(c.sync_mu_min) + ", \"slow_rate\": " + json_number(c.sync_slow_rate) +
        ", \"lambda_max\": " + json_number(c.sync_lambda_max) + ", \"zoh\": " + json_number(c.sync_zoh) + "}\n  },\n";
+  // The graph as flown: who leads, every undirected edge (the pairs of edges.csv) with its weight and g*_ij
+  // in the formation frame, so that tools need not re-derive them from the scenario file.
+  j += "  \"graph\": {\"leaders\": [";
+  bool first = true;
+  for (const AgentSpec& a : s_.agents) {
+    if (a.role != Role::leader) continue;
+    j += (first ? "" : ", ") + std::to_string(a.id);
+    first = false;
+  }
+  j += "],\n    \"edges\": [";
+  const auto& edges = s_.graph.edges();
+  for (size_t e = 0; e < edges.size(); ++e) {
+    const Vec3& g = s_.edge_bearings_F[e];
+    j += (e == 0 ? "\n      " : ",\n      ");
+    j += "{\"i\": " + std::to_string(s_.agents[static_cast<size_t>(edges[e].i)].id) +
+         ", \"j\": " + std::to_string(s_.agents[static_cast<size_t>(edges[e].j)].id) +
+         ", \"weight\": " + json_number(edges[e].weight) + ", \"g_F\": [" + json_number(g.x()) + ", " +
+         json_number(g.y()) + ", " + json_number(g.z()) + "]}";
+  }
+  j += "]},\n";
   j += "  \"run\": {\"control_steps\": " + std::to_string(r.control_steps) + ", \"wall_time_s\": " + json_number(r.wall_time_s) +
        ", \"interrupted\": " + (r.interrupted ? "true" : "false") + "},\n";
   j += "  \"pass\": " + std::string(r.pass() ? "true" : "false") + "\n}\n";
