@@ -17,6 +17,11 @@ add_test(NAME cli.executables COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.
          $<TARGET_FILE:bsw_simulate> $<TARGET_FILE:bsw_generate> ${PROJECT_SOURCE_DIR})
 set_tests_properties(cli.executables PROPERTIES TIMEOUT 300)
 
+# The plots and the report of a run folder (scripts/report.py, Debian's /usr/bin/python3).
+add_test(NAME report.figures_and_errors COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/report_test.sh
+         $<TARGET_FILE:bsw_simulate> ${PROJECT_SOURCE_DIR})
+set_tests_properties(report.figures_and_errors PROPERTIES TIMEOUT 300)
+
 # The installed package works for a project that builds on the core.
 add_test(NAME package.find_package COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/package_test.sh ${PROJECT_BINARY_DIR})
 set_tests_properties(package.find_package PROPERTIES TIMEOUT 300 PASS_REGULAR_EXPRESSION "rank 8 of 8")

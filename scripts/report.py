@@ -1,0 +1,858 @@
+#!/usr/bin/python3
+"""Turns a run folder into the paper's Figures 5-11 and a Markdown report.
+
+Input: a run folder written by bsw_simulate or bsw_monitor (README.md, "Run folder"):
+  agents.csv     t,agent,role,px,py,pz,vx,vy,vz,qw,qx,qy,qz,wx,wy,wz,position_error
+  edges.csv      t,i,j,bearing_error,attitude_error
+  summary.json   format_version 2: phases, final, checks, graph, run
+  scenario.yaml  the scenario that ran
+Output (in RUN_DIR, or in --out DIR):
+  figures/fig05_trajectories.png ... figures/fig11_euler_angles.png, figures/graph.png, each
+      FIG_PIXELS in size (Sial et al., Drones 2022, Figures 5-11, and the graph at the last sample)
+  report.md      the result, the per-phase table (numbers exactly as in summary.json), the run, the
+      scenario's parameters, the graph and its checks, every agent's gaps, the figures.
+
+Every row of both CSV files is validated first; a malformed folder is refused with exit status 2
+and one line `report: error: FILE: PROBLEM` on stderr; a missing Python module exits 3. Series are
+drawn from at most MAX_PLOT_SAMPLES samples. An agent absent at some sample times (lost, then
+rejoined) shows as breaks in its lines and its edges', never as interpolated segments. The world
+frame has z down: the figures plot altitude -z upwards.
+
+Run it with Debian's interpreter: /usr/bin/python3 scripts/report.py RUN_DIR [--out DIR] [-q].
+"""
+import argparse
+import json
+import math
+import os
+import sys
+import time
+import warnings
+
+try:
+    import numpy as np
+    import yaml
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.lines import Line2D
+    from matplotlib.ticker import MaxNLocator
+    from mpl_toolkits.mplot3d.art3d import Line3DCollection
+except ImportError as error:
+    DEBIAN = {"numpy": "python3-numpy", "yaml": "python3-yaml", "matplotlib": "python3-matplotlib",
+              "mpl_toolkits": "python3-matplotlib"}
+    package = DEBIAN.get((error.name or "").split(".")[0], "python3-matplotlib python3-numpy python3-yaml")
+    sys.stderr.write(f"report: missing Python module '{error.name}': install Debian's {package} "
+                     f"(scripts/setup.sh) and run with /usr/bin/python3\n")
+    sys.exit(3)
+
+FORMAT_VERSION = 2
+FIG_SIZE_IN = (12.0, 7.0)
+FIG_DPI = 100
+FIG_PIXELS = (1200, 700)            # FIG_SIZE_IN * FIG_DPI: every PNG has exactly this size
+MAX_PLOT_SAMPLES = 4000             # per time series; 3D trajectories use a quarter of it
+MAX_LEGEND_AGENTS = 8               # above: summary bands instead of one line per agent
+MAX_LEGEND_EDGES = 12               # above: summary bands instead of one line per edge
+MAX_TABLE_ROWS = 60                 # agents and edges listed in the report before truncating
+MAX_LABELLED_AGENTS = 100           # agent ids written in graph.png
+MAX_YAML_LINES = 400                # of scenario.yaml in the report's appendix
+SNAPSHOTS = 7                       # formation snapshots in Fig. 5
+LOG_FLOOR = 1e-15                   # values below (exact zeros) are drawn here on log axes
+PHASE_COLOURS = ("#e8eef8", "#f8efe2")
+LEADER, FOLLOWER = "tab:red", "tab:blue"
+
+AGENT_COLUMNS = ("t", "agent", "role", "px", "py", "pz", "vx", "vy", "vz", "qw", "qx", "qy", "qz",
+                 "wx", "wy", "wz", "position_error")
+EDGE_COLUMNS = ("t", "i", "j", "bearing_error", "attitude_error")
+
+NUMBER = "number"                   # a summary.json leaf that must be a number or null
+PHASE_LAYOUT = {"t_start": NUMBER, "t_end": NUMBER, "max_bearing_error_end": NUMBER,
+                "max_attitude_error_end": NUMBER, "threshold_bearing_error": NUMBER,
+                "threshold_attitude_error": NUMBER, "pass": None}
+SUMMARY_LAYOUT = {
+    "scenario": None, "source": None, "agents": None, "edges": None, "duration": NUMBER,
+    "t_end": NUMBER, "rates": {"control_hz": NUMBER, "integration_hz": NUMBER, "log_hz": NUMBER},
+    "phases": [dict(PHASE_LAYOUT, name=None)], "final": PHASE_LAYOUT,
+    "checks": {"rigidity": {"infinitesimally_rigid": None, "rank": None, "expected_rank": None, "method": None},
+               "uniqueness": {"unique": None, "b_ff_min_pivot_ratio": NUMBER},
+               "feedforward": {"nu_min": NUMBER, "lag_s": NUMBER, "limit_s": NUMBER},
+               "attitude_sync": {"mu_min": NUMBER, "slow_rate": NUMBER, "lambda_max": NUMBER, "zoh": NUMBER}},
+    "graph": {"leaders": None, "edges": [{"i": None, "j": None, "weight": NUMBER, "g_F": None}]},
+    "run": {"control_steps": None, "wall_time_s": NUMBER, "interrupted": None}, "pass": None}
+
+SCENARIO_LAYOUT = {"rates": dict, "gains": dict, "defaults": dict, "agents": list, "adjacency": dict,
+                   "bearings": list, "schedule": dict, "thresholds": dict}   # what the report reads
+
+FIGURES = (  # file, caption
+    ("fig05_trajectories.png", "Fig. 5: 3D trajectories, the formation and its graph drawn at regular times "
+     "(altitude −z upwards, y axis reversed so that the view is not mirrored)"),
+    ("fig06a_bearing_error.png", "Fig. 6a: bearing error ‖g_ij − R_d g*_ij‖ per edge, phases shaded, "
+     "each phase's threshold dashed"),
+    ("fig06b_position_error.png", "Fig. 6b: position error δ_i of each follower against its unique target"),
+    ("fig07_attitude_error.png", "Fig. 7: relative attitude error ‖q_ij‖ per edge"),
+    ("fig08_linear_velocity.png", "Fig. 8: linear velocity per agent, world frame (z down)"),
+    ("fig09_angular_velocity.png", "Fig. 9: body angular velocity per agent"),
+    ("fig10_quaternions.png", "Fig. 10: attitude quaternion q_WB per agent"),
+    ("fig11_euler_angles.png", "Fig. 11: roll, pitch and (unwrapped) yaw per agent, ZYX convention"),
+    ("graph.png", "The formation graph at the run's last sample: leaders, followers, edges"),
+)
+
+
+class RunError(Exception):
+    """A malformed run folder: which file, and what is wrong with it."""
+
+    def __init__(self, path, problem):
+        super().__init__(f"{path}: {problem}")
+
+
+# ---------------------------------------------------------------------------------- reading
+
+def read_text(path):
+    if not os.path.isfile(path):
+        raise RunError(path, "no such file")
+    with open(path, "rb") as f:
+        raw = f.read()
+    if not raw or raw.isspace():
+        raise RunError(path, "empty file")
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise RunError(path, f"not UTF-8 text (byte {e.start})") from None
+
+
+def field_of(rows, k, n):
+    """Field k of every row of n fields, as text."""
+    if k == n - 1:
+        return [row.rpartition(",")[2] for row in rows]
+    return [row.split(",", k + 1)[k] for row in rows]
+
+
+def first_bad_number(path, rows, header, names):
+    """The error for the first field of the named columns that is not a number."""
+    columns = [(header.index(c), c) for c in names]
+    for k, row in enumerate(rows):
+        fields = row.split(",")
+        for i, name in columns:
+            try:
+                float(fields[i])
+            except ValueError:
+                what = "empty field" if not fields[i].strip() else f"not a number: {fields[i]!r}"
+                return RunError(path, f"line {k + 2}: column '{name}': {what}")
+    return RunError(path, "unreadable numbers")
+
+
+def check_finite(path, values, names, rows_of=None):
+    bad = np.argwhere(~np.isfinite(values))
+    if bad.size:
+        k, j = bad[0]
+        what = "NaN" if np.isnan(values[k, j]) else "infinite value"
+        line = (rows_of[k] if rows_of is not None else k) + 2
+        raise RunError(path, f"line {line}: {what} in {names[j]}")
+
+
+def read_csv(path, required, text_columns=(), optional_column=None):
+    """Validates a CSV file: returns {column: array}, floats except text_columns (str arrays).
+    optional_column may be empty: NaN then."""
+    text = read_text(path)
+    if not text.endswith("\n"):
+        raise RunError(path, "does not end with a newline (truncated last line)")
+    lines = text.split("\n")
+    lines.pop()                                   # the empty string after the last newline
+    header = lines[0].rstrip("\r").split(",")
+    for column in required:
+        if column not in header:
+            raise RunError(path, f"missing column '{column}'")
+    rows, n = lines[1:], len(header)
+    if not rows:
+        raise RunError(path, "no data rows (only the header)")
+    counts = np.fromiter((row.count(",") for row in rows), dtype=np.int64, count=len(rows)) + 1
+    bad = np.flatnonzero(counts != n)
+    if bad.size:
+        k = bad[0]
+        problem = (("empty line" if not rows[k] else f"truncated: {counts[k]} of {n} fields")
+                   if counts[k] < n else f"{counts[k]} fields, expected {n}")
+        raise RunError(path, f"line {k + 2}: {problem}")
+    numeric = sorted((c for c in required if c not in text_columns and c != optional_column), key=header.index)
+    try:
+        data = np.loadtxt(rows, delimiter=",", usecols=[header.index(c) for c in numeric],
+                          comments=None, ndmin=2, dtype=np.float64)
+    except ValueError:
+        raise first_bad_number(path, rows, header, numeric) from None
+    check_finite(path, data, numeric)
+    table = {c: data[:, k] for k, c in enumerate(numeric)}
+    for c in text_columns:
+        table[c] = np.array(field_of(rows, header.index(c), n))
+    if optional_column:
+        texts = field_of(rows, header.index(optional_column), n)
+        try:
+            values = np.array([float(s) if s else math.nan for s in texts])
+        except ValueError:
+            raise first_bad_number(path, rows, header, [optional_column]) from None
+        given = np.flatnonzero([bool(s) for s in texts])
+        check_finite(path, values[given, None], [optional_column], rows_of=given)
+        table[optional_column] = values
+    return table
+
+
+class Grid:
+    """The rows of one CSV file on the grid of every sample time in it: times (S,), keys (K items),
+    present (S, K) and values[column] (S, K), NaN where the item has no row at that time."""
+
+    def __init__(self, path, table, keys, describe, columns):
+        t = table["t"]
+        if np.any(np.diff(t) < 0):
+            k = np.flatnonzero(np.diff(t) < 0)[0] + 1
+            raise RunError(path, f"line {k + 2}: time goes backwards (t = {t[k]!r} after {t[k - 1]!r})")
+        self.times, sample = np.unique(t, return_inverse=True)
+        self.keys, self.first_row, self.item = np.unique(keys, return_index=True, return_inverse=True)
+        item = self.item
+        flat = sample * len(self.keys) + item
+        order = np.argsort(flat, kind="stable")
+        repeated = np.flatnonzero(np.diff(flat[order]) == 0)
+        if repeated.size:
+            k = order[repeated[0] + 1]
+            raise RunError(path, f"line {k + 2}: a second row for {describe(keys[k])} at t = {t[k]!r}")
+        self.present = np.zeros((len(self.times), len(self.keys)), dtype=bool)
+        self.present[sample, item] = True
+        self.values = {}
+        for column in columns:
+            self.values[column] = np.full(self.present.shape, np.nan)
+            self.values[column][sample, item] = table[column]
+        self.rows = len(t)
+
+
+def integral_ids(path, table, columns):
+    for c in columns:
+        bad = np.flatnonzero(table[c] != np.round(table[c]))
+        if bad.size:
+            raise RunError(path, f"line {bad[0] + 2}: {c} is not an integer id: {table[c][bad[0]]!r}")
+    return [table[c].astype(np.int64) for c in columns]
+
+
+def read_agents(path):
+    table = read_csv(path, AGENT_COLUMNS, text_columns=("role",), optional_column="position_error")
+    (ids,) = integral_ids(path, table, ("agent",))
+    roles = table.pop("role")
+    bad = np.flatnonzero((roles != "leader") & (roles != "follower"))
+    if bad.size:
+        raise RunError(path, f"line {bad[0] + 2}: role {roles[bad[0]]!r} is neither leader nor follower")
+    grid = Grid(path, table, ids, lambda a: f"agent {a}", AGENT_COLUMNS[3:])
+    grid.leader = roles[grid.first_row] == "leader"
+    changed = np.flatnonzero(grid.leader[grid.item] != (roles == "leader"))
+    if changed.size:
+        k = changed[0]
+        raise RunError(path, f"line {k + 2}: agent {ids[k]} changes role to {roles[k]}")
+    return grid
+
+
+def read_edges(path):
+    table = read_csv(path, EDGE_COLUMNS)
+    i, j = integral_ids(path, table, ("i", "j"))
+    low = min(i.min(), j.min())
+    span = int(max(i.max(), j.max()) - low) + 1
+
+    def pair(key):
+        return int(key // span + low), int(key % span + low)
+    grid = Grid(path, table, (i - low) * span + (j - low), lambda key: "edge %d-%d" % pair(key), EDGE_COLUMNS[3:])
+    grid.pairs = [pair(key) for key in grid.keys]
+    return grid
+
+
+def check_layout(path, value, layout, where=""):
+    """Checks that summary.json has every key this tool reads, and numbers where it needs them."""
+    if layout == NUMBER:
+        if value is not None and (isinstance(value, bool) or not isinstance(value, (int, float))):
+            raise RunError(path, f"{where}: not a number: {value!r}")
+    elif isinstance(layout, list):
+        if not isinstance(value, list):
+            raise RunError(path, f"{where}: not a list")
+        for k, item in enumerate(value):
+            check_layout(path, item, layout[0], f"{where}[{k}]")
+    elif isinstance(layout, dict):
+        if not isinstance(value, dict):
+            raise RunError(path, f"{where or 'top level'}: not an object")
+        for key, sub in layout.items():
+            name = f"{where}.{key}" if where else key
+            if key not in value:
+                raise RunError(path, f"missing key '{name}'")
+            check_layout(path, value[key], sub, name)
+
+
+def read_summary(path):
+    def no_constants(name):
+        raise ValueError(f"{name} is not allowed")
+    try:
+        summary = json.loads(read_text(path), parse_constant=no_constants)
+    except ValueError as e:
+        raise RunError(path, f"not valid JSON: {e}") from None
+    if not isinstance(summary, dict) or "format_version" not in summary:
+        raise RunError(path, "missing key 'format_version'")
+    if summary["format_version"] != FORMAT_VERSION:
+        raise RunError(path, f"format_version {summary['format_version']!r}: this tool reads "
+                       f"format_version {FORMAT_VERSION} (README.md, \"Run folder\")")
+    check_layout(path, summary, SUMMARY_LAYOUT)
+    return summary
+
+
+def read_scenario(path):
+    text = read_text(path)
+    try:
+        scenario = yaml.safe_load(text)
+    except yaml.YAMLError as e:
+        raise RunError(path, f"not valid YAML: {' '.join(str(e).split())}") from None
+    if not isinstance(scenario, dict):
+        raise RunError(path, "not a YAML mapping")
+    for key, kind in SCENARIO_LAYOUT.items():
+        value = scenario.get(key)
+        items = value if kind is list and isinstance(value, list) else [value]
+        if value is not None and (not isinstance(value, kind) or not all(isinstance(v, dict) for v in items)):
+            raise RunError(path, f"{key}: not a {'list of mappings' if kind is list else 'mapping'}")
+    if not isinstance(scenario.get("schedule", {}).get("phases", []), list):
+        raise RunError(path, "schedule.phases: not a list")
+    return scenario, text
+
+
+class Run:
+    """A validated run folder."""
+
+    def __init__(self, folder):
+        self.folder = folder
+        self.summary = read_summary(os.path.join(folder, "summary.json"))
+        self.scenario, self.scenario_text = read_scenario(os.path.join(folder, "scenario.yaml"))
+        self.agents = read_agents(os.path.join(folder, "agents.csv"))
+        self.edges = read_edges(os.path.join(folder, "edges.csv"))
+        self.name = str(self.summary["scenario"])
+        self.graph_pairs = [(int(e["i"]), int(e["j"])) for e in self.summary["graph"]["edges"]]
+
+
+# ----------------------------------------------------------------------------- series helpers
+
+def decimate(times, grids, limit=MAX_PLOT_SAMPLES):
+    """At most `limit` samples: every stride-th one, NaN wherever any sample of its block is
+    missing, so that a gap shorter than the stride still breaks the line."""
+    starts = np.arange(0, len(times), max(1, math.ceil(len(times) / limit)))
+    out = []
+    for grid in grids:
+        picked = grid[starts].copy()
+        if len(starts) < len(times):
+            picked[np.logical_or.reduceat(np.isnan(grid), starts, axis=0)] = np.nan
+        out.append(picked)
+    return times[starts], out
+
+
+def gaps(times, present):
+    """Per item, every run of samples it is missing: (item, first, last, count, before, after),
+    indices into times, before/after None at the file's ends."""
+    found = []
+    for k in range(present.shape[1]):
+        missing = np.concatenate(([False], ~present[:, k], [False])).astype(np.int8)
+        edges = np.flatnonzero(np.diff(missing))
+        for a, b in zip(edges[::2], edges[1::2]):
+            found.append((k, a, b - 1, b - a, a - 1 if a > 0 else None, b if b < len(times) else None))
+    return found
+
+
+def euler_zyx_deg(qw, qx, qy, qz):
+    """Roll, pitch and unwrapped yaw [deg] of R_WB = Rz(yaw) Ry(pitch) Rx(roll)."""
+    roll = np.arctan2(2 * (qw * qx + qy * qz), 1 - 2 * (qx ** 2 + qy ** 2))
+    pitch = np.arcsin(np.clip(2 * (qw * qy - qz * qx), -1, 1))
+    yaw = np.arctan2(2 * (qw * qz + qx * qy), 1 - 2 * (qy ** 2 + qz ** 2))
+    for k in range(yaw.shape[1]):
+        valid = ~np.isnan(yaw[:, k])
+        yaw[valid, k] = np.unwrap(yaw[valid, k])
+    return np.degrees(roll), np.degrees(pitch), np.degrees(yaw)
+
+
+# ---------------------------------------------------------------------------------- figures
+
+def new_figure(title, rows=1):
+    fig, axes = plt.subplots(rows, 1, figsize=FIG_SIZE_IN, dpi=FIG_DPI, sharex=True, squeeze=False,
+                             layout="constrained")
+    fig.suptitle(title)
+    return fig, list(axes[:, 0])
+
+
+def save(fig, path):
+    fig.savefig(path, dpi=FIG_DPI)      # no bbox_inches="tight": the size stays FIG_PIXELS
+    plt.close(fig)
+
+
+def shade_phases(ax, phases, t_range, names):
+    for k, phase in enumerate(phases):
+        a, b = max(phase["t_start"], t_range[0]), min(phase["t_end"], t_range[1])
+        if b > a:
+            ax.axvspan(a, b, color=PHASE_COLOURS[k % 2], lw=0, zorder=0)
+            if names:
+                ax.text((a + b) / 2, 1.01, phase["name"], transform=ax.get_xaxis_transform(),
+                        ha="center", va="bottom", fontsize=8, color="0.35")
+    ax.set_xlim(*t_range)
+
+
+def draw_lines(ax, t, grid, labels, styles):
+    for k, label in enumerate(labels):
+        ax.plot(t, grid[:, k], lw=1.0, label=label, **styles[k])
+
+
+def draw_bands(ax, t, grid, groups):
+    """Per group (name, column mask, colour): median, min-max band and max over its columns."""
+    for name, mask, colour in groups:
+        if not mask.any():
+            continue
+        sub = grid[:, mask]
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)      # all-NaN samples (gaps) stay NaN
+            lo, med, hi = np.nanmin(sub, axis=1), np.nanmedian(sub, axis=1), np.nanmax(sub, axis=1)
+        ax.fill_between(t, lo, hi, color=colour, alpha=0.25, lw=0, label=f"{name} ({mask.sum()}): min–max")
+        ax.plot(t, med, color=colour, lw=1.2, label=f"{name}: median")
+        ax.plot(t, hi, color=colour, lw=0.5, label=f"{name}: max")
+
+
+class Series:
+    """What one time-series figure draws: labels and styles per item, or groups for bands."""
+
+    def __init__(self, labels, styles, groups, limit):
+        self.labels, self.styles, self.groups = labels, styles, groups
+        self.banded = len(labels) > limit
+
+    def draw(self, ax, t, grid):
+        if self.banded:
+            draw_bands(ax, t, grid, self.groups)
+        else:
+            draw_lines(ax, t, grid, self.labels, self.styles)
+
+    def note(self, what):
+        return f" (summary bands over {len(self.labels)} {what})" if self.banded else ""
+
+
+def agent_series(run, mask=None):
+    ids, leader = run.agents.keys, run.agents.leader
+    mask = np.ones(len(ids), dtype=bool) if mask is None else mask
+    labels = [f"agent {a} ({'leader' if l else 'follower'})" for a, l, m in zip(ids, leader, mask) if m]
+    styles = [{"ls": "--" if l else "-"} for l, m in zip(leader, mask) if m]
+    groups = [("leaders", leader[mask], LEADER), ("followers", ~leader[mask], FOLLOWER)]
+    return Series(labels, styles, groups, MAX_LEGEND_AGENTS)
+
+
+def edge_series(run):
+    labels = [f"edge {i}–{j}" for i, j in run.edges.pairs]
+    return Series(labels, [{}] * len(labels), [("edges", np.ones(len(labels), dtype=bool), "tab:purple")],
+                  MAX_LEGEND_EDGES)
+
+
+def time_figure(path, title, t, panels, series, phases, log=False, decorate=None):
+    """Stacked panels (grid, y label) over time, phases shaded, one legend on the first panel."""
+    fig, axes = new_figure(title, len(panels))
+    t_range = (float(t[0]), float(t[-1]) if t[-1] > t[0] else float(t[0]) + 1.0)
+    for k, (ax, (grid, ylabel)) in enumerate(zip(axes, panels)):
+        shade_phases(ax, phases, t_range, names=k == 0)
+        if log:
+            ax.set_yscale("log")
+            grid = np.maximum(grid, LOG_FLOOR)                  # NaN (gaps) stays NaN
+        if np.isfinite(grid).any():
+            series.draw(ax, t, grid)
+        else:
+            ax.text(0.5, 0.5, "no values in this run", transform=ax.transAxes, ha="center", color="0.4")
+        if decorate:
+            decorate(ax)
+        ax.set_ylabel(ylabel)
+        ax.grid(True, which="major", lw=0.3, alpha=0.5)
+    if axes[0].get_legend_handles_labels()[0]:
+        axes[0].legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
+    axes[-1].set_xlabel("t [s]")
+    save(fig, path)
+
+
+def threshold_marks(phases, which):
+    """Draws each phase's threshold (dashed) and summary.json's maximum at its end (x)."""
+    def decorate(ax):
+        labels = {"threshold": "threshold at phase end", "max": "max at phase end (summary.json)"}
+        for phase in phases:
+            if phase[f"threshold_{which}"] is not None:
+                ax.hlines(phase[f"threshold_{which}"], phase["t_start"], phase["t_end"], colors="k",
+                          linestyles="--", lw=0.9, label=labels.pop("threshold", None))
+            if phase[f"max_{which}_end"] is not None:
+                ax.plot(phase["t_end"], max(phase[f"max_{which}_end"], LOG_FLOOR), "kx", ms=7,
+                        label=labels.pop("max", None))
+    return decorate
+
+
+def plot_error_figures(run, out, t, agent_grids, edge_t, edge_grids):
+    name, phases = run.name, run.summary["phases"]
+    edges = edge_series(run)
+    bearing, attitude = edge_grids
+    time_figure(os.path.join(out, "fig06a_bearing_error.png"),
+                f"Fig. 6a: Bearing error per edge ‖g_ij − R_d g*_ij‖ — {name}{edges.note('edges')}",
+                edge_t, [(bearing, f"bearing error [-] (log, zeros at {LOG_FLOOR:g})")], edges, phases, log=True,
+                decorate=threshold_marks(phases, "bearing_error"))
+    time_figure(os.path.join(out, "fig07_attitude_error.png"),
+                f"Fig. 7: Relative attitude error per edge ‖q_ij‖ — {name}{edges.note('edges')}",
+                edge_t, [(attitude, f"attitude error [-] (log, zeros at {LOG_FLOOR:g})")], edges, phases, log=True,
+                decorate=threshold_marks(phases, "attitude_error"))
+    followers = ~run.agents.leader
+    series = agent_series(run, followers)
+    time_figure(os.path.join(out, "fig06b_position_error.png"),
+                f"Fig. 6b: Position error δ_i = ‖p_i − p*_i‖ per follower — {name}{series.note('followers')}",
+                t, [(agent_grids["position_error"][:, followers], "position error δ_i [m] (log)")],
+                series, phases, log=True)
+    return {"fig06a_bearing_error.png": edges.banded, "fig07_attitude_error.png": edges.banded,
+            "fig06b_position_error.png": series.banded}
+
+
+def plot_state_figures(run, out, t, g):
+    name, phases, series = run.name, run.summary["phases"], agent_series(run)
+    note = series.note("agents")
+    roll, pitch, yaw = euler_zyx_deg(g["qw"], g["qx"], g["qy"], g["qz"])
+    figures = (
+        ("fig08_linear_velocity.png", f"Fig. 8: Linear velocity per agent (world frame, z down) — {name}{note}",
+         [(g["vx"], "v_x [m/s]"), (g["vy"], "v_y [m/s]"), (g["vz"], "v_z [m/s]")]),
+        ("fig09_angular_velocity.png", f"Fig. 9: Angular velocity per agent (body frame FRD) — {name}{note}",
+         [(g["wx"], "ω_x [rad/s]"), (g["wy"], "ω_y [rad/s]"), (g["wz"], "ω_z [rad/s]")]),
+        ("fig10_quaternions.png", f"Fig. 10: Attitude quaternion q_WB per agent — {name}{note}",
+         [(g[c], f"{c} [-]") for c in ("qw", "qx", "qy", "qz")]),
+        ("fig11_euler_angles.png", f"Fig. 11: Euler angles per agent (ZYX, yaw unwrapped) — {name}{note}",
+         [(roll, "roll [deg]"), (pitch, "pitch [deg]"), (yaw, "yaw [deg]")]),
+    )
+    for file, title, panels in figures:
+        time_figure(os.path.join(out, file), title, t, panels, series, phases)
+    return {file: series.banded for file, _, _ in figures}
+
+
+def formation_at(run, s):
+    """Positions (x, y, altitude) at sample s of the agents present, and the graph's segments."""
+    a = run.agents
+    index = {int(k): n for n, k in enumerate(a.keys)}
+    p = np.column_stack([a.values["px"][s], a.values["py"][s], -a.values["pz"][s]])
+    here = a.present[s]
+    segments = [(p[index[i]], p[index[j]]) for i, j in run.graph_pairs
+                if i in index and j in index and here[index[i]] and here[index[j]]]
+    return p, here, segments
+
+
+def draw_formation(ax, p, here, leader, segments, size):
+    ax.add_collection3d(Line3DCollection(segments, colors="0.45", linewidths=0.8))
+    for mask, colour, marker in ((here & leader, LEADER, "^"), (here & ~leader, FOLLOWER, "o")):
+        ax.scatter(p[mask, 0], p[mask, 1], p[mask, 2], c=colour, marker=marker, s=size, depthshade=False)
+
+
+def label_3d(ax, title):
+    ax.set_title(title)
+    ax.set_xlabel("x (forward) [m]")
+    ax.set_ylabel("y (right) [m], reversed")
+    ax.set_zlabel("altitude −z [m]")
+    ax.invert_yaxis()               # (x, reversed y, −z) is right-handed: the view is not mirrored
+
+
+def legend_3d(ax, extra=()):
+    handles = [Line2D([], [], color=LEADER, marker="^", ls="", label="leader"),
+               Line2D([], [], color=FOLLOWER, marker="o", ls="", label="follower"),
+               Line2D([], [], color="0.45", lw=0.8, label="graph edge")] + list(extra)
+    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8)
+
+
+def plot_trajectories(run, out):
+    a = run.agents
+    fig = plt.figure(figsize=FIG_SIZE_IN, dpi=FIG_DPI)
+    ax = fig.add_subplot(projection="3d")
+    fig.subplots_adjust(left=0.0, right=0.8, bottom=0.03, top=0.93)
+    _, (x, y, z) = decimate(a.times, [a.values["px"], a.values["py"], a.values["pz"]], MAX_PLOT_SAMPLES // 4)
+    individual = len(a.keys) <= MAX_LEGEND_AGENTS
+    extra = [] if individual else [Line2D([], [], color=c, lw=0.5, label=f"{role} trajectories")
+                                   for role, c in (("leader", LEADER), ("follower", FOLLOWER))]
+    for k, (agent, leader) in enumerate(zip(a.keys, a.leader)):
+        style = {"lw": 0.9} if individual else {"lw": 0.5, "alpha": 0.5, "color": LEADER if leader else FOLLOWER}
+        line, = ax.plot(x[:, k], y[:, k], -z[:, k], **style)
+        if individual:
+            extra.append(Line2D([], [], color=line.get_color(), lw=0.9,
+                                label=f"agent {agent} ({'leader' if leader else 'follower'})"))
+    snaps = np.unique(np.searchsorted(a.times, np.linspace(a.times[0], a.times[-1], SNAPSHOTS)))
+    for s in snaps:
+        p, here, segments = formation_at(run, s)
+        draw_formation(ax, p, here, a.leader, segments, 18)
+        if here.any():
+            top = np.argmax(np.where(here, p[:, 2], -np.inf))
+            ax.text(p[top, 0], p[top, 1], p[top, 2], f"  t = {a.times[s]:g} s", fontsize=7, color="0.3")
+    label_3d(ax, f"Fig. 5: 3D trajectories of {run.name}, the formation at {len(snaps)} regular times "
+                 f"(altitude −z up)")
+    legend_3d(ax, extra)
+    save(fig, os.path.join(out, "fig05_trajectories.png"))
+
+
+def equal_axes(ax, points):
+    """Equal scale on the three axes around the points (a flat axis gets half of the largest)."""
+    lo, hi = points.min(axis=0), points.max(axis=0)
+    span = np.maximum(hi - lo, 0.5 * max((hi - lo).max(), 1.0))
+    centre = (lo + hi) / 2
+    ax.set_xlim(centre[0] - 0.55 * span[0], centre[0] + 0.55 * span[0])
+    ax.set_ylim(centre[1] - 0.55 * span[1], centre[1] + 0.55 * span[1])
+    ax.set_zlim(centre[2] - 0.55 * span[2], centre[2] + 0.55 * span[2])
+    ax.set_box_aspect(span, zoom=0.85)
+    for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
+        axis.set_major_locator(MaxNLocator(5))
+
+
+def plot_graph(run, out):
+    a = run.agents
+    s = len(a.times) - 1
+    p, here, segments = formation_at(run, s)
+    fig = plt.figure(figsize=FIG_SIZE_IN, dpi=FIG_DPI)
+    ax = fig.add_subplot(projection="3d")
+    fig.subplots_adjust(left=0.0, right=0.8, bottom=0.03, top=0.93)
+    draw_formation(ax, p, here, a.leader, segments, 40)
+    if here.sum() <= MAX_LABELLED_AGENTS:
+        for k in np.flatnonzero(here):
+            ax.text(p[k, 0], p[k, 1], p[k, 2], f" {a.keys[k]}", fontsize=8)
+    equal_axes(ax, p[here] if here.any() else np.zeros((1, 3)))
+    absent = [str(k) for k in a.keys[~here]]
+    title = (f"Formation graph of {run.name} at t = {a.times[s]:g} s: {here.sum()} agents "
+             f"({(a.leader & here).sum()} leaders), {len(segments)} edges")
+    label_3d(ax, title + (f"; absent: {', '.join(absent)}" if absent else ""))
+    legend_3d(ax)
+    save(fig, os.path.join(out, "graph.png"))
+
+
+def plot_all(run, out):
+    """Every figure; returns {file: drawn as summary bands}."""
+    a, e = run.agents, run.edges
+    columns = ("vx", "vy", "vz", "qw", "qx", "qy", "qz", "wx", "wy", "wz", "position_error")
+    t, grids = decimate(a.times, [a.values[c] for c in columns])
+    agent_grids = dict(zip(columns, grids))
+    edge_t, edge_grids = decimate(e.times, [e.values["bearing_error"], e.values["attitude_error"]])
+    plot_trajectories(run, out)
+    banded = plot_error_figures(run, out, t, agent_grids, edge_t, edge_grids)
+    banded.update(plot_state_figures(run, out, t, agent_grids))
+    plot_graph(run, out)
+    return banded
+
+
+# ----------------------------------------------------------------------------------- report
+
+def num(value):
+    """A summary.json number exactly: repr of the float it parses to; '—' for null."""
+    return "—" if value is None else repr(float(value))
+
+
+def inline(value):
+    """A YAML value on one line: numbers as written, lists in brackets, mappings as k: v."""
+    if isinstance(value, dict):
+        return "{" + ", ".join(f"{k}: {inline(v)}" for k, v in value.items()) + "}"
+    if isinstance(value, list):
+        return "[" + ", ".join(inline(v) for v in value) + "]"
+    if isinstance(value, float):
+        return repr(value)
+    return " ".join(str(value).split())
+
+
+def yes_no(flag):
+    return {True: "yes", False: "no"}.get(flag, str(flag))
+
+
+def table(header, rows):
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    return lines + ["| " + " | ".join(str(c).replace("|", "\\|") for c in row) + " |" for row in rows]
+
+
+def truncated(rows, what):
+    if len(rows) <= MAX_TABLE_ROWS:
+        return rows, []
+    return rows[:MAX_TABLE_ROWS], ["", f"(The first {MAX_TABLE_ROWS} of {len(rows)} {what}; the rest are in "
+                                       "summary.json and scenario.yaml.)"]
+
+
+def result_of(phase):
+    return {True: "PASS", False: "FAIL", None: "not reached"}.get(phase["pass"], str(phase["pass"]))
+
+
+def section_result(run):
+    s = run.summary
+    if s["run"]["interrupted"]:
+        verdict = f"**INTERRUPTED** at t = {num(s['t_end'])} s of {num(s['duration'])} s"
+    elif s["pass"]:
+        verdict = "**PASS**: every phase reached passed"
+    else:
+        failed = [p["name"] for p in s["phases"] + [dict(s["final"], name="final")] if p["pass"] is False]
+        verdict = f"**FAIL**: {', '.join(failed) or 'see the table'}"
+    rows = [[p["name"], num(p["t_start"]), num(p["t_end"]), num(p["max_bearing_error_end"]),
+             num(p["threshold_bearing_error"]), num(p["max_attitude_error_end"]),
+             num(p["threshold_attitude_error"]), result_of(p)] for p in s["phases"]]
+    f = s["final"]
+    rows.append(["final", num(f["t_start"]), num(f["t_end"]), num(f["max_bearing_error_end"]),
+                 num(f["threshold_bearing_error"]), num(f["max_attitude_error_end"]),
+                 num(f["threshold_attitude_error"]), result_of(f)])
+    return [f"# Run report: {run.name} ({s['source']})", "", f"Result: {verdict}", "",
+            "## Summary per phase", "",
+            "Maxima over the edges at each phase's end, exactly as in summary.json.", ""] + table(
+        ["phase", "t_start [s]", "t_end [s]", "max bearing error", "threshold", "max attitude error",
+         "threshold", "result"], rows)
+
+
+def section_run(run):
+    s, a, e = run.summary, run.agents, run.edges
+    log_hz = (len(a.times) - 1) / (a.times[-1] - a.times[0]) if len(a.times) > 1 else float("nan")
+    rates = s["rates"]
+    rows = [["source", s["source"]], ["control steps", s["run"]["control_steps"]],
+            ["wall time [s]", num(s["run"]["wall_time_s"])], ["interrupted", yes_no(s["run"]["interrupted"])],
+            ["duration / t_end [s]", f"{num(s['duration'])} / {num(s['t_end'])}"],
+            ["rates (summary.json) [Hz]", f"control {num(rates['control_hz'])}, integration "
+                                          f"{num(rates['integration_hz'])}, log {num(rates['log_hz'])}"],
+            ["samples in agents.csv", f"{len(a.times)} (t = {a.times[0]:g} … {a.times[-1]:g} s, "
+                                      f"{log_hz:.6g} Hz from the sample times), {a.rows} rows"],
+            ["samples in edges.csv", f"{len(e.times)}, {e.rows} rows"]]
+    return ["", "## Run", ""] + table(["fact", "value"], rows)
+
+
+GAIN_GLOSS = {"formation": "followers, law (22)", "attitude": "everyone, law (34)",
+              "leader_position": "leaders' reference tracking", "leader_attitude": "leaders' tracking of Q_d"}
+
+
+def describe_manoeuvres(phase):
+    parts = []
+    for key, value in phase.items():
+        if key == "scale":
+            parts.append(f"scale to {inline(value.get('to'))} over {inline(value.get('duration'))} s")
+        elif key == "altitude":
+            delta = value.get("delta", 0)
+            sense = "down" if isinstance(delta, (int, float)) and delta > 0 else "up"
+            parts.append(f"altitude Δz {inline(delta)} m ({sense}) over {inline(value.get('duration'))} s")
+        elif key == "heading":
+            parts.append(f"heading {inline(value.get('delta_deg'))}° over {inline(value.get('duration'))} s")
+        elif key not in ("name", "t_start") and not key.startswith("max_"):
+            parts.append(f"{key}: {inline(value)}")
+    thresholds = ", ".join(f"{k}: {inline(v)}" for k, v in phase.items() if k.startswith("max_"))
+    return "; ".join(parts) or "—", thresholds or "defaults"
+
+
+def section_scenario(run):
+    sc = run.scenario
+    rates = sc.get("rates", {})
+    rows = [["description", inline(sc.get("description", "—"))], ["seed", inline(sc.get("seed", "1 (default)"))],
+            ["duration [s]", inline(sc.get("duration", "—"))],
+            ["rates [Hz]", ", ".join(f"{k.replace('_hz', '')} {inline(v)}" for k, v in rates.items()) or "defaults"]]
+    rows += [[f"gains: {k} ({GAIN_GLOSS.get(k, '')})", inline(v)] for k, v in sc.get("gains", {}).items()]
+    defaults = sc.get("defaults", {})
+    units = {"mass": " [kg]", "inertia": " [kg m²]"}
+    rows += [[f"defaults: {k}{units.get(k, '')}", inline(v)] for k, v in defaults.items()]
+    rows.append(["adjacency", inline(sc.get("adjacency", "—")) if "complete" in sc.get("adjacency", {})
+                 else f"{', '.join(sc.get('adjacency', {}))} ({len(run.graph_pairs)} edges)"])
+    bearings = sc.get("bearings")
+    rows.append(["bearings", f"{len(bearings)} listed" if bearings else "derived from the agents' targets"])
+    schedule = sc.get("schedule", {})
+    rows += [[f"schedule: {k}", inline(v)] for k, v in schedule.items() if k != "phases"]
+    rows += [[f"thresholds: {k}", inline(v)] for k, v in sc.get("thresholds", {}).items()]
+    lines = ["", f"## Scenario: {inline(sc.get('name', run.name))}", "",
+             "From scenario.yaml (format: scenarios/README.md). The run's own duration and log rate "
+             "can differ (bsw_simulate --duration, --log-hz): see Run.", ""] + table(["parameter", "value"], rows)
+    phases = [[inline(p.get("name")), inline(p.get("t_start")), *describe_manoeuvres(p)]
+              for p in schedule.get("phases", [])]
+    lines += ["", "Schedule phases (altitude: +z is down):", ""] + table(
+        ["phase", "t_start [s]", "manoeuvres", "thresholds"], phases)
+    agents = [[inline(g.get("id")), inline(g.get("role")), inline(g.get("target", "—")),
+               inline({k: v for k, v in g.items() if k not in ("id", "role", "target")}) if len(g) > 3 else "—"]
+              for g in sc.get("agents", [])]
+    shown, note = truncated(agents, "agents")
+    return lines + ["", "Agents:", ""] + table(["id", "role", "target [m]", "own settings"], shown) + note
+
+
+def section_graph(run):
+    s, c = run.summary, run.summary["checks"]
+    g = s["graph"]
+    edges = [[e["i"], e["j"], num(e["weight"]), inline([float(v) for v in e["g_F"]])] for e in g["edges"]]
+    shown, note = truncated(edges, "edges")
+    r, u, f, a = c["rigidity"], c["uniqueness"], c["feedforward"], c["attitude_sync"]
+    checks = [
+        ["rigidity", f"rigid: {yes_no(r['infinitesimally_rigid'])}, rank {r['rank']} of {r['expected_rank']} "
+                     f"({r['method']})",
+         "the desired bearings fix the shape up to translation and scale (infinitesimal bearing rigidity)"],
+        ["uniqueness", f"unique: {yes_no(u['unique'])}, B_FF min pivot ratio {num(u['b_ff_min_pivot_ratio'])}",
+         "the leaders determine one target for every follower (B_FF non-singular; a ratio near 0 is nearly singular)"],
+        ["feed-forward", f"ν_min {num(f['nu_min'])}, lag τ {num(f['lag_s'])} s, limit {num(f['limit_s'])} s",
+         "law (22)'s acceleration feed-forward loop is stable while its lag τ stays below k_v/k_p"],
+        ["attitude sync", f"μ_min {num(a['mu_min'])}, slow rate {num(a['slow_rate'])} 1/s, λ_max "
+                          f"{num(a['lambda_max'])}, zoh {num(a['zoh'])}",
+         "(34) converges at the slow rate; overdamped while k_ω² μ_min ≥ 2 k_q; the held torque "
+         "diverges when zoh = h k_ω λ_max reaches 2"],
+    ]
+    return (["", "## Graph", "", f"{s['agents']} agents, leaders {inline(g['leaders'])}, {len(g['edges'])} edges "
+             "(desired bearings g\\*_F in the formation frame).", ""] + table(["i", "j", "weight", "g\\*_F"], shown)
+            + note + ["", "Checks (summary.json):", ""] + table(["check", "result", "meaning"], checks))
+
+
+def section_gaps(run):
+    a, e = run.agents, run.edges
+    found = gaps(a.times, a.present)
+    lines = ["", "## Gaps", ""]
+    if not found:
+        lines.append(f"None: every agent has a row at every one of the {len(a.times)} sample times of agents.csv.")
+    else:
+        def t(s):
+            return "—" if s is None else repr(float(a.times[s]))
+        rows = [[a.keys[k], t(first), t(last), n, t(before), t(after)] for k, first, last, n, before, after in found]
+        lines += [f"Sample times of agents.csv at which an agent has no row ({len(found)} gaps); "
+                  "its lines break there in the figures.", ""]
+        lines += table(["agent", "from t [s]", "to t [s]", "samples missing", "last seen [s]", "back at [s]"], rows)
+    broken = sorted({e.pairs[k] for k, *_ in gaps(e.times, e.present)})
+    if broken:
+        lines += ["", f"Edges with missing samples in edges.csv: {', '.join(f'{i}–{j}' for i, j in broken)}."]
+    return lines
+
+
+def section_figures(banded, report_dir, figures_dir):
+    lines = ["", "## Figures", "", f"Every figure is {FIG_PIXELS[0]}×{FIG_PIXELS[1]} pixels; time series "
+             f"are drawn from at most {MAX_PLOT_SAMPLES} samples; log axes draw values below "
+             f"{LOG_FLOOR:g} (exact zeros) at {LOG_FLOOR:g}."]
+    for file, caption in FIGURES:
+        link = os.path.relpath(os.path.join(figures_dir, file), report_dir).replace(os.sep, "/")
+        more = (" Drawn as summary bands (median, min–max band and max) for readability."
+                if banded.get(file) else "")
+        text = caption.replace("*", "\\*")
+        lines += ["", f"![{text}]({link})", "", f"{text}.{more}"]
+    return lines
+
+
+def section_yaml(run):
+    text = run.scenario_text.rstrip("\n").split("\n")
+    note = ["", f"(The first {MAX_YAML_LINES} of {len(text)} lines.)"] if len(text) > MAX_YAML_LINES else []
+    return ["", "## Appendix: scenario.yaml", "", "```yaml"] + text[:MAX_YAML_LINES] + ["```"] + note
+
+
+def write_report(run, banded, report_path, figures_dir):
+    report_dir = os.path.dirname(os.path.abspath(report_path))
+    lines = (section_result(run) + section_run(run) + section_scenario(run) + section_graph(run)
+             + section_gaps(run) + section_figures(banded, report_dir, figures_dir) + section_yaml(run))
+    with open(report_path, "w", encoding="utf-8") as f:
+        f.write("\n".join(lines) + "\n")
+
+
+# ------------------------------------------------------------------------------------- main
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(
+        description=__doc__.split("\n\n")[0],
+        epilog="Exit status: 0 written, 2 malformed run folder, 3 missing Python module.")
+    parser.add_argument("run_dir", metavar="RUN_DIR",
+                        help="run folder (agents.csv, edges.csv, summary.json, scenario.yaml)")
+    parser.add_argument("--out", metavar="DIR", help="write report.md and figures/ here (default: RUN_DIR)")
+    parser.add_argument("-q", "--quiet", action="store_true", help="only the last line, report: PATH")
+    args = parser.parse_args(argv)
+    say = (lambda *_: None) if args.quiet else (lambda text: print(f"report: {text}", flush=True))
+    start = time.monotonic()
+    try:
+        if not os.path.isdir(args.run_dir):
+            raise RunError(args.run_dir, "no such folder")
+        run = Run(args.run_dir)
+    except RunError as e:
+        print(f"report: error: {e}", file=sys.stderr)
+        return 2
+    say(f"read {run.agents.rows} agent rows and {run.edges.rows} edge rows of {run.name} "
+        f"({time.monotonic() - start:.2f} s)")
+    out = args.out or args.run_dir
+    figures_dir = os.path.join(out, "figures")
+    os.makedirs(figures_dir, exist_ok=True)
+    banded = plot_all(run, figures_dir)
+    say(f"wrote {len(FIGURES)} figures into {figures_dir} ({time.monotonic() - start:.2f} s)")
+    report_path = os.path.join(out, "report.md")
+    write_report(run, banded, report_path, figures_dir)
+    print(f"report: {report_path}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
