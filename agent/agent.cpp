@@ -140,6 +140,8 @@ class AgentNode {
                   arrival_.quantile(0.5) * 1e6, arrival_.quantile(0.99) * 1e6, use_.quantile(0.5) * 1e6,
                   use_.quantile(0.99) * 1e6, use_.count());
       std::printf("missed deadlines %lld of %lld steps\n", static_cast<long long>(missed_), static_cast<long long>(k_));
+      std::printf("step start lateness p50 %.1f us p99 %.1f us p99.9 %.1f us max %.1f us\n", lateness_.quantile(0.5) * 1e6,
+                  lateness_.quantile(0.99) * 1e6, lateness_.quantile(0.999) * 1e6, lateness_.quantile(1.0) * 1e6);
     }
     std::fflush(stdout);
     return rc;
@@ -290,28 +292,62 @@ class AgentNode {
     const auto period = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / hz));
     const auto stale = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(opt_.stale_periods / hz));
     // Start when the neighbours are discovered (and, for a leader, its reference has arrived),
-    // so that the first steps are not flown blind; give up waiting after 30 s.
+    // so that the first steps are not flown blind; give up waiting after 30 s. With a common start
+    // time (--start-at) every process of the run starts its loop at that instant instead.
+    const bool common_start = opt_.start_at > 0.0;
+    const auto t_start = common_start ? steady_at(opt_.start_at) : Clock::time_point{};
     const auto t_wait = Clock::now();
+    bool discovered = false;
     for (;;) {
-      bool ok = true;
-      for (size_t k = 0; k < truth_r_.size(); ++k) ok = ok && truth_r_[k].matched() > 0 && state_r_[k].matched() > 0;
-      if (rt_.role() == Role::leader) {
+      discovered = true;
+      for (size_t k = 0; k < truth_r_.size(); ++k) discovered = discovered && truth_r_[k].matched() > 0 && state_r_[k].matched() > 0;
+      if (rt_.role() == Role::leader && !common_start) {
         std::lock_guard<std::mutex> lock(inbox_.m);
-        ok = ok && !inbox_.ref.empty();
+        discovered = discovered && !inbox_.ref.empty();
       }
-      if (ok || shutdown_requested() || Clock::now() - t_wait > std::chrono::seconds(30)) break;
+      const auto now = Clock::now();
+      if (discovered || shutdown_requested() || (common_start ? now >= t_start : now - t_wait > std::chrono::seconds(30))) break;
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
     }
-    spdlog::info("agent {}: neighbours discovered after {:.2f} s", opt_.id,
-                 std::chrono::duration<double>(Clock::now() - t_wait).count());
+    const double waited_s = std::chrono::duration<double>(Clock::now() - t_wait).count();
+    if (discovered) {
+      spdlog::info("agent {}: neighbours discovered after {:.2f} s", opt_.id, waited_s);
+    } else {
+      spdlog::warn("agent {}: starting after {:.2f} s without every neighbour discovered", opt_.id, waited_s);
+    }
+    if (const std::string err = make_loop_thread_realtime(opt_.rt_priority); !err.empty()) {
+      spdlog::warn("agent {}: normal scheduling ({})", opt_.id, err);
+    }
+    if (common_start) {
+      // Announce step 0 ahead of the start: the first write to a newly matched reader is the slow
+      // one (it maps the reader's shared-memory port), and it should not fall in the loop.
+      publish(last_health_);
+      if (Clock::now() > t_start) {
+        spdlog::warn("agent {}: {:.2f} s after the common start", opt_.id,
+                     std::chrono::duration<double>(Clock::now() - t_start).count());
+      }
+      wait_until(t_start);
+    }
     std::int64_t k_stop = k_end;
-    auto next = Clock::now();
+    auto next = common_start && Clock::now() - t_start < period ? t_start : Clock::now();
     status_t0_ = next;
     LeaderReference ref;
     bool have_ref = false;
     while (!shutdown_requested()) {
       const auto start = Clock::now();
-      if (start - next > period) ++missed_;  // started more than one period late
+      const double late_s = std::chrono::duration<double>(start - next).count();
+      lateness_.add(late_s);
+      if (start - next > period) {  // started more than one period late
+        ++missed_;
+        worst_late_s_ = std::max(worst_late_s_, late_s);
+        if (start - last_miss_report_ > std::chrono::seconds(5)) {
+          spdlog::warn("agent {}: {} missed deadlines since the last report, step {} started {:.1f} ms late (worst {:.1f} ms)",
+                       opt_.id, missed_ - missed_reported_, k_, late_s * 1e3, worst_late_s_ * 1e3);
+          last_miss_report_ = start;
+          missed_reported_ = missed_;
+          worst_late_s_ = 0.0;
+        }
+      }
       publish(last_health_);
       check_command(&k_stop);
       if (k_ >= k_stop) break;
@@ -353,7 +389,7 @@ class AgentNode {
       do_step(&ref);
       maybe_status();
       next += period;
-      std::this_thread::sleep_until(next);
+      sleep_until(next);
     }
     return shutdown_requested() ? 130 : 0;
   }
@@ -381,6 +417,9 @@ class AgentNode {
   std::vector<NeighborBroadcast> msg_buf_;
   std::int64_t k_ = 0;
   std::int64_t missed_ = 0, degraded_ = 0;
+  std::int64_t missed_reported_ = 0;  // rate-limited warnings about missed deadlines
+  double worst_late_s_ = 0.0;
+  Clock::time_point last_miss_report_{};
   double max_age_ = 0.0;
   Clock::time_point status_t0_ = Clock::now();
   std::int64_t status_k0_ = 0;
@@ -405,7 +444,7 @@ class AgentNode {
       return v[static_cast<std::size_t>(k)];
     }
   };
-  Samples arrival_, use_;
+  Samples arrival_, use_, lateness_;
   std::vector<double> last_used_stamp_;
   // Last member: destroyed first, so that no DDS listener thread outlives the state it uses.
   Participant dds_;
@@ -419,6 +458,7 @@ int main(int argc, char** argv) {
   app.add_option("--id", opt.id, "This agent's id in the scenario")->required();
   add_process_options(app, opt, "sim: lockstep on a simulated clock (deterministic); real: fixed-rate loop on the wall clock",
                       "Run for this long [s of simulated time] instead of the scenario's duration");
+  add_rt_priority_option(app, opt);
   app.add_option("--land-settle", opt.land_settle_s, "After LAND, keep controlling this long [s] before stopping")->check(CLI::NonNegativeNumber);
   app.add_option("--stale-periods", opt.stale_periods, "Real time: neighbour data older than this many periods is treated as missing")->check(CLI::PositiveNumber);
   CLI11_PARSE(app, argc, argv);

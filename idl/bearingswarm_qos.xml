@@ -10,10 +10,15 @@
                  neighbours are never more than one step apart. Writers keep 4096, so that a
                  reliable reader that falls behind (the monitor) can still be repaired.
   bsw.realtime   real time, high-rate data (state, truth, measurements): best-effort, keep-last 1
-                 (only the newest sample matters), a 100 ms deadline (a neighbour silent for
-                 100 ms counts as missed) and automatic liveliness with a 1 s lease.
+                 (only the newest sample matters) and automatic liveliness with a 1 s lease.
+                 No DEADLINE policy: Fast DDS re-arms a deadline timer on every write, through its
+                 event thread; with 32 agents at 50 Hz on 2 cores that made write() stall for more
+                 than 10 ms about 8 times as often (117 against 15 stalls in 20 s). Each agent
+                 judges a neighbour's data stale on its own clock instead (bsw_agent
+                 stale-periods option).
   bsw.reference  the leaders' references in real time: reliable, transient-local, keep-last 1,
-                 so that a leader agent that joins late gets the latest reference at once.
+                 so that a leader agent that joins late gets the latest reference at once (no
+                 deadline, for the same reason).
   bsw.command    operator commands and the monitor's summary: reliable, transient-local,
                  keep-last 1 (the newest command stands).
   bsw.status     1 Hz agent status: best-effort, keep-last 1.
@@ -56,7 +61,6 @@
       <qos>
         <reliability><kind>BEST_EFFORT</kind></reliability>
         <durability><kind>VOLATILE</kind></durability>
-        <deadline><period><sec>0</sec><nanosec>100000000</nanosec></period></deadline>
         <liveliness>
           <kind>AUTOMATIC</kind>
           <lease_duration><sec>1</sec><nanosec>0</nanosec></lease_duration>
@@ -71,7 +75,6 @@
       <qos>
         <reliability><kind>BEST_EFFORT</kind></reliability>
         <durability><kind>VOLATILE</kind></durability>
-        <deadline><period><sec>0</sec><nanosec>100000000</nanosec></period></deadline>
         <liveliness>
           <kind>AUTOMATIC</kind>
           <lease_duration><sec>1</sec><nanosec>0</nanosec></lease_duration>
@@ -86,7 +89,6 @@
       <qos>
         <reliability><kind>RELIABLE</kind></reliability>
         <durability><kind>TRANSIENT_LOCAL</kind></durability>
-        <deadline><period><sec>0</sec><nanosec>100000000</nanosec></period></deadline>
         <data_sharing><kind>OFF</kind></data_sharing>
       </qos>
       <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
@@ -96,7 +98,6 @@
       <qos>
         <reliability><kind>RELIABLE</kind></reliability>
         <durability><kind>TRANSIENT_LOCAL</kind></durability>
-        <deadline><period><sec>0</sec><nanosec>100000000</nanosec></period></deadline>
         <data_sharing><kind>OFF</kind></data_sharing>
       </qos>
       <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>

@@ -63,9 +63,22 @@ class LeaderNode {
     const double hz = s_.rates.control_hz;
     const std::int64_t k_end = std::llround((opt_.duration > 0 ? opt_.duration : s_.duration_s) * hz);
     spdlog::info("leader process: {} leader agents, {} clock, {} steps at {} Hz", leaders_.size(), opt_.clock, k_end, hz);
-    if (!lockstep_) wait_for_leaders();
     const auto period = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / hz));
     auto next = Clock::now();
+    if (!lockstep_) {
+      const bool common_start = opt_.start_at > 0.0;
+      const auto t_start = common_start ? steady_at(opt_.start_at) : Clock::time_point{};
+      wait_for_leaders(common_start ? t_start : Clock::now() + std::chrono::seconds(30));
+      if (const std::string err = make_loop_thread_realtime(opt_.rt_priority); !err.empty()) {
+        spdlog::warn("leader process: normal scheduling ({})", err);
+      }
+      if (common_start) {
+        // Step 0's references ahead of the start, so that the leaders have them at their step 0.
+        publish(0);
+        wait_until(t_start);
+        next = Clock::now() - t_start < period ? t_start : Clock::now();
+      }
+    }
     for (std::int64_t k = 0; k <= k_end; ++k) {
       if (lockstep_) {
         // Stay at most `window` steps ahead of the slowest leader agent.
@@ -77,7 +90,7 @@ class LeaderNode {
         }
       } else {
         if (shutdown_requested()) return 130;
-        std::this_thread::sleep_until(next);
+        sleep_until(next);
         next += period;
       }
       apply_commands(k);
@@ -104,12 +117,12 @@ class LeaderNode {
     Writer<v1::LeaderReference> writer;
   };
 
-  void wait_for_leaders() {
+  void wait_for_leaders(Clock::time_point give_up) {
     const auto t0 = Clock::now();
     for (;;) {
       bool all = true;
       for (const auto& l : leaders_) all = all && l.writer.matched() > 0;
-      if (all || shutdown_requested() || Clock::now() - t0 > std::chrono::seconds(30)) break;
+      if (all || shutdown_requested() || Clock::now() >= give_up) break;
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
     }
     spdlog::info("leader process: leader agents matched after {:.2f} s",
@@ -175,6 +188,7 @@ int main(int argc, char** argv) {
   CLI::App app{"The leader process: publishes each leader agent's time-varying reference (position, velocity, acceleration, orientation, angular velocity, scale) from the scenario's schedule, and applies HOLD / RESUME / LAND."};
   add_process_options(app, opt, "sim: paced by the leader agents (lockstep); real: the wall clock",
                       "Run for this long [s] instead of the scenario's duration");
+  add_rt_priority_option(app, opt);
   app.add_option("--window", opt.window, "Simulated clock: how many steps ahead of the slowest leader agent to publish")->check(CLI::Range(1, 8));
   CLI11_PARSE(app, argc, argv);
   bsw::Scenario s;

@@ -55,8 +55,7 @@ class MonitorNode {
     k_end_ = std::llround((opt.duration > 0 ? opt.duration : s.duration_s) * hz);
     const double log_hz = opt.log_hz > 0 ? opt.log_hz : s.rates.log_hz;
     log_every_ = std::max<std::int64_t>(1, std::llround(hz / log_hz));
-    summary_ = make_summary(s, "dds");
-    summary_.final.t_end = tick_time(k_end_, hz);
+    summary_ = make_summary(s, "dds", tick_time(k_end_, hz), log_hz);
     for (const auto& p : summary_.phases) end_ticks_.insert(std::llround(p.t_end * hz));
     end_ticks_.insert(k_end_);
     views_.resize(n_);
@@ -243,9 +242,9 @@ class MonitorNode {
     const double duration = tick_time(k_end_, s_.rates.control_hz);
     const auto log_period = std::chrono::duration_cast<Clock::duration>(
         std::chrono::duration<double>(static_cast<double>(log_every_) / s_.rates.control_hz));
-    // The run starts with the first truth sample from any agent.
+    // The run starts at the common start time, or else with the first truth sample from any agent.
     const auto t_wait = Clock::now();
-    for (;;) {
+    for (; opt_.start_at <= 0.0;) {
       if (shutdown_requested()) return false;
       {
         std::lock_guard<std::mutex> lock(m_);
@@ -259,7 +258,8 @@ class MonitorNode {
       }
       std::this_thread::sleep_for(std::chrono::milliseconds(10));
     }
-    const auto t0 = Clock::now();
+    const auto t0 = opt_.start_at > 0.0 ? steady_at(opt_.start_at) : Clock::now();
+    wait_until(t0);
     auto next = t0;
     auto last_show = t0;
     std::vector<RigidBodyState> x(n_);

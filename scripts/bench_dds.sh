@@ -38,7 +38,7 @@ for c in $cases; do
     realtime500)
       echo "== real time: square at 500 Hz for 60 s"
       sed 's/^rates: .*/rates: {control_hz: 500, integration_hz: 500, log_hz: 100}/' "$root/scenarios/square.yaml" > "$tmp/square500.yaml"
-      rc=0; run_square --scenario "$tmp/square500.yaml" --clock real --duration 60 --out "$tmp/rt500" > "$tmp/rt500.log" 2>&1 || rc=$?
+      rc=0; run_square --scenario "$tmp/square500.yaml" --clock real ${RT_PRIORITY:+--rt-priority $RT_PRIORITY} --duration 60 --out "$tmp/rt500" > "$tmp/rt500.log" 2>&1 || rc=$?
       echo "  missed deadlines: $(missed "$tmp/rt500"); run exit $rc; $(grep -E '^final' "$tmp/rt500/logs/monitor.log")"
       ;;
     lockstep)
@@ -51,7 +51,7 @@ for c in $cases; do
     scale)
       echo "== scale: generated 32-agent formation, 50 Hz, real time, 100 s"
       "$build/sim/bsw_generate" --n 32 --control-hz 50 --log-hz 10 --duration 100 --out "$tmp/l32.yaml" > /dev/null 2>&1
-      rc=0; run_square --scenario "$tmp/l32.yaml" --clock real --out "$tmp/s32" > "$tmp/s32.log" 2>&1 || rc=$?
+      rc=0; run_square --scenario "$tmp/l32.yaml" --clock real ${RT_PRIORITY:+--rt-priority $RT_PRIORITY} --out "$tmp/s32" > "$tmp/s32.log" 2>&1 || rc=$?
       disc=$(cat "$tmp"/s32/logs/agent_*.log | awk '/neighbours discovered after/ { x = $(NF - 1) + 0; if (x > m) m = x } END { printf "%.2f", m }')
       echo "  slowest discovery ${disc} s; missed deadlines: $(missed "$tmp/s32"); run exit $rc (0: every phase passed)"
       grep -E '^(rotation|final)' "$tmp/s32/logs/monitor.log" | sed 's/^/  /'

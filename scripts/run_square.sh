@@ -5,7 +5,7 @@
 # and stops everything cleanly at the end or on Ctrl-C. Exits 0 when every phase passed.
 #
 #   scripts/run_square.sh [--out DIR] [--clock sim|real] [--duration SECONDS] [--domain ID]
-#                         [--scenario FILE]
+#                         [--scenario FILE] [--rt-priority N] [--start-delay S]
 #
 #   --out DIR        run folder (default runs/square-<clock>-<date>)
 #   --clock sim      lockstep on a simulated clock: deterministic, agents.csv equals the
@@ -14,11 +14,15 @@
 #   --duration S     simulated seconds (default: the scenario's, 210 s)
 #   --domain ID      DDS domain (default: derived from this shell's PID, so runs do not meet)
 #   --scenario FILE  another scenario (default scenarios/square.yaml)
+#   --rt-priority N  real time: agents' and leader's loops under SCHED_FIFO priority N (needs root
+#                    or CAP_SYS_NICE; default 0, normal scheduling)
+#   --start-delay S  real time: every process starts its loop S seconds after launch, at one
+#                    common instant (default 3 + N/4 for N agents: time to discover each other)
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 build=${BUILD_DIR:-$root/build}
 scenario=$root/scenarios/square.yaml
-clock=sim duration="" out="" domain=$(( 10 + $$ % 200 ))
+clock=sim duration="" out="" domain=$(( 10 + $$ % 200 )) rt_priority=0 start_delay=""
 while [ $# -gt 0 ]; do
   case $1 in
     --out) out=$2; shift 2 ;;
@@ -26,7 +30,9 @@ while [ $# -gt 0 ]; do
     --duration) duration=$2; shift 2 ;;
     --domain) domain=$2; shift 2 ;;
     --scenario) scenario=$2; shift 2 ;;
-    -h|--help) sed -n '2,18p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    --rt-priority) rt_priority=$2; shift 2 ;;
+    --start-delay) start_delay=$2; shift 2 ;;
+    -h|--help) sed -n '2,20p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) echo "run_square.sh: unknown option '$1' (see --help)" >&2; exit 2 ;;
   esac
 done
@@ -40,6 +46,12 @@ ids=$(sed -n 's/^ *- *{ *id: *\([0-9][0-9]*\).*/\1/p' "$scenario")
 mkdir -p "$out/logs"
 common=(--scenario "$scenario" --clock "$clock" --domain "$domain")
 [ -n "$duration" ] && common+=(--duration "$duration")
+if [ "$clock" = real ]; then
+  # One common start for every process, after they have had time to discover each other.
+  n_agents=$(echo "$ids" | wc -w)
+  [ -n "$start_delay" ] || start_delay=$(( 3 + n_agents / 4 ))
+  common+=(--start-at "$(echo "$(date +%s.%N) + $start_delay" | bc -l)")
+fi
 
 pids=()
 # Fast DDS's shared-memory ports of this run's domain: 7400 + 250 * domain + [0, 250).
@@ -86,10 +98,10 @@ echo "run folder: $out (process logs in $out/logs)"
 "$build/monitor/bsw_monitor" "${common[@]}" --out "$out" > "$out/logs/monitor.log" 2> >(tee "$out/logs/monitor.err" >&2) &
 monitor=$!
 pids+=("$monitor")
-"$build/leader/bsw_leader" "${common[@]}" > "$out/logs/leader.log" 2>&1 &
+"$build/leader/bsw_leader" "${common[@]}" --rt-priority "$rt_priority" > "$out/logs/leader.log" 2>&1 &
 pids+=($!)
 for id in $ids; do
-  "$build/agent/bsw_agent" --id "$id" "${common[@]}" > "$out/logs/agent_$id.log" 2>&1 &
+  "$build/agent/bsw_agent" --id "$id" "${common[@]}" --rt-priority "$rt_priority" > "$out/logs/agent_$id.log" 2>&1 &
   pids+=($!)
 done
 

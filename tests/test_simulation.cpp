@@ -165,7 +165,7 @@ TEST_CASE("Run folder: columns, sample counts, full-precision numbers, summary",
   for (const char* key : {"\"format_version\": 2", "\"scenario\": \"square\"", "\"phases\"", "\"max_bearing_error_end\"",
                           "\"max_attitude_error_end\"", "\"final\"", "\"infinitesimally_rigid\": true", "\"unique\": true",
                           "\"threshold_bearing_error\"", "\"pass\"",
-                          "\"leaders\": [1, 2]", "{\"i\": 3, \"j\": 4, \"weight\": 1, \"g_F\": [1, 0, 0]}"}) {
+                          "\"leaders\": [1, 2]", "\"duration\": 2,", "\"log_hz\": 50}", "{\"i\": 3, \"j\": 4, \"weight\": 1, \"g_F\": [1, 0, 0]}"}) {
     CHECK(j.find(key) != std::string::npos);
   }
   // Phases after 2 s were not reached: null, and the run's pass covers what was reached.
@@ -183,7 +183,7 @@ TEST_CASE("A diverged (NaN) error fails its phase instead of reading as zero", "
   CHECK(max_keep_nan(0.5, 0.25) == 0.5);
   CHECK(max_keep_nan(0.25, 0.5) == 0.5);
   const Scenario s = load_scenario(kDir + "square.yaml");
-  RunSummary r = make_summary(s, "test");
+  RunSummary r = make_summary(s, "test", s.duration_s, s.rates.log_hz);
   std::vector<EdgeError> e(6);
   e[3].bearing = std::nan("");
   record_phase_ends(r, s.duration_s, e, 1e-9);

@@ -107,9 +107,11 @@ std::string summary_table(const RunSummary& r) {
   return out;
 }
 
-RunSummary make_summary(const Scenario& s, const std::string& source) {
+RunSummary make_summary(const Scenario& s, const std::string& source, double duration_s, double log_hz) {
   RunSummary r;
   r.source = source;
+  r.duration_s = duration_s;
+  r.log_hz = log_hz;
   for (const Phase& ph : s.schedule.phases) {
     PhaseResult p;
     p.name = ph.name;
@@ -121,7 +123,7 @@ RunSummary make_summary(const Scenario& s, const std::string& source) {
   }
   r.final.name = "final";
   r.final.t_start = 0.0;
-  r.final.t_end = s.duration_s;
+  r.final.t_end = duration_s;
   r.final.threshold_bearing = s.final_max_bearing_error;
   r.final.threshold_attitude = s.final_max_attitude_error;
   return r;
@@ -304,9 +306,9 @@ void RunFolderWriter::finish(const RunSummary& r) {
   j += "  \"scenario\": " + json_string(s_.name) + ",\n";
   j += "  \"source\": " + json_string(r.source) + ",\n";
   j += "  \"agents\": " + std::to_string(s_.agents.size()) + ", \"edges\": " + std::to_string(s_.graph.edges().size()) + ",\n";
-  j += "  \"duration\": " + json_number(s_.duration_s) + ", \"t_end\": " + json_number(r.t_end) + ",\n";
+  j += "  \"duration\": " + json_number(r.duration_s) + ", \"t_end\": " + json_number(r.t_end) + ",\n";
   j += "  \"rates\": {\"control_hz\": " + json_number(s_.rates.control_hz) + ", \"integration_hz\": " +
-       json_number(s_.rates.integration_hz) + ", \"log_hz\": " + json_number(s_.rates.log_hz) + "},\n";
+       json_number(s_.rates.integration_hz) + ", \"log_hz\": " + json_number(r.log_hz) + "},\n";
   j += "  \"phases\": [\n";
   for (size_t k = 0; k < r.phases.size(); ++k) {
     j += "    ";

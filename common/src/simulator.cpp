@@ -64,8 +64,7 @@ RunSummary simulate(const Scenario& s, const SimOptions& opt) {
   const std::int64_t k_end = std::llround(duration * hz);
   const std::int64_t progress_every = std::max<std::int64_t>(1, k_end / 100);
   // Ticks at which a phase ends: the summary's maxima are taken there exactly.
-  RunSummary summary = make_summary(s, "in-process");
-  summary.final.t_end = duration;
+  RunSummary summary = make_summary(s, "in-process", duration, log_hz);
   std::vector<std::int64_t> end_ticks;
   for (const auto& p : summary.phases) end_ticks.push_back(std::llround(p.t_end * hz));
   end_ticks.push_back(k_end);

@@ -2,6 +2,8 @@
 // handling and the mapping of failures to exit statuses (2 refused input, 3 runtime error).
 #pragma once
 
+#include <algorithm>
+#include <chrono>
 #include <cstdio>
 #include <string>
 
@@ -10,6 +12,7 @@
 
 #include "bsw/scenario.hpp"
 #include "dds.hpp"
+#include "realtime.hpp"
 
 namespace bsw::dds {
 
@@ -20,6 +23,8 @@ struct ProcessOptions {
   std::string clock = "real";
   std::string log_level = "info";
   double duration = 0.0;
+  int rt_priority = 0;  ///< SCHED_FIFO priority of the real-time loop, 0 = normal scheduling
+  double start_at = 0.0;  ///< real time: the run's common start [s since the Unix epoch], 0 = none
 };
 
 inline void add_process_options(CLI::App& app, ProcessOptions& o, const std::string& clock_help,
@@ -31,6 +36,33 @@ inline void add_process_options(CLI::App& app, ProcessOptions& o, const std::str
   app.add_option("--duration", o.duration, duration_help)->check(CLI::PositiveNumber);
   app.add_option("--log-level", o.log_level, "trace, debug, info, warn, error")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}));
+  app.add_option("--start-at", o.start_at,
+                 "Real time: the run's common start, in seconds since the Unix epoch on the system clock (date +%s.%N); "
+                 "give every process of a run the same value (hosts need synchronized clocks). Default: each starts "
+                 "when its peers are discovered")
+      ->check(CLI::NonNegativeNumber);
+}
+
+/// The steady-clock instant of a wall-clock start time (seconds since the Unix epoch).
+inline std::chrono::steady_clock::time_point steady_at(double unix_s) {
+  const double from_now = unix_s - std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+  return std::chrono::steady_clock::now() +
+         std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(from_now));
+}
+
+/// --rt-priority, for the processes that run a fixed-rate loop in real time.
+inline void add_rt_priority_option(CLI::App& app, ProcessOptions& o) {
+  app.add_option("--rt-priority", o.rt_priority,
+                 "Real time: run the loop thread under SCHED_FIFO at this priority (1-99) with memory locked; "
+                 "needs root or CAP_SYS_NICE. 0: normal scheduling")
+      ->check(CLI::Range(0, 99));
+}
+
+/// Sleeps until t, or until a shutdown is requested (checked every 50 ms).
+inline void wait_until(std::chrono::steady_clock::time_point t) {
+  while (!shutdown_requested() && std::chrono::steady_clock::now() < t) {
+    sleep_until(std::min(t, std::chrono::steady_clock::now() + std::chrono::milliseconds(50)));
+  }
 }
 
 /// After parsing: sets up logging, loads the scenario (false, with the error printed, when it is

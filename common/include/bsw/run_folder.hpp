@@ -42,6 +42,8 @@ struct RunSummary {
   std::vector<PhaseResult> phases;
   PhaseResult final;   ///< at the run's end, with the final thresholds
   double t_end = 0.0;
+  double duration_s = 0.0;  ///< the run's planned duration (the scenario's unless overridden)
+  double log_hz = 0.0;      ///< the run folder's sample rate (the scenario's unless overridden)
   double wall_time_s = 0.0;
   std::int64_t control_steps = 0;
   bool interrupted = false;  ///< stopped before the scenario's end (Ctrl-C)
@@ -52,8 +54,9 @@ struct RunSummary {
 /// The per-phase table printed at the end of every run (simulator and monitor alike).
 std::string summary_table(const RunSummary& r);
 
-/// Phase results with thresholds filled in and nothing measured yet.
-RunSummary make_summary(const Scenario& s, const std::string& source);
+/// Phase results with thresholds filled in and nothing measured yet, for a run of `duration_s`
+/// logged at `log_hz`.
+RunSummary make_summary(const Scenario& s, const std::string& source, double duration_s, double log_hz);
 /// Records the maxima of `errors` at time t into every phase (and the final entry) ending at t.
 void record_phase_ends(RunSummary& summary, double t, const std::vector<EdgeError>& errors, double tol);
 
