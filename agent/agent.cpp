@@ -32,6 +32,7 @@ struct Options : ProcessOptions {
   int id = 0;
   double land_settle_s = 20.0;
   double stale_periods = 5.0;
+  double sync_wait = 0.5;
 };
 
 double wall_seconds() {
@@ -166,6 +167,15 @@ class AgentNode {
     return rt_.role() != Role::leader || inbox_.ref.count(step) > 0;
   }
 
+  /// Real time: every neighbour's newest data (and a leader's reference) is of step `step` or
+  /// later. Call with inbox_.m held.
+  bool has_step(std::uint64_t step) const {
+    for (const auto& slot : inbox_.slots) {
+      if (slot.truth.empty() || slot.msg.empty() || slot.truth.rbegin()->first < step || slot.msg.rbegin()->first < step) return false;
+    }
+    return rt_.role() != Role::leader || (!inbox_.ref.empty() && inbox_.ref.rbegin()->first >= step);
+  }
+
   /// Called by listeners with inbox_.m held: in lockstep the control thread is woken only once
   /// the step it waits for is complete (each wake-up is a context switch on a loaded machine).
   void wake_if_ready() {
@@ -291,6 +301,7 @@ class AgentNode {
     const double hz = s_.rates.control_hz;
     const auto period = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / hz));
     const auto stale = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(opt_.stale_periods / hz));
+    const auto sync_wait = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(opt_.sync_wait / hz));
     // Start when the neighbours are discovered (and, for a leader, its reference has arrived),
     // so that the first steps are not flown blind; give up waiting after 30 s. With a common start
     // time (--start-at) every process of the run starts its loop at that instant instead.
@@ -352,16 +363,24 @@ class AgentNode {
       check_command(&k_stop);
       if (k_ >= k_stop) break;
       {
+        // Neighbours publish their step k at the same instant: give their messages up to
+        // sync_wait of a period to arrive, so that the controller runs on step-k data, as in
+        // lockstep, rather than on step k-1's whenever they are a little behind.
+        std::unique_lock<std::mutex> lock(inbox_.m);
+        inbox_.cv.wait_until(lock, start + sync_wait, [&] { return has_step(static_cast<std::uint64_t>(k_)) || shutdown_requested(); });
         // The newest data of each neighbour, if fresh enough; its age is measured on this host's
         // clock from its arrival, so it needs no clock synchronization between hosts.
-        std::lock_guard<std::mutex> lock(inbox_.m);
         for (size_t k = 0; k < inbox_.slots.size(); ++k) {
           auto& slot = inbox_.slots[k];
           const bool fresh = !slot.truth.empty() && !slot.msg.empty() && start - slot.truth_rx < stale && start - slot.msg_rx < stale;
           if (fresh) {
             // The simulated sensor measures the neighbour now: its truth moved on since it was
             // published (same host: exact age; across hosts: as good as the clock sync).
-            truth_buf_[k] = extrapolate(slot.truth.rbegin()->second, std::max(0.0, wall_seconds() - slot.truth_stamp));
+            // With a common start every airframe's step k is the same instant, so the age is
+            // exact in steps; otherwise it is taken from the stamps.
+            const double age = common_start ? static_cast<double>(k_ - static_cast<std::int64_t>(slot.truth.rbegin()->first)) / hz
+                                            : wall_seconds() - slot.truth_stamp;
+            truth_buf_[k] = extrapolate(slot.truth.rbegin()->second, std::max(0.0, age));
             msg_buf_[k] = slot.msg.rbegin()->second;
             if (slot.msg_stamp > 0.0 && slot.msg_stamp != last_used_stamp_[k]) {
               use_.add(wall_seconds() - slot.msg_stamp);  // each message once, when first used
@@ -460,6 +479,9 @@ int main(int argc, char** argv) {
                       "Run for this long [s of simulated time] instead of the scenario's duration");
   add_rt_priority_option(app, opt);
   app.add_option("--land-settle", opt.land_settle_s, "After LAND, keep controlling this long [s] before stopping")->check(CLI::NonNegativeNumber);
+  app.add_option("--sync-wait", opt.sync_wait,
+                 "Real time: wait up to this fraction of a period for the neighbours' data of the same step (0: use what is there)")
+      ->check(CLI::Range(0.0, 0.9));
   app.add_option("--stale-periods", opt.stale_periods, "Real time: neighbour data older than this many periods is treated as missing")->check(CLI::PositiveNumber);
   CLI11_PARSE(app, argc, argv);
   bsw::Scenario s;

@@ -43,6 +43,7 @@ struct AgentView {
   Clock::time_point status_rx{}, truth_rx{};
   std::optional<RigidBodyState> latest;
   std::int64_t latest_step = -1;
+  std::map<std::int64_t, RigidBodyState> recent;  // real time: the last truths, by step
   bool stopped = false;
 };
 
@@ -55,6 +56,7 @@ class MonitorNode {
     k_end_ = std::llround((opt.duration > 0 ? opt.duration : s.duration_s) * hz);
     const double log_hz = opt.log_hz > 0 ? opt.log_hz : s.rates.log_hz;
     log_every_ = std::max<std::int64_t>(1, std::llround(hz / log_hz));
+    recent_steps_ = static_cast<size_t>(std::max(64.0, 2.0 * hz));
     summary_ = make_summary(s, "dds", tick_time(k_end_, hz), log_hz);
     for (const auto& p : summary_.phases) end_ticks_.insert(std::llround(p.t_end * hz));
     end_ticks_.insert(k_end_);
@@ -123,6 +125,10 @@ class MonitorNode {
       v.latest = from_truth(t);
       v.latest_step = k;
     }
+    if (!lockstep_) {
+      v.recent[k] = from_truth(t);
+      while (v.recent.size() > recent_steps_) v.recent.erase(v.recent.begin());
+    }
     if (lockstep_ && needed(k) && k >= next_tick_) {
       Pending& p = pending_[k];
       if (p.x.empty()) p.x.resize(n_);
@@ -135,8 +141,11 @@ class MonitorNode {
 
   void on_reference(const v1::LeaderReference& r) {
     const auto k = static_cast<std::int64_t>(r.step());
-    latest_q_WD_ = from_idl(r.attitude_WD());
     phase_ = r.phase_index();
+    if (!lockstep_) {
+      recent_q_WD_[k] = from_idl(r.attitude_WD());
+      while (recent_q_WD_.size() > recent_steps_) recent_q_WD_.erase(recent_q_WD_.begin());
+    }
     if (lockstep_ && needed(k) && k >= next_tick_) {
       Pending& p = pending_[k];
       if (p.x.empty()) p.x.resize(n_);
@@ -238,85 +247,82 @@ class MonitorNode {
     return std::min(l, e == end_ticks_.end() ? l : *e);
   }
 
+  /// Real time: the monitor takes snapshots at steps, not at wall-clock instants. Agents started
+  /// together (--start-at) run step k at the same instant, so a step is the swarm's common time;
+  /// sampling each agent's newest truth instead would mix steps (a neighbour one period ahead
+  /// reads as a bearing error of speed / (rate x spacing)). A tick is processed once every agent
+  /// heard within the last second has reached it; an agent's truth at the tick, or its newest
+  /// one up to kStaleSteps before, extrapolated to it, stands for it, and an agent with none is
+  /// absent from the sample (a gap in agents.csv; its edges fail the phase).
   bool run_realtime() {
-    const double duration = tick_time(k_end_, s_.rates.control_hz);
-    const auto log_period = std::chrono::duration_cast<Clock::duration>(
-        std::chrono::duration<double>(static_cast<double>(log_every_) / s_.rates.control_hz));
-    // The run starts at the common start time, or else with the first truth sample from any agent.
-    const auto t_wait = Clock::now();
-    for (; opt_.start_at <= 0.0;) {
-      if (shutdown_requested()) return false;
-      {
-        std::lock_guard<std::mutex> lock(m_);
-        bool any = false;
-        for (const auto& v : views_) any = any || v.latest.has_value();
-        if (any) break;
-      }
-      if (Clock::now() - t_wait > std::chrono::duration<double>(opt_.timeout)) {
-        spdlog::error("monitor: no agent heard within {} s", opt_.timeout);
-        return false;
-      }
-      std::this_thread::sleep_for(std::chrono::milliseconds(10));
-    }
-    const auto t0 = opt_.start_at > 0.0 ? steady_at(opt_.start_at) : Clock::now();
-    wait_until(t0);
-    auto next = t0;
-    auto last_show = t0;
+    const double hz = s_.rates.control_hz;
+    auto last_show = Clock::now(), last_progress = Clock::now();
     std::vector<RigidBodyState> x(n_);
     std::vector<bool> present(n_);
-    std::set<std::int64_t> ends_left;
-    for (const auto& p : summary_.phases) ends_left.insert(std::llround(p.t_end * 1e6));
-    for (;;) {
+    if (opt_.start_at > 0.0) wait_until(steady_at(opt_.start_at));
+    while (next_tick_ <= k_end_) {
       if (shutdown_requested()) return false;
-      const double t = std::chrono::duration<double>(Clock::now() - t0).count();
-      bool any_stopped = false;
-      std::int64_t steps = 0;
+      bool all_stopped = true, any_alive = false;
+      std::int64_t ready = std::numeric_limits<std::int64_t>::max();
       {
         std::lock_guard<std::mutex> lock(m_);
-        for (size_t i = 0; i < n_; ++i) {
-          const AgentView& v = views_[i];
-          present[i] = v.latest && Clock::now() - v.truth_rx < std::chrono::seconds(1);
-          if (v.latest) x[i] = *v.latest;
-          any_stopped = any_stopped || v.stopped;
-          steps = std::max(steps, v.latest_step);
+        for (const auto& v : views_) {
+          const bool alive = v.latest && Clock::now() - v.truth_rx < std::chrono::seconds(1);
+          if (alive || v.stopped) ready = std::min(ready, v.latest_step);
+          any_alive = any_alive || alive;
+          all_stopped = all_stopped && v.stopped;
+        }
+        if (!any_alive) ready = -1;
+        for (std::int64_t k = next_needed(); k <= std::min(ready, k_end_); k = next_needed()) {
+          snapshot(k, &x, &present);
+          const Quat q = q_WD_at(k);
+          record(tick_time(k, hz), x, q, &present, k % log_every_ == 0, end_ticks_.count(k) > 0, k);
+          last_t_ = tick_time(k, hz);
+          have_last_ = true;
+          next_tick_ = k + 1;
+          last_progress = Clock::now();
         }
       }
-      const Quat q = latest_q_WD_.value_or(evaluate(s_.schedule, t).orientation());
-      const double tq = std::round(t * 1e6) / 1e6;
-      bool end = false;
-      while (!ends_left.empty() && *ends_left.begin() <= std::llround(tq * 1e6)) {
-        // Real time: a phase's end is recorded at the first sample at or after it.
-        for (auto& p : summary_.phases) {
-          if (std::llround(p.t_end * 1e6) == *ends_left.begin()) p.t_end = tq;
-        }
-        ends_left.erase(ends_left.begin());
-        end = true;
-      }
-      // The run ends with the duration, or when the first agent stops (they all fly the same
-      // duration from their own start): the final figures are those of the last sample at which
-      // every agent was present.
-      const bool last = t >= duration || any_stopped;
-      if (last) {
-        if (have_complete_) {
-          summary_.final.t_end = complete_t_;
-          record_phase_ends(summary_, complete_t_, complete_errors_, 1e-9);
-        }
+      if (next_needed() > k_end_) break;
+      // Every agent stopped early (LAND), or all fell silent: the run ends at the last sample.
+      if ((all_stopped || !any_alive) && have_last_ && Clock::now() - last_progress > std::chrono::milliseconds(500)) {
+        summary_.final.t_end = last_t_;
+        record_phase_ends(summary_, last_t_, errors_, 0.5 / hz);
         return true;
       }
-      record(tq, x, q, &present, true, end, steps);
-      if (std::all_of(present.begin(), present.end(), [](bool b) { return b; })) {
-        complete_t_ = tq;
-        complete_errors_ = errors_;
-        have_complete_ = true;
+      if (Clock::now() - last_progress > std::chrono::duration<double>(opt_.timeout)) {
+        spdlog::error("monitor: no agent reached step {} within {} s", next_needed(), opt_.timeout);
+        return false;
       }
       if (Clock::now() - last_show > std::chrono::milliseconds(500)) {
         show();
         publish_summary();
         last_show = Clock::now();
       }
-      next += log_period;
-      std::this_thread::sleep_until(next);
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
     }
+    return true;
+  }
+
+  /// Every agent's truth at step k (see run_realtime). Call with m_ held.
+  void snapshot(std::int64_t k, std::vector<RigidBodyState>* x, std::vector<bool>* present) const {
+    const double h = 1.0 / s_.rates.control_hz;
+    for (size_t i = 0; i < n_; ++i) {
+      const auto& recent = views_[i].recent;
+      auto it = recent.upper_bound(k);
+      (*present)[i] = it != recent.begin() && std::prev(it)->first >= k - kStaleSteps;
+      if ((*present)[i]) {
+        --it;
+        (*x)[i] = it->first == k ? it->second : extrapolate(it->second, static_cast<double>(k - it->first) * h);
+      }
+    }
+  }
+
+  /// The leader process's desired orientation at step k (or the schedule's). Call with m_ held.
+  Quat q_WD_at(std::int64_t k) const {
+    auto it = recent_q_WD_.upper_bound(k);
+    if (it != recent_q_WD_.begin()) return std::prev(it)->second;
+    return evaluate(s_.schedule, tick_time(k, s_.rates.control_hz)).orientation();
   }
 
   void show() {
@@ -372,15 +378,14 @@ class MonitorNode {
   std::condition_variable cv_;
   std::vector<AgentView> views_;
   std::map<std::int64_t, Pending> pending_;
-  std::optional<Quat> latest_q_WD_;
   std::uint32_t phase_ = 0;
   std::vector<EdgeError> errors_;
   double max_bearing_ = 0.0, max_attitude_ = 0.0, t_ = 0.0, last_t_ = 0.0;
   bool have_last_ = false;
   Clock::time_point last_truth_rx_{};
-  double complete_t_ = 0.0;  // real time: the last sample with every agent present
-  std::vector<EdgeError> complete_errors_;
-  bool have_complete_ = false;
+  std::map<std::int64_t, Quat> recent_q_WD_;  // real time: the anchor leader's references, by step
+  size_t recent_steps_ = 0;  // real time: 2 s of history per agent
+  static constexpr std::int64_t kStaleSteps = 5;
   // Last member: destroyed first, so that no DDS listener thread outlives the state it uses.
   Participant dds_;
 };
@@ -390,7 +395,7 @@ class MonitorNode {
 int main(int argc, char** argv) {
   Options opt;
   CLI::App app{"The monitor: subscribes to the swarm, shows a live status, publishes a summary topic and writes the run folder (agents.csv, edges.csv, summary.json, scenario.yaml). It never influences the control."};
-  add_process_options(app, opt, "sim: log every agent at exactly the logged steps; real: sample the newest data on the wall clock",
+  add_process_options(app, opt, "sim: log every agent at exactly the logged steps; real: log each logged step once every live agent has reached it",
                       "Expected run length [s] instead of the scenario's duration");
   app.add_option("--out", opt.out, "Run folder to write (created if missing); none when omitted");
   app.add_option("--log-hz", opt.log_hz, "Logging rate [Hz] (default: the scenario's)")->check(CLI::PositiveNumber);

@@ -6,6 +6,7 @@
 #   3. simulated clock: the 200 s square at 1 kHz, wall time;
 #   4. scale: a generated 32-agent formation at 50 Hz in real time: discovery, missed deadlines,
 #      convergence.
+# RT_PRIORITY=N runs the real-time loops under SCHED_FIFO priority N (run_square.sh --rt-priority).
 #   scripts/bench_dds.sh [latency|realtime500|lockstep|scale ...]   (default: all four)
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
@@ -49,8 +50,11 @@ for c in $cases; do
       echo "  wall $(echo "$t1 - $t0" | bc -l | xargs printf '%.1f') s for 200000 steps (run exit $rc)"
       ;;
     scale)
-      echo "== scale: generated 32-agent formation, 50 Hz, real time, 100 s"
-      "$build/sim/bsw_generate" --n 32 --control-hz 50 --log-hz 10 --duration 100 --out "$tmp/l32.yaml" > /dev/null 2>&1
+      # 150 s: the generated timeline then turns at 60 s over 18 s and leaves 72 s to settle. With
+      # 100 s the in-process run already ends at 8e-3 against the 1e-2 threshold (the turn's
+      # error decays with the attitude sync's ~17 s time constant), and real time adds data age.
+      echo "== scale: generated 32-agent formation, 50 Hz, real time, 150 s"
+      "$build/sim/bsw_generate" --n 32 --control-hz 50 --log-hz 10 --duration 150 --out "$tmp/l32.yaml" > /dev/null 2>&1
       rc=0; run_square --scenario "$tmp/l32.yaml" --clock real ${RT_PRIORITY:+--rt-priority $RT_PRIORITY} --out "$tmp/s32" > "$tmp/s32.log" 2>&1 || rc=$?
       disc=$(cat "$tmp"/s32/logs/agent_*.log | awk '/neighbours discovered after/ { x = $(NF - 1) + 0; if (x > m) m = x } END { printf "%.2f", m }')
       echo "  slowest discovery ${disc} s; missed deadlines: $(missed "$tmp/s32"); run exit $rc (0: every phase passed)"
