@@ -15,7 +15,7 @@ build=${BUILD_DIR:-$root/build}
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 cases=${*:-latency realtime500 lockstep scale}
-run_square() { BUILD_DIR=$build "$root/scripts/run_square.sh" "$@"; }
+run_square() { BUILD_DIR=$build "$root/scripts/run_square.sh" --no-report "$@"; }
 missed() {  # total missed deadlines and steps over the agents' logs of a run folder
   cat "$1"/logs/agent_*.log | awk '/^missed deadlines/ { m += $3; s += $5 } END { printf "%d of %d steps (%.3f %%)", m, s, s ? 100 * m / s : 0 }'
 }

@@ -2,10 +2,12 @@
 # The main job: the paper's square flown by the distributed system on this machine. Builds if
 # needed, starts the four agents, the leader process and the monitor (one process each, over Fast
 # DDS on loopback), shows the monitor's live status, prints a summary per phase with pass/fail,
-# and stops everything cleanly at the end or on Ctrl-C. Exits 0 when every phase passed.
+# stops everything cleanly at the end or on Ctrl-C, then draws the paper's figures and a report
+# from the run folder (scripts/report.py). Exits 0 when every phase passed.
 #
 #   scripts/run_square.sh [--out DIR] [--clock sim|real] [--duration SECONDS] [--domain ID]
-#                         [--scenario FILE] [--rt-priority N] [--start-delay S]
+#                         [--scenario FILE] [--qos-file FILE] [--rt-priority N] [--start-delay S]
+#                         [--no-report]
 #
 #   --out DIR        run folder (default runs/square-<clock>-<date>)
 #   --clock sim      lockstep on a simulated clock: deterministic, agents.csv equals the
@@ -14,15 +16,17 @@
 #   --duration S     simulated seconds (default: the scenario's, 210 s)
 #   --domain ID      DDS domain (default: derived from this shell's PID, so runs do not meet)
 #   --scenario FILE  another scenario (default scenarios/square.yaml)
+#   --qos-file FILE  another QoS profile file for every process (default idl/bearingswarm_qos.xml)
 #   --rt-priority N  real time: agents' and leader's loops under SCHED_FIFO priority N (needs root
 #                    or CAP_SYS_NICE; default 0, normal scheduling)
 #   --start-delay S  real time: every process starts its loop S seconds after launch, at one
 #                    common instant (default 3 + N/4 for N agents: time to discover each other)
+#   --no-report      skip the figures and the report
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 build=${BUILD_DIR:-$root/build}
 scenario=$root/scenarios/square.yaml
-clock=sim duration="" out="" domain=$(( 10 + $$ % 200 )) rt_priority=0 start_delay=""
+clock=sim duration="" out="" domain=$(( 10 + $$ % 200 )) rt_priority=0 start_delay="" report=1 qos_file=""
 while [ $# -gt 0 ]; do
   case $1 in
     --out) out=$2; shift 2 ;;
@@ -32,7 +36,9 @@ while [ $# -gt 0 ]; do
     --scenario) scenario=$2; shift 2 ;;
     --rt-priority) rt_priority=$2; shift 2 ;;
     --start-delay) start_delay=$2; shift 2 ;;
-    -h|--help) sed -n '2,20p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    --no-report) report=0; shift ;;
+    --qos-file) qos_file=$2; shift 2 ;;
+    -h|--help) sed -n '2,24p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) echo "run_square.sh: unknown option '$1' (see --help)" >&2; exit 2 ;;
   esac
 done
@@ -46,6 +52,7 @@ ids=$(sed -n 's/^ *- *{ *id: *\([0-9][0-9]*\).*/\1/p' "$scenario")
 mkdir -p "$out/logs"
 common=(--scenario "$scenario" --clock "$clock" --domain "$domain")
 [ -n "$duration" ] && common+=(--duration "$duration")
+[ -n "$qos_file" ] && common+=(--qos-file "$qos_file")
 if [ "$clock" = real ]; then
   # One common start for every process, after they have had time to discover each other.
   n_agents=$(echo "$ids" | wc -w)
@@ -83,6 +90,7 @@ stop_all() {
     fi
   done
   wait 2>/dev/null || true
+  pids=()
   # A killed process cannot remove its shared memory: remove this domain's (no other run uses
   # the domain), and let Fast DDS clean any other zombie segment it recognises as such.
   if [ "${killed:-0}" -eq 1 ]; then
@@ -91,7 +99,16 @@ stop_all() {
   fi
 }
 trap stop_all EXIT
-trap 'echo; echo "run_square.sh: interrupted, stopping every process" >&2; exit 130' INT TERM
+# Ctrl-C or SIGTERM: every process is asked to stop (they write what they have: the monitor its
+# run folder, with the run marked interrupted), and the script goes on to the summary and report.
+interrupted=0
+on_signal() {
+  interrupted=1
+  echo; echo "run_square.sh: interrupted, stopping every process" >&2
+  local p
+  for p in "${pids[@]}"; do kill -TERM "$p" 2>/dev/null || true; done
+}
+trap on_signal INT TERM
 
 echo "square over DDS: agents $(echo $ids | tr '\n' ' '), leader, monitor; $clock clock, domain $domain"
 echo "run folder: $out (process logs in $out/logs)"
@@ -108,9 +125,15 @@ done
 set +e
 wait "$monitor"
 rc=$?
+while kill -0 "$monitor" 2>/dev/null; do wait "$monitor"; rc=$?; done  # a signal ended the wait
 set -e
+[ $interrupted -eq 1 ] && rc=130
 echo
 cat "$out/logs/monitor.log"
+stop_all
+if [ $report -eq 1 ] && [ -s "$out/summary.json" ]; then
+  "$root/scripts/report.py" "$out" -q || echo "run_square.sh: the report could not be made (see above)" >&2
+fi
 case $rc in
   0) echo "run_square.sh: every phase passed" ;;
   1) echo "run_square.sh: the formation FAILED a threshold (see above)" ;;
