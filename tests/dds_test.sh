@@ -17,7 +17,7 @@ trap cleanup EXIT
 fail=0
 check() { if eval "$2"; then echo "ok: $1"; else echo "FAILED: $1"; fail=1; fi; }
 sim=$build/sim/bsw_simulate
-run_square() { BUILD_DIR=$build "$src/scripts/run_square.sh" --domain "$domain" "$@"; }
+run_square() { BUILD_DIR=$build "$src/scripts/run_square.sh" --domain "$domain" --no-report "$@"; }
 
 # Column of agents.csv at time t for agent id: value T ID COLUMN FILE
 value() { awk -F, -v t="$1" -v id="$2" -v c="$3" 'NR > 1 && $1 == t && $2 == id { print $c }' "$4"; }
@@ -26,8 +26,9 @@ case $case_name in
   lockstep_equals_inprocess)
     # The simulated-clock DDS run of square.yaml equals the in-process simulator, bit for bit.
     duration=${BSW_LOCKSTEP_DURATION:-210}
-    run_square --clock sim --duration "$duration" --out "$tmp/dds" > "$tmp/dds.log" 2>&1; rc=$?
-    tail -n 9 "$tmp/dds.log"
+    # The main job as the README runs it: with its figures and report (no --no-report).
+    BUILD_DIR=$build "$src/scripts/run_square.sh" --domain "$domain" --clock sim --duration "$duration" --out "$tmp/dds" > "$tmp/dds.log" 2>&1; rc=$?
+    tail -n 10 "$tmp/dds.log"
     "$sim" "$src/scenarios/square.yaml" --duration "$duration" --out "$tmp/inproc" -q > "$tmp/inproc.log" 2>&1; rc_in=$?
     check "the DDS run and the in-process run agree on pass/fail ($rc, $rc_in)" "[ $rc -eq $rc_in ]"
     check "agents.csv is identical, byte for byte" "cmp $tmp/dds/agents.csv $tmp/inproc/agents.csv"
@@ -38,6 +39,8 @@ case $case_name in
     strip() { grep -v -E '"source"|"run"' "$1"; }
     check "summary.json agrees except source and wall time" "diff <(strip $tmp/dds/summary.json) <(strip $tmp/inproc/summary.json)"
     check "summary.json says source dds" "grep -q '\"source\": \"dds\"' $tmp/dds/summary.json"
+    check "run_square.sh drew the figures and the report, and printed its path" \
+      "[ -s $tmp/dds/report.md ] && [ \$(ls $tmp/dds/figures/*.png | wc -l) -eq 9 ] && grep -q '^report: $tmp/dds/report.md' $tmp/dds.log"
     ;;
 
   realtime_converges)
@@ -81,6 +84,23 @@ case $case_name in
       done
     done
     check "the interrupted monitor still wrote a summary" "grep -q '\"interrupted\": true' $tmp/mon_INT/summary.json"
+    # The main job on Ctrl-C: every process stops, the run folder says interrupted, the report is
+    # drawn. (A background job of a script ignores SIGINT unless it is reset to its default.)
+    env --default-signal=INT "$src/scripts/run_square.sh" --domain "$domain" --clock sim --duration 100 \
+      --out "$tmp/sq_int" > "$tmp/sq_int.log" 2>&1 &
+    p=$!
+    pids+=("$p")
+    t0=$(date +%s)
+    until grep -q 'acquisition' "$tmp/sq_int/logs/monitor.err" 2>/dev/null || [ $(( $(date +%s) - t0 )) -gt 60 ]; do sleep 0.2; done
+    sleep 2
+    kill -INT $p
+    t0=$(date +%s)
+    while kill -0 $p 2>/dev/null && [ $(( $(date +%s) - t0 )) -lt 60 ]; do sleep 0.1; done
+    wait $p; rc=$?
+    check "run_square.sh stops on SIGINT with exit 130 (got $rc)" "[ $rc -eq 130 ]"
+    check "no process of its run is left" "! pgrep -f -- '--domain $domain( |\$)' > /dev/null"
+    check "its run folder says interrupted" "grep -q '\"interrupted\": true' $tmp/sq_int/summary.json"
+    check "its report was drawn" "[ -s $tmp/sq_int/report.md ] && grep -q INTERRUPTED $tmp/sq_int/report.md"
     ;;
 
   neighbours_only)
