@@ -29,7 +29,7 @@ for c in $cases; do
       pong=$!
       ( sleep 5; "$build/tests/bench/bsw_pingpong" --ping --domain 91 --count 20000 --period-us 1000 > "$tmp/ping.log" 2>&1 ) &
       ping=$!
-      run_square --clock real --duration 30 --domain 92 --out "$tmp/lat" > "$tmp/lat.log" 2>&1 || true
+      run_square --clock real ${RT_PRIORITY:+--rt-priority $RT_PRIORITY} --duration 30 --domain 92 --out "$tmp/lat" > "$tmp/lat.log" 2>&1 || true
       wait $ping || true
       kill $pong 2>/dev/null || true
       wait $pong 2>/dev/null || true
