@@ -9,6 +9,7 @@ Input: a run folder written by bsw_simulate or bsw_monitor (README.md, "Run fold
 Output (in RUN_DIR, or in --out DIR):
   figures/fig05_trajectories.png ... figures/fig11_euler_angles.png, figures/graph.png, each
       FIG_PIXELS in size (Sial et al., Drones 2022, Figures 5-11, and the graph at the last sample)
+  figures/animation.gif, with --animate: the formation in motion
   report.md      the result, the per-phase table (numbers exactly as in summary.json), the run, the
       scenario's parameters, the graph and its checks, every agent's gaps, the figures.
 
@@ -57,6 +58,9 @@ MAX_LABELLED_AGENTS = 100           # agent ids written in graph.png
 MAX_YAML_LINES = 400                # of scenario.yaml in the report's appendix
 SNAPSHOTS = 7                       # formation snapshots in Fig. 5
 LOG_FLOOR = 1e-15                   # values below (exact zeros) are drawn here on log axes
+ANIMATION_FRAMES = 120              # --animate: frames of figures/animation.gif, at 10 per second
+ANIMATION_SIZE_IN = (6.4, 4.8)      # at FIG_DPI: 640x480 pixels
+ANIMATION_TRAIL_S = 3.0             # each agent's recent path drawn behind it
 PHASE_COLOURS = ("#e8eef8", "#f8efe2")
 LEADER, FOLLOWER = "tab:red", "tab:blue"
 
@@ -623,6 +627,49 @@ def plot_all(run, out):
     return banded
 
 
+def phase_at(phases, t):
+    for phase in phases:
+        if phase["t_start"] <= t < phase["t_end"]:
+            return phase["name"]
+    return phases[-1]["name"] if phases else ""
+
+
+def animate(run, path, frames=ANIMATION_FRAMES):
+    """An animated GIF of the formation: a window of fixed size that follows its centroid, the
+    graph's edges, and each agent's last few seconds of path."""
+    from matplotlib.animation import FuncAnimation, PillowWriter
+    a = run.agents
+    samples = np.unique(np.linspace(0, len(a.times) - 1, frames).round().astype(int))
+    p = np.stack([a.values["px"], a.values["py"], -a.values["pz"]], axis=2)      # (S, K, 3), NaN = absent
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        centre = np.nanmean(p, axis=1)
+        half = max(1.2 * float(np.nanmax(np.abs(p - centre[:, None, :]))), 0.5)
+    step = float(np.median(np.diff(a.times))) if len(a.times) > 1 else 1.0
+    trail = max(1, int(round(ANIMATION_TRAIL_S / step)))
+    fig = plt.figure(figsize=ANIMATION_SIZE_IN, dpi=FIG_DPI)
+    ax = fig.add_subplot(projection="3d")
+    fig.subplots_adjust(left=0.0, right=0.95, bottom=0.05, top=0.92)
+
+    def draw(n):
+        s = samples[n]
+        ax.cla()
+        here_p, here, segments = formation_at(run, s)
+        draw_formation(ax, here_p, here, a.leader, segments, 30)
+        for k, leader in enumerate(a.leader):
+            tail = p[max(0, s - trail):s + 1, k]
+            ax.plot(tail[:, 0], tail[:, 1], tail[:, 2], lw=0.6, alpha=0.6, color=LEADER if leader else FOLLOWER)
+        c = centre[s] if np.isfinite(centre[s]).all() else np.zeros(3)
+        ax.set_xlim(c[0] - half, c[0] + half)
+        ax.set_ylim(c[1] - half, c[1] + half)
+        ax.set_zlim(c[2] - half, c[2] + half)
+        label_3d(ax, f"{run.name}: t = {a.times[s]:.1f} s, {phase_at(run.summary['phases'], a.times[s])}")
+
+    FuncAnimation(fig, draw, frames=len(samples)).save(path, writer=PillowWriter(fps=10))
+    plt.close(fig)
+    return len(samples)
+
+
 # ----------------------------------------------------------------------------------- report
 
 def num(value):
@@ -794,7 +841,7 @@ def section_gaps(run):
     return lines
 
 
-def section_figures(banded, report_dir, figures_dir):
+def section_figures(banded, report_dir, figures_dir, animation=None):
     lines = ["", "## Figures", "", f"Every figure is {FIG_PIXELS[0]}×{FIG_PIXELS[1]} pixels; time series "
              f"are drawn from at most {MAX_PLOT_SAMPLES} samples; log axes draw values below "
              f"{LOG_FLOOR:g} (exact zeros) at {LOG_FLOOR:g}."]
@@ -804,6 +851,11 @@ def section_figures(banded, report_dir, figures_dir):
                 if banded.get(file) else "")
         text = caption.replace("*", "\\*")
         lines += ["", f"![{text}]({link})", "", f"{text}.{more}"]
+    if animation:
+        link = os.path.relpath(animation, report_dir).replace(os.sep, "/")
+        lines += ["", f"![The formation in motion]({link})", "",
+                  "The formation in motion: a window that follows its centroid, the graph's edges, and "
+                  f"each agent's last {ANIMATION_TRAIL_S:g} s of path."]
     return lines
 
 
@@ -813,10 +865,10 @@ def section_yaml(run):
     return ["", "## Appendix: scenario.yaml", "", "```yaml"] + text[:MAX_YAML_LINES] + ["```"] + note
 
 
-def write_report(run, banded, report_path, figures_dir):
+def write_report(run, banded, report_path, figures_dir, animation=None):
     report_dir = os.path.dirname(os.path.abspath(report_path))
     lines = (section_result(run) + section_run(run) + section_scenario(run) + section_graph(run)
-             + section_gaps(run) + section_figures(banded, report_dir, figures_dir) + section_yaml(run))
+             + section_gaps(run) + section_figures(banded, report_dir, figures_dir, animation) + section_yaml(run))
     with open(report_path, "w", encoding="utf-8") as f:
         f.write("\n".join(lines) + "\n")
 
@@ -831,6 +883,8 @@ def main(argv=None):
                         help="run folder (agents.csv, edges.csv, summary.json, scenario.yaml)")
     parser.add_argument("--out", metavar="DIR", help="write report.md and figures/ here (default: RUN_DIR)")
     parser.add_argument("-q", "--quiet", action="store_true", help="only the last line, report: PATH")
+    parser.add_argument("--animate", action="store_true",
+                        help=f"also write figures/animation.gif ({ANIMATION_FRAMES} frames) and show it in the report")
     args = parser.parse_args(argv)
     say = (lambda *_: None) if args.quiet else (lambda text: print(f"report: {text}", flush=True))
     start = time.monotonic()
@@ -848,8 +902,13 @@ def main(argv=None):
     os.makedirs(figures_dir, exist_ok=True)
     banded = plot_all(run, figures_dir)
     say(f"wrote {len(FIGURES)} figures into {figures_dir} ({time.monotonic() - start:.2f} s)")
+    animation = None
+    if args.animate:
+        animation = os.path.join(figures_dir, "animation.gif")
+        frames = animate(run, animation)
+        say(f"wrote {animation}, {frames} frames ({time.monotonic() - start:.2f} s)")
     report_path = os.path.join(out, "report.md")
-    write_report(run, banded, report_path, figures_dir)
+    write_report(run, banded, report_path, figures_dir, animation)
     print(f"report: {report_path}")
     return 0
 

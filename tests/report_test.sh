@@ -141,5 +141,13 @@ check "its agent figures are summary bands" "grep -A2 'figures/fig08_linear_velo
 check "the square's figures are not" "! grep -q 'summary bands' $tmp/run/report.md"
 check "the icosahedron's table equals summary.json" "cp $tmp/ico/summary.json $tmp/ico_report/ && $py $tmp/compare.py $tmp/ico_report"
 
+# --animate: an animated GIF of the formation, 640x480, shown in the report.
+"$py" "$report" "$tmp/ico" --out "$tmp/ico_anim" --animate -q > "$tmp/out" 2>&1; rc=$?
+check "--animate exits 0" "[ $rc -eq 0 ]"
+check "animation.gif is a 640x480 GIF of 120 frames" "$py -c 'import sys; from PIL import Image
+im = Image.open(sys.argv[1]); assert im.format == \"GIF\" and im.size == (640, 480) and im.n_frames == 120, (im.format, im.size, im.n_frames)' $tmp/ico_anim/figures/animation.gif"
+check "the report shows it" "grep -q '](figures/animation.gif)' $tmp/ico_anim/report.md"
+check "without --animate there is none" "[ ! -e $tmp/ico_report/figures/animation.gif ] && ! grep -q animation.gif $tmp/ico_report/report.md"
+
 [ $fail -eq 0 ] && echo "report_test: all passed" || echo "report_test: FAILED"
 exit $fail
