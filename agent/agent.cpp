@@ -374,10 +374,10 @@ class AgentNode {
           auto& slot = inbox_.slots[k];
           const bool fresh = !slot.truth.empty() && !slot.msg.empty() && start - slot.truth_rx < stale && start - slot.msg_rx < stale;
           if (fresh) {
-            // The simulated sensor measures the neighbour now: its truth moved on since it was
-            // published (same host: exact age; across hosts: as good as the clock sync).
-            // With a common start every airframe's step k is the same instant, so the age is
-            // exact in steps; otherwise it is taken from the stamps.
+            // The simulated sensor measures the neighbour at this step: its truth moved on since
+            // it was published. Under a common start every airframe's step k is the same
+            // instant, so the age is exact in steps; otherwise it comes from the stamps (same
+            // host: exact; across hosts: as good as the clock synchronization).
             const double age = common_start ? static_cast<double>(k_ - static_cast<std::int64_t>(slot.truth.rbegin()->first)) / hz
                                             : wall_seconds() - slot.truth_stamp;
             truth_buf_[k] = extrapolate(slot.truth.rbegin()->second, std::max(0.0, age));
