@@ -333,15 +333,22 @@ class AgentNode {
       // Announce step 0 ahead of the start: the first write to a newly matched reader is the slow
       // one (it maps the reader's shared-memory port), and it should not fall in the loop.
       publish(last_health_);
-      if (Clock::now() > t_start) {
-        spdlog::warn("agent {}: {:.2f} s after the common start", opt_.id,
-                     std::chrono::duration<double>(Clock::now() - t_start).count());
-      }
       wait_until(t_start);
     }
+    auto next = Clock::now();
+    if (common_start) {
+      const GridStart g = grid_start(t_start, period);
+      if (g.k > 0) {
+        spdlog::warn("agent {}: {:.2f} s after the common start: joining at step {}", opt_.id,
+                     std::chrono::duration<double>(Clock::now() - t_start).count(), g.k);
+        k_ = g.k;
+      }
+      next = g.at;
+      wait_until(next);
+    }
     std::int64_t k_stop = k_end;
-    auto next = common_start && Clock::now() - t_start < period ? t_start : Clock::now();
     status_t0_ = next;
+    status_k0_ = k_;
     LeaderReference ref;
     bool have_ref = false;
     while (!shutdown_requested()) {

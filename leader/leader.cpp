@@ -65,6 +65,7 @@ class LeaderNode {
     spdlog::info("leader process: {} leader agents, {} clock, {} steps at {} Hz", leaders_.size(), opt_.clock, k_end, hz);
     const auto period = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / hz));
     auto next = Clock::now();
+    std::int64_t k0 = 0;
     if (!lockstep_) {
       const bool common_start = opt_.start_at > 0.0;
       const auto t_start = common_start ? steady_at(opt_.start_at) : Clock::time_point{};
@@ -76,10 +77,16 @@ class LeaderNode {
         // Step 0's references ahead of the start, so that the leaders have them at their step 0.
         publish(0);
         wait_until(t_start);
-        next = Clock::now() - t_start < period ? t_start : Clock::now();
+        const GridStart g = grid_start(t_start, period);
+        if (g.k > 0) {
+          spdlog::warn("leader process: {:.2f} s after the common start: joining at step {}",
+                       std::chrono::duration<double>(Clock::now() - t_start).count(), g.k);
+        }
+        k0 = k_sched_ = g.k;
+        next = g.at;
       }
     }
-    for (std::int64_t k = 0; k <= k_end; ++k) {
+    for (std::int64_t k = k0; k <= k_end; ++k) {
       if (lockstep_) {
         // Stay at most `window` steps ahead of the slowest leader agent.
         std::unique_lock<std::mutex> lock(m_);

@@ -56,7 +56,9 @@ class MonitorNode {
     k_end_ = std::llround((opt.duration > 0 ? opt.duration : s.duration_s) * hz);
     const double log_hz = opt.log_hz > 0 ? opt.log_hz : s.rates.log_hz;
     log_every_ = std::max<std::int64_t>(1, std::llround(hz / log_hz));
-    recent_steps_ = static_cast<size_t>(std::max(64.0, 2.0 * hz));
+    // Real time: 10 s of each agent's truths, enough to align agents started apart (without a
+    // common start) by step.
+    recent_steps_ = static_cast<size_t>(std::max(64.0, 10.0 * hz));
     summary_ = make_summary(s, "dds", tick_time(k_end_, hz), log_hz);
     for (const auto& p : summary_.phases) end_ticks_.insert(std::llround(p.t_end * hz));
     end_ticks_.insert(k_end_);
@@ -121,6 +123,12 @@ class MonitorNode {
     AgentView& v = views_[i];
     v.truth_rx = Clock::now();
     last_truth_rx_ = v.truth_rx;
+    if (!lockstep_ && k < v.latest_step) {
+      // Steps only go forward for one agent process: this is a restarted one.
+      v.recent.clear();
+      v.latest_step = -1;
+      v.stopped = false;
+    }
     if (k >= v.latest_step) {
       v.latest = from_truth(t);
       v.latest_step = k;
@@ -168,17 +176,15 @@ class MonitorNode {
     max_attitude_ = ma;
     t_ = t;
     if (log && writer_) writer_->log(t, x, q_WD, errors_, present);
-    if (end) {
-      // An edge whose agent is missing cannot be judged: it makes the phase fail, not pass.
-      std::vector<EdgeError> judged = errors_;
-      for (size_t e = 0; present && e < judged.size(); ++e) {
-        const auto& ed = s_.graph.edges()[e];
-        if (!(*present)[static_cast<size_t>(ed.i)] || !(*present)[static_cast<size_t>(ed.j)]) {
-          judged[e].bearing = judged[e].attitude = std::numeric_limits<double>::infinity();
-        }
+    // An edge whose agent is missing cannot be judged: it makes a phase fail, not pass.
+    judged_ = errors_;
+    for (size_t e = 0; present && e < judged_.size(); ++e) {
+      const auto& ed = s_.graph.edges()[e];
+      if (!(*present)[static_cast<size_t>(ed.i)] || !(*present)[static_cast<size_t>(ed.j)]) {
+        judged_[e].bearing = judged_[e].attitude = std::numeric_limits<double>::infinity();
       }
-      record_phase_ends(summary_, t, judged, 0.5 / s_.rates.control_hz);
     }
+    if (end) record_phase_ends(summary_, t, judged_, 0.5 / s_.rates.control_hz);
     summary_.t_end = t;
     summary_.control_steps = steps;
   }
@@ -213,7 +219,7 @@ class MonitorNode {
       if ((all_stopped() || silent) && Clock::now() - last_progress > std::chrono::milliseconds(500)) {
         if (have_last_) {
           summary_.final.t_end = last_t_;
-          record_phase_ends(summary_, last_t_, errors_, 0.5 / hz);
+          record_phase_ends(summary_, last_t_, judged_, 0.5 / hz);
         }
         return true;
       }
@@ -251,44 +257,75 @@ class MonitorNode {
   /// together (--start-at) run step k at the same instant, so a step is the swarm's common time;
   /// sampling each agent's newest truth instead would mix steps (a neighbour one period ahead
   /// reads as a bearing error of speed / (rate x spacing)). A tick is processed once every agent
-  /// heard within the last second has reached it; an agent's truth at the tick, or its newest
+  /// still flying and heard within the last second has reached it (one that stopped early, or
+  /// fell silent, no longer holds the others back); an agent's truth at the tick, or its newest
   /// one up to kStaleSteps before, extrapolated to it, stands for it, and an agent with none is
   /// absent from the sample (a gap in agents.csv; its edges fail the phase).
   bool run_realtime() {
     const double hz = s_.rates.control_hz;
     auto last_show = Clock::now(), last_progress = Clock::now();
-    std::vector<RigidBodyState> x(n_);
-    std::vector<bool> present(n_);
-    if (opt_.start_at > 0.0) wait_until(steady_at(opt_.start_at));
+    if (opt_.start_at > 0.0) {
+      const auto t0 = steady_at(opt_.start_at);
+      wait_until(t0);
+      // A monitor started after the common start begins at the current step: what came before
+      // is not in the agents' histories any more, and is "not reached" in the summary.
+      const double late_s = std::chrono::duration<double>(Clock::now() - t0).count();
+      if (late_s > 1.0) {
+        next_tick_ = std::llround(std::floor(late_s * hz));
+        spdlog::warn("monitor: started {:.1f} s after the common start; logging from step {}", late_s, next_tick_);
+      }
+    }
+    struct Sample {
+      std::int64_t k;
+      std::vector<RigidBodyState> x;
+      std::vector<bool> present;
+      Quat q_WD;
+    };
+    std::vector<Sample> todo;
     while (next_tick_ <= k_end_) {
       if (shutdown_requested()) return false;
       bool all_stopped = true, any_alive = false;
-      std::int64_t ready = std::numeric_limits<std::int64_t>::max();
       {
+        // Under the lock only what the listeners share; the samples are recorded after it, so
+        // that writing never holds up a DDS listener thread.
         std::lock_guard<std::mutex> lock(m_);
+        std::int64_t ready = std::numeric_limits<std::int64_t>::max(), stopped_at = -1;
         for (const auto& v : views_) {
           const bool alive = v.latest && Clock::now() - v.truth_rx < std::chrono::seconds(1);
-          if (alive || v.stopped) ready = std::min(ready, v.latest_step);
-          any_alive = any_alive || alive;
+          if (v.stopped) {
+            stopped_at = std::max(stopped_at, v.latest_step);  // an early stop leaves a gap
+          } else if (alive) {
+            ready = std::min(ready, v.latest_step);
+            any_alive = true;
+          }
           all_stopped = all_stopped && v.stopped;
         }
-        if (!any_alive) ready = -1;
+        if (!any_alive) ready = all_stopped ? stopped_at : -1;
         for (std::int64_t k = next_needed(); k <= std::min(ready, k_end_); k = next_needed()) {
-          snapshot(k, &x, &present);
-          const Quat q = q_WD_at(k);
-          record(tick_time(k, hz), x, q, &present, k % log_every_ == 0, end_ticks_.count(k) > 0, k);
-          last_t_ = tick_time(k, hz);
-          have_last_ = true;
+          Sample& smp = todo.emplace_back(Sample{k, std::vector<RigidBodyState>(n_), std::vector<bool>(n_), Quat::Identity()});
+          snapshot(k, &smp.x, &smp.present);
+          smp.q_WD = q_WD_at(k);
           next_tick_ = k + 1;
-          last_progress = Clock::now();
         }
       }
+      for (const Sample& smp : todo) {
+        record(tick_time(smp.k, hz), smp.x, smp.q_WD, &smp.present, smp.k % log_every_ == 0, end_ticks_.count(smp.k) > 0, smp.k);
+        last_t_ = tick_time(smp.k, hz);
+        have_last_ = true;
+        last_progress = Clock::now();
+      }
+      todo.clear();
       if (next_needed() > k_end_) break;
-      // Every agent stopped early (LAND), or all fell silent: the run ends at the last sample.
-      if ((all_stopped || !any_alive) && have_last_ && Clock::now() - last_progress > std::chrono::milliseconds(500)) {
-        summary_.final.t_end = last_t_;
-        record_phase_ends(summary_, last_t_, errors_, 0.5 / hz);
-        return true;
+      if (have_last_ && Clock::now() - last_progress > std::chrono::milliseconds(500)) {
+        if (all_stopped) {  // every agent stopped early (LAND): the run ends at the last sample
+          summary_.final.t_end = last_t_;
+          record_phase_ends(summary_, last_t_, judged_, 0.5 / hz);
+          return true;
+        }
+        if (!any_alive && Clock::now() - last_progress > std::chrono::seconds(3)) {
+          spdlog::error("monitor: every agent fell silent at step {}", next_needed());
+          return false;
+        }
       }
       if (Clock::now() - last_progress > std::chrono::duration<double>(opt_.timeout)) {
         spdlog::error("monitor: no agent reached step {} within {} s", next_needed(), opt_.timeout);
@@ -380,11 +417,12 @@ class MonitorNode {
   std::map<std::int64_t, Pending> pending_;
   std::uint32_t phase_ = 0;
   std::vector<EdgeError> errors_;
+  std::vector<EdgeError> judged_;  // errors_ with the edges of absent agents at +infinity
   double max_bearing_ = 0.0, max_attitude_ = 0.0, t_ = 0.0, last_t_ = 0.0;
   bool have_last_ = false;
   Clock::time_point last_truth_rx_{};
   std::map<std::int64_t, Quat> recent_q_WD_;  // real time: the anchor leader's references, by step
-  size_t recent_steps_ = 0;  // real time: 2 s of history per agent
+  size_t recent_steps_ = 0;  // real time: history per agent, in steps
   static constexpr std::int64_t kStaleSteps = 5;
   // Last member: destroyed first, so that no DDS listener thread outlives the state it uses.
   Participant dds_;
@@ -404,5 +442,9 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
   bsw::Scenario s;
   if (!start_process(opt, &s)) return 2;
+  if (const double per = s.rates.control_hz / opt.log_hz; opt.log_hz > 0 && (std::abs(per - std::round(per)) > 1e-9 || per < 1.0)) {
+    std::fprintf(stderr, "error: --log-hz %g must divide the control rate %g Hz\n", opt.log_hz, s.rates.control_hz);
+    return 2;
+  }
   return run_guarded("monitor", [&] { return MonitorNode(opt, s).run(); });
 }

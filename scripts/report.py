@@ -307,6 +307,8 @@ def read_scenario(path):
         raise RunError(path, "not a YAML mapping")
     for key, kind in SCENARIO_LAYOUT.items():
         value = scenario.get(key)
+        if key in scenario and value is None:
+            raise RunError(path, f"{key}: empty")
         items = value if kind is list and isinstance(value, list) else [value]
         if value is not None and (not isinstance(value, kind) or not all(isinstance(v, dict) for v in items)):
             raise RunError(path, f"{key}: not a {'list of mappings' if kind is list else 'mapping'}")
@@ -792,7 +794,8 @@ def section_scenario(run):
     lines += ["", "Schedule phases (altitude: +z is down):", ""] + table(
         ["phase", "t_start [s]", "manoeuvres", "thresholds"], phases)
     agents = [[inline(g.get("id")), inline(g.get("role")), inline(g.get("target", "—")),
-               inline({k: v for k, v in g.items() if k not in ("id", "role", "target")}) if len(g) > 3 else "—"]
+               inline({k: v for k, v in g.items() if k not in ("id", "role", "target")})
+               if set(g) - {"id", "role", "target"} else "—"]
               for g in sc.get("agents", [])]
     shown, note = truncated(agents, "agents")
     return lines + ["", "Agents:", ""] + table(["id", "role", "target [m]", "own settings"], shown) + note

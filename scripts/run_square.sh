@@ -103,6 +103,7 @@ trap stop_all EXIT
 # run folder, with the run marked interrupted), and the script goes on to the summary and report.
 interrupted=0
 on_signal() {
+  [ ${#pids[@]} -gt 0 ] || exit 130     # nothing started yet
   interrupted=1
   echo; echo "run_square.sh: interrupted, stopping every process" >&2
   local p
@@ -112,7 +113,9 @@ trap on_signal INT TERM
 
 echo "square over DDS: agents $(echo $ids | tr '\n' ' '), leader, monitor; $clock clock, domain $domain"
 echo "run folder: $out (process logs in $out/logs)"
-"$build/monitor/bsw_monitor" "${common[@]}" --out "$out" > "$out/logs/monitor.log" 2> >(tee "$out/logs/monitor.err" >&2) &
+rm -f "$out/summary.json" "$out/report.md"   # a reused folder must not report an old run
+# tee ignores Ctrl-C: it must outlive the monitor, which still writes after the signal.
+"$build/monitor/bsw_monitor" "${common[@]}" --out "$out" > "$out/logs/monitor.log" 2> >(trap '' INT TERM; exec tee "$out/logs/monitor.err" >&2) &
 monitor=$!
 pids+=("$monitor")
 "$build/leader/bsw_leader" "${common[@]}" --rt-priority "$rt_priority" > "$out/logs/leader.log" 2>&1 &

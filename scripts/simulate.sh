@@ -19,6 +19,7 @@ while [ $# -gt 0 ]; do
 done
 "$root/scripts/build.sh" >&2
 rc=0
+[ -z "$out" ] || rm -f "$out/summary.json" "$out/report.md"   # a reused folder must not report an old run
 "$build/sim/bsw_simulate" "${args[@]}" || rc=$?
 # An interrupted run (Ctrl-C, exit 130) still has a run folder worth looking at.
 if [ $report -eq 1 ] && [ -n "$out" ] && [ -s "$out/summary.json" ]; then

@@ -44,8 +44,11 @@ case $case_name in
     ;;
 
   realtime_converges)
-    # A short real-time run converges; loose bounds, for a loaded 2-core machine.
-    run_square --clock real --duration 45 --out "$tmp/rt" > "$tmp/rt.log" 2>&1; rc=$?
+    # A short real-time run converges; loose bounds, for a loaded 2-core machine. At 200 Hz: six
+    # processes at 1 kHz need most of both cores, and a loop that cannot keep its rate falls
+    # behind the leader process's wall-clock references for good (BENCHMARKS.md).
+    sed 's/^rates: .*/rates: {control_hz: 200, integration_hz: 200, log_hz: 100}/' "$src/scenarios/square.yaml" > "$tmp/square200.yaml"
+    run_square --scenario "$tmp/square200.yaml" --clock real --duration 45 --out "$tmp/rt" > "$tmp/rt.log" 2>&1; rc=$?
     tail -n 9 "$tmp/rt.log"
     check "the real-time square passes its phases (exit $rc)" "[ $rc -eq 0 ]"
     final=$(grep -A1 '"final"' "$tmp/rt/summary.json" | sed -n 's/.*"max_bearing_error_end": \([^,]*\),.*/\1/p')
@@ -85,15 +88,17 @@ case $case_name in
     done
     check "the interrupted monitor still wrote a summary" "grep -q '\"interrupted\": true' $tmp/mon_INT/summary.json"
     # The main job on Ctrl-C: every process stops, the run folder says interrupted, the report is
-    # drawn. (A background job of a script ignores SIGINT unless it is reset to its default.)
-    env --default-signal=INT "$src/scripts/run_square.sh" --domain "$domain" --clock sim --duration 100 \
+    # drawn. A terminal's Ctrl-C signals the whole process group, so the run gets a group of its
+    # own (setsid) and the group gets SIGINT. (A background job of a script ignores SIGINT unless
+    # it is reset to its default.)
+    setsid env --default-signal=INT "$src/scripts/run_square.sh" --domain "$domain" --clock sim --duration 100 \
       --out "$tmp/sq_int" > "$tmp/sq_int.log" 2>&1 &
     p=$!
     pids+=("$p")
     t0=$(date +%s)
     until grep -q 'acquisition' "$tmp/sq_int/logs/monitor.err" 2>/dev/null || [ $(( $(date +%s) - t0 )) -gt 60 ]; do sleep 0.2; done
     sleep 2
-    kill -INT $p
+    kill -INT -- -$p
     t0=$(date +%s)
     while kill -0 $p 2>/dev/null && [ $(( $(date +%s) - t0 )) -lt 60 ]; do sleep 0.1; done
     wait $p; rc=$?

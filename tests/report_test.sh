@@ -129,6 +129,13 @@ with3 = np.array([3 in pair for pair in e.pairs])
 assert np.isnan(bearing[(et >= 5) & (et < 8)][:, with3]).all(), "agent 3's edges"
 assert np.isfinite(bearing[:, ~with3]).all() and np.isfinite(bearing[~((et >= 5) & (et < 8))]).all()
 EOF
+# The same through decimation (100 samples of 401, stride 5): a gap still breaks the line.
+cat >> "$tmp/gap.py" <<'EOF'
+t, (vx,) = report.decimate(a.times, [a.values["vx"]], limit=100)
+assert len(t) <= 100, len(t)
+inside = (t >= 5) & (t < 8)        # samples 0.25 s apart: each stands for the 5 samples from it
+assert inside.sum() == 12 and np.isnan(vx[inside, k]).all() and np.isfinite(vx[~inside, k]).all(), "decimated agent 3"
+EOF
 check "the plotted series of agent 3 and its edges are NaN in the gap, finite elsewhere" "$py $tmp/gap.py $src $tmp/gap"
 
 # 12 agents and 30 edges: summary bands, every figure.

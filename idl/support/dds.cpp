@@ -78,6 +78,9 @@ extern "C" void on_signal(int) { g_shutdown.store(true); }
 void install_shutdown_handlers() {
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
+  // A closed stdout or stderr (a pipe whose reader died, e.g. on Ctrl-C) must fail a write, not
+  // kill the process before it has written its results.
+  std::signal(SIGPIPE, SIG_IGN);
 }
 bool shutdown_requested() { return g_shutdown.load(); }
 void request_shutdown() { g_shutdown.store(true); }

@@ -53,9 +53,24 @@ inline std::chrono::steady_clock::time_point steady_at(double unix_s) {
 /// --rt-priority, for the processes that run a fixed-rate loop in real time.
 inline void add_rt_priority_option(CLI::App& app, ProcessOptions& o) {
   app.add_option("--rt-priority", o.rt_priority,
-                 "Real time: run the loop thread under SCHED_FIFO at this priority (1-99) with memory locked; "
+                 "Real time: run the loop thread under SCHED_FIFO at this priority (1-99); "
                  "needs root or CAP_SYS_NICE. 0: normal scheduling")
       ->check(CLI::Range(0, 99));
+}
+
+/// Real time under a common start: the step a process starting now runs first, on the common grid
+/// t_start + k period, and its instant. Up to a second late (a slow wake-up on a loaded machine)
+/// that is step 0 at t_start, and the loop catches up; a process that comes later joins at the
+/// next grid point, so that its step k is still everyone's step k.
+struct GridStart {
+  std::int64_t k = 0;
+  std::chrono::steady_clock::time_point at;
+};
+inline GridStart grid_start(std::chrono::steady_clock::time_point t_start, std::chrono::steady_clock::duration period) {
+  const auto late = std::chrono::steady_clock::now() - t_start;
+  if (late < std::chrono::seconds(1)) return {0, t_start};
+  const std::int64_t k = late / period + 1;
+  return {k, t_start + k * period};
 }
 
 /// Sleeps until t, or until a shutdown is requested (checked every 50 ms).
