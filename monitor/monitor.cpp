@@ -290,8 +290,12 @@ class MonitorNode {
         // that writing never holds up a DDS listener thread.
         std::lock_guard<std::mutex> lock(m_);
         std::int64_t ready = std::numeric_limits<std::int64_t>::max(), stopped_at = -1;
+        // Lost: not heard for a second while others were. Relative to the newest arrival, so
+        // that the monitor's own stalls (its threads are not real-time) lose nobody.
+        Clock::time_point newest{};
+        for (const auto& v : views_) newest = std::max(newest, v.truth_rx);
         for (const auto& v : views_) {
-          const bool alive = v.latest && Clock::now() - v.truth_rx < std::chrono::seconds(1);
+          const bool alive = v.latest && newest - v.truth_rx < std::chrono::seconds(1);
           if (v.stopped) {
             stopped_at = std::max(stopped_at, v.latest_step);  // an early stop leaves a gap
           } else if (alive) {
@@ -322,11 +326,8 @@ class MonitorNode {
           record_phase_ends(summary_, last_t_, judged_, 0.5 / hz);
           return true;
         }
-        if (!any_alive && Clock::now() - last_progress > std::chrono::seconds(3)) {
-          spdlog::error("monitor: every agent fell silent at step {}", next_needed());
-          return false;
-        }
       }
+      // A silent swarm (every agent crashed, or the network is down) ends the run, interrupted.
       if (Clock::now() - last_progress > std::chrono::duration<double>(opt_.timeout)) {
         spdlog::error("monitor: no agent reached step {} within {} s", next_needed(), opt_.timeout);
         return false;
