@@ -18,6 +18,7 @@
 
 #include "bsw/agent_runtime.hpp"
 #include "bsw/reference.hpp"
+#include "bsw/rng.hpp"
 #include "convert.hpp"
 #include "dds.hpp"
 #include "process.hpp"
@@ -333,18 +334,12 @@ class AgentNode {
       // Announce step 0 ahead of the start: the first write to a newly matched reader is the slow
       // one (it maps the reader's shared-memory port), and it should not fall in the loop.
       publish(last_health_);
-      wait_until(t_start);
     }
     auto next = Clock::now();
     if (common_start) {
-      const GridStart g = grid_start(t_start, period);
-      if (g.k > 0) {
-        spdlog::warn("agent {}: {:.2f} s after the common start: joining at step {}", opt_.id,
-                     std::chrono::duration<double>(Clock::now() - t_start).count(), g.k);
-        k_ = g.k;
-      }
+      const GridStart g = join_common_start("agent " + std::to_string(opt_.id), t_start, period);
+      k_ = g.k;
       next = g.at;
-      wait_until(next);
     }
     std::int64_t k_stop = k_end;
     status_t0_ = next;
@@ -454,17 +449,26 @@ class AgentNode {
   std::atomic<std::uint64_t> waiting_for_{0};
   std::vector<std::uint64_t> received_;  // truth + state samples per neighbour
   std::uint64_t foreign_ = 0;
-  /// Latency samples [s], kept as a bounded reservoir for quantiles.
+  /// Latency and lateness samples [s], for quantiles.
   struct Samples {
-    std::vector<double> v;
+    static constexpr std::size_t kKeep = 200000;
+    std::vector<double> v;  // a uniform sample of everything added (reservoir sampling)
     std::size_t seen = 0;
+    double max = 0.0;       // exact
+    SplitMix64 rng{1};
     void add(double x) {
+      max = seen == 0 ? x : std::max(max, x);
       ++seen;
-      if (v.size() < 200000) v.push_back(x);
+      if (v.size() < kKeep) {
+        v.push_back(x);
+      } else if (const auto j = rng.next() % seen; j < kKeep) {
+        v[j] = x;
+      }
     }
-    std::size_t count() const { return v.size(); }
+    std::size_t count() const { return seen; }
     double quantile(double q) {
       if (v.empty()) return 0.0;
+      if (q >= 1.0) return max;
       const auto k = static_cast<std::ptrdiff_t>(q * static_cast<double>(v.size() - 1));
       std::nth_element(v.begin(), v.begin() + k, v.end());
       return v[static_cast<std::size_t>(k)];

@@ -76,12 +76,7 @@ class LeaderNode {
       if (common_start) {
         // Step 0's references ahead of the start, so that the leaders have them at their step 0.
         publish(0);
-        wait_until(t_start);
-        const GridStart g = grid_start(t_start, period);
-        if (g.k > 0) {
-          spdlog::warn("leader process: {:.2f} s after the common start: joining at step {}",
-                       std::chrono::duration<double>(Clock::now() - t_start).count(), g.k);
-        }
+        const GridStart g = join_common_start("leader process", t_start, period);
         k0 = k_sched_ = g.k;
         next = g.at;
       }

@@ -41,7 +41,6 @@ struct Options : ProcessOptions {
 struct AgentView {
   std::optional<v1::AgentStatus> status;
   Clock::time_point status_rx{}, truth_rx{};
-  std::optional<RigidBodyState> latest;
   std::int64_t latest_step = -1;
   std::map<std::int64_t, RigidBodyState> recent;  // real time: the last truths, by step
   bool stopped = false;
@@ -122,22 +121,16 @@ class MonitorNode {
     const auto k = static_cast<std::int64_t>(t.step());
     AgentView& v = views_[i];
     v.truth_rx = Clock::now();
-    last_truth_rx_ = v.truth_rx;
     if (!lockstep_ && k < v.latest_step) {
       // Steps only go forward for one agent process: this is a restarted one.
       v.recent.clear();
       v.latest_step = -1;
       v.stopped = false;
     }
-    if (k >= v.latest_step) {
-      v.latest = from_truth(t);
-      v.latest_step = k;
-    }
+    v.latest_step = std::max(v.latest_step, k);
     if (!lockstep_) {
-      v.recent[k] = from_truth(t);
-      while (v.recent.size() > recent_steps_) v.recent.erase(v.recent.begin());
-    }
-    if (lockstep_ && needed(k) && k >= next_tick_) {
+      remember(v.recent, k, from_truth(t));
+    } else if (needed(k) && k >= next_tick_) {
       Pending& p = pending_[k];
       if (p.x.empty()) p.x.resize(n_);
       if (!p.x[i]) {
@@ -151,14 +144,25 @@ class MonitorNode {
     const auto k = static_cast<std::int64_t>(r.step());
     phase_ = r.phase_index();
     if (!lockstep_) {
-      recent_q_WD_[k] = from_idl(r.attitude_WD());
-      while (recent_q_WD_.size() > recent_steps_) recent_q_WD_.erase(recent_q_WD_.begin());
-    }
-    if (lockstep_ && needed(k) && k >= next_tick_) {
+      remember(recent_q_WD_, k, from_idl(r.attitude_WD()));
+    } else if (needed(k) && k >= next_tick_) {
       Pending& p = pending_[k];
       if (p.x.empty()) p.x.resize(n_);
       p.q_WD = from_idl(r.attitude_WD());
     }
+  }
+
+  /// Real time: keeps the newest recent_steps_ entries of a history by step.
+  template <class T> void remember(std::map<std::int64_t, T>& history, std::int64_t k, T value) const {
+    history[k] = std::move(value);
+    while (history.size() > recent_steps_) history.erase(history.begin());
+  }
+
+  /// Every agent stopped early (LAND): the run ends at the last sample logged.
+  void end_at_last_sample() {
+    if (!recorded_) return;
+    summary_.final.t_end = t_;
+    record_phase_ends(summary_, t_, judged_, 0.5 / s_.rates.control_hz);
   }
 
   /// Logs one sample and records the phase ends it closes.
@@ -175,6 +179,7 @@ class MonitorNode {
     max_bearing_ = mb;
     max_attitude_ = ma;
     t_ = t;
+    recorded_ = true;
     if (log && writer_) writer_->log(t, x, q_WD, errors_, present);
     // An edge whose agent is missing cannot be judged: it makes a phase fail, not pass.
     judged_ = errors_;
@@ -206,8 +211,6 @@ class MonitorNode {
         const Quat q = *it->second.q_WD;
         pending_.erase(it);
         record(tick_time(k, hz), x, q, nullptr, k % log_every_ == 0, end_ticks_.count(k) > 0, k);
-        last_t_ = tick_time(k, hz);
-        have_last_ = true;
         next_tick_ = k + 1;
         progressed = true;
       }
@@ -215,12 +218,10 @@ class MonitorNode {
       if (next_tick_ > k_end_) break;
       // Every agent stopped early (LAND): the run ends at the last complete sample. A stopped
       // agent says so on its status topic; silence on every truth topic says it too.
-      const bool silent = last_truth_rx_ != Clock::time_point{} && Clock::now() - last_truth_rx_ > std::chrono::seconds(3);
+      const auto newest = newest_truth_rx();
+      const bool silent = newest != Clock::time_point{} && Clock::now() - newest > std::chrono::seconds(3);
       if ((all_stopped() || silent) && Clock::now() - last_progress > std::chrono::milliseconds(500)) {
-        if (have_last_) {
-          summary_.final.t_end = last_t_;
-          record_phase_ends(summary_, last_t_, judged_, 0.5 / hz);
-        }
+        end_at_last_sample();
         return true;
       }
       if (Clock::now() - last_show > std::chrono::milliseconds(500)) {
@@ -237,6 +238,13 @@ class MonitorNode {
       cv_.wait_for(lock, std::chrono::milliseconds(100));
     }
     return true;
+  }
+
+  /// When the newest truth sample of any agent arrived. Call with m_ held.
+  Clock::time_point newest_truth_rx() const {
+    Clock::time_point newest{};
+    for (const auto& v : views_) newest = std::max(newest, v.truth_rx);
+    return newest;
   }
 
   bool all_stopped() const {
@@ -265,15 +273,9 @@ class MonitorNode {
     const double hz = s_.rates.control_hz;
     auto last_show = Clock::now(), last_progress = Clock::now();
     if (opt_.start_at > 0.0) {
-      const auto t0 = steady_at(opt_.start_at);
-      wait_until(t0);
-      // A monitor started after the common start begins at the current step: what came before
-      // is not in the agents' histories any more, and is "not reached" in the summary.
-      const double late_s = std::chrono::duration<double>(Clock::now() - t0).count();
-      if (late_s > 1.0) {
-        next_tick_ = std::llround(std::floor(late_s * hz));
-        spdlog::warn("monitor: started {:.1f} s after the common start; logging from step {}", late_s, next_tick_);
-      }
+      // A monitor started late logs from the current step: what came before is "not reached".
+      const auto period = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / hz));
+      next_tick_ = join_common_start("monitor", steady_at(opt_.start_at), period).k;
     }
     struct Sample {
       std::int64_t k;
@@ -292,10 +294,9 @@ class MonitorNode {
         std::int64_t ready = std::numeric_limits<std::int64_t>::max(), stopped_at = -1;
         // Lost: not heard for a second while others were. Relative to the newest arrival, so
         // that the monitor's own stalls (its threads are not real-time) lose nobody.
-        Clock::time_point newest{};
-        for (const auto& v : views_) newest = std::max(newest, v.truth_rx);
+        const auto newest = newest_truth_rx();
         for (const auto& v : views_) {
-          const bool alive = v.latest && newest - v.truth_rx < std::chrono::seconds(1);
+          const bool alive = v.truth_rx != Clock::time_point{} && newest - v.truth_rx < std::chrono::seconds(1);
           if (v.stopped) {
             stopped_at = std::max(stopped_at, v.latest_step);  // an early stop leaves a gap
           } else if (alive) {
@@ -314,18 +315,13 @@ class MonitorNode {
       }
       for (const Sample& smp : todo) {
         record(tick_time(smp.k, hz), smp.x, smp.q_WD, &smp.present, smp.k % log_every_ == 0, end_ticks_.count(smp.k) > 0, smp.k);
-        last_t_ = tick_time(smp.k, hz);
-        have_last_ = true;
         last_progress = Clock::now();
       }
       todo.clear();
       if (next_needed() > k_end_) break;
-      if (have_last_ && Clock::now() - last_progress > std::chrono::milliseconds(500)) {
-        if (all_stopped) {  // every agent stopped early (LAND): the run ends at the last sample
-          summary_.final.t_end = last_t_;
-          record_phase_ends(summary_, last_t_, judged_, 0.5 / hz);
-          return true;
-        }
+      if (all_stopped && recorded_ && Clock::now() - last_progress > std::chrono::milliseconds(500)) {
+        end_at_last_sample();
+        return true;
       }
       // A silent swarm (every agent crashed, or the network is down) ends the run, interrupted.
       if (Clock::now() - last_progress > std::chrono::duration<double>(opt_.timeout)) {
@@ -419,9 +415,8 @@ class MonitorNode {
   std::uint32_t phase_ = 0;
   std::vector<EdgeError> errors_;
   std::vector<EdgeError> judged_;  // errors_ with the edges of absent agents at +infinity
-  double max_bearing_ = 0.0, max_attitude_ = 0.0, t_ = 0.0, last_t_ = 0.0;
-  bool have_last_ = false;
-  Clock::time_point last_truth_rx_{};
+  double max_bearing_ = 0.0, max_attitude_ = 0.0, t_ = 0.0;  // of the last sample logged
+  bool recorded_ = false;
   std::map<std::int64_t, Quat> recent_q_WD_;  // real time: the anchor leader's references, by step
   size_t recent_steps_ = 0;  // real time: history per agent, in steps
   static constexpr std::int64_t kStaleSteps = 5;

@@ -58,26 +58,32 @@ inline void add_rt_priority_option(CLI::App& app, ProcessOptions& o) {
       ->check(CLI::Range(0, 99));
 }
 
-/// Real time under a common start: the step a process starting now runs first, on the common grid
-/// t_start + k period, and its instant. Up to a second late (a slow wake-up on a loaded machine)
-/// that is step 0 at t_start, and the loop catches up; a process that comes later joins at the
-/// next grid point, so that its step k is still everyone's step k.
-struct GridStart {
-  std::int64_t k = 0;
-  std::chrono::steady_clock::time_point at;
-};
-inline GridStart grid_start(std::chrono::steady_clock::time_point t_start, std::chrono::steady_clock::duration period) {
-  const auto late = std::chrono::steady_clock::now() - t_start;
-  if (late < std::chrono::seconds(1)) return {0, t_start};
-  const std::int64_t k = late / period + 1;
-  return {k, t_start + k * period};
-}
-
 /// Sleeps until t, or until a shutdown is requested (checked every 50 ms).
 inline void wait_until(std::chrono::steady_clock::time_point t) {
   while (!shutdown_requested() && std::chrono::steady_clock::now() < t) {
     sleep_until(std::min(t, std::chrono::steady_clock::now() + std::chrono::milliseconds(50)));
   }
+}
+
+/// Real time under a common start: waits for t_start, then returns the step this process runs
+/// first on the common grid t_start + k period, and its instant, once that instant has come. Up
+/// to a second late (a slow wake-up on a loaded machine) that is step 0 at t_start, and the loop
+/// catches up; a process that comes later joins at the next grid point (and says so), so that
+/// its step k is still everyone's step k.
+struct GridStart {
+  std::int64_t k = 0;
+  std::chrono::steady_clock::time_point at;
+};
+inline GridStart join_common_start(const std::string& who, std::chrono::steady_clock::time_point t_start,
+                                   std::chrono::steady_clock::duration period) {
+  wait_until(t_start);
+  const auto late = std::chrono::steady_clock::now() - t_start;
+  if (late < std::chrono::seconds(1)) return {0, t_start};
+  const std::int64_t k = late / period + 1;
+  spdlog::warn("{}: {:.2f} s after the common start: joining at step {}", who,
+               std::chrono::duration<double>(late).count(), k);
+  wait_until(t_start + k * period);
+  return {k, t_start + k * period};
 }
 
 /// After parsing: sets up logging, loads the scenario (false, with the error printed, when it is
