@@ -53,6 +53,9 @@ case $case_name in
     check "the real-time square passes its phases (exit $rc)" "[ $rc -eq 0 ]"
     final=$(grep -A1 '"final"' "$tmp/rt/summary.json" | sed -n 's/.*"max_bearing_error_end": \([^,]*\),.*/\1/p')
     check "final max bearing error $final < 1e-2" "awk -v x='$final' 'BEGIN { exit !(x != \"\" && x < 1e-2) }'"
+    # The live view shows what the report shows later: agents alive, loop rates, errors, phase.
+    check "the monitor's live status shows 4/4 alive, their loop rates, the errors and the phase" \
+      "grep -qE 'alive 4/4  loop Hz \\[[0-9]+ [0-9]+ [0-9]+ [0-9]+\\]  max bearing [0-9.e+-]+  max attitude [0-9.e+-]+  phase [a-z_]+' $tmp/rt/logs/monitor.err"
     for id in 1 2 3 4; do
       line=$(grep "stopped at step" "$tmp/rt/logs/agent_$id.log")
       echo "  agent $id: $line"
