@@ -19,6 +19,7 @@
 #include "bsw/agent_runtime.hpp"
 #include "bsw/reference.hpp"
 #include "bsw/rng.hpp"
+#include "bsw/run_policy.hpp"
 #include "convert.hpp"
 #include "dds.hpp"
 #include "process.hpp"
@@ -31,8 +32,7 @@ using Clock = std::chrono::steady_clock;
 
 struct Options : ProcessOptions {
   int id = 0;
-  double land_settle_s = 20.0;
-  double stale_periods = 5.0;
+  double land_settle_s = kLandSettle_s;
   double sync_wait = 0.5;
 };
 
@@ -70,10 +70,6 @@ class AgentNode {
     inbox_.slots.resize(rt_.neighbors().size());
     received_.assign(rt_.neighbors().size(), 0);
     last_used_stamp_.assign(rt_.neighbors().size(), 0.0);
-    nbr_truth_.resize(rt_.neighbors().size());
-    nbr_msg_.resize(rt_.neighbors().size());
-    truth_buf_.resize(rt_.neighbors().size());
-    msg_buf_.resize(rt_.neighbors().size());
     // Agent i subscribes only to its neighbours' topics: traffic follows the graph's edges.
     for (size_t k = 0; k < rt_.neighbors().size(); ++k) {
       const int jid = s.agents[static_cast<size_t>(rt_.neighbors()[k])].id;
@@ -119,11 +115,12 @@ class AgentNode {
 
   int run() {
     const double hz = s_.rates.control_hz;
-    const std::int64_t k_end = std::llround((opt_.duration > 0 ? opt_.duration : s_.duration_s) * hz);
+    const std::int64_t k_end = end_step(opt_.duration > 0 ? opt_.duration : s_.duration_s, hz);
     spdlog::info("agent {} ({}), {} neighbours, {} clock, {} steps at {} Hz", opt_.id,
                  rt_.role() == Role::leader ? "leader" : "follower", rt_.neighbors().size(), opt_.clock, k_end, hz);
     const int rc = lockstep_ ? run_lockstep(k_end) : run_realtime(k_end);
-    publish(last_health_ = v1::HEALTH_STOPPED, true);
+    // The last status says how the loop ended: at rest after a LAND, or stopped.
+    publish(last_health_ = land_seen_ ? v1::HEALTH_LANDED : v1::HEALTH_STOPPED, true);
     // Let reliable readers (the monitor) receive the last samples before the writers go away.
     truth_w_.flush(2.0);
     state_w_.flush(2.0);
@@ -134,6 +131,9 @@ class AgentNode {
       from += (from.empty() ? "" : ", ") + std::to_string(s_.agents[static_cast<size_t>(rt_.neighbors()[k])].id) + ": " + std::to_string(received_[k]);
     }
     std::printf("received {%s} foreign %llu\n", from.c_str(), static_cast<unsigned long long>(foreign_));
+    // A failed write is data lost at the source: counted, and said.
+    std::printf("write failures %llu\n", static_cast<unsigned long long>(write_failures_));
+    if (write_failures_ > 0) spdlog::warn("agent {}: {} DDS writes failed", opt_.id, write_failures_);
     if (!lockstep_) {
       std::lock_guard<std::mutex> lock(inbox_.m);  // listeners add arrival samples under it
       // One-way latency of the neighbours' state messages on this host's clock (same host: exact;
@@ -188,9 +188,9 @@ class AgentNode {
     const double stamp = lockstep_ ? tick_time(k_, s_.rates.control_hz) : wall_seconds();
     const auto step = static_cast<std::uint64_t>(k_);
     fill_truth(truth_msg_, opt_.id, step, stamp, rt_.truth());
-    truth_w_.write(truth_msg_);
+    if (!truth_w_.write(truth_msg_)) ++write_failures_;
     fill_state(state_msg_, opt_.id, step, stamp, rt_.truth(), rt_.broadcast(), health);
-    state_w_.write(state_msg_);
+    if (!state_w_.write(state_msg_)) ++write_failures_;
     if (final_status) publish_status(health, stamp);
   }
 
@@ -204,7 +204,7 @@ class AgentNode {
     for (size_t k = 0; k < in.size(); ++k) {
       fill_measurement(m.items()[k], s_.agents[static_cast<size_t>(rt_.neighbors()[k])].id, in[k]);
     }
-    meas_w_.write(m);
+    if (!meas_w_.write(m)) ++write_failures_;
   }
 
   void publish_status(v1::LoopHealth health, double stamp) {
@@ -219,14 +219,14 @@ class AgentNode {
     st.missed_deadlines(static_cast<std::uint64_t>(missed_));
     st.steps_degraded(static_cast<std::uint64_t>(degraded_));
     st.max_data_age_s(max_age_);
-    status_w_.write(st);
+    if (!status_w_.write(st)) ++write_failures_;
     status_t0_ = now;
     status_k0_ = k_;
     max_age_ = 0.0;
   }
 
   void maybe_status() {
-    if (Clock::now() - status_t0_ >= std::chrono::seconds(1)) {
+    if (Clock::now() - status_t0_ >= std::chrono::duration<double>(kStatusPeriod_s)) {
       publish_status(last_health_, lockstep_ ? tick_time(k_, s_.rates.control_hz) : wall_seconds());
     }
   }
@@ -248,7 +248,7 @@ class AgentNode {
   }
 
   void do_step(const LeaderReference* ref) {
-    rt_.step(nbr_truth_, nbr_msg_, ref);
+    rt_.step(k_, ref);
     publish_measurements();
     const StepStatus st = rt_.last_output().status;
     if (st != StepStatus::ok) ++degraded_;
@@ -271,20 +271,23 @@ class AgentNode {
       while (!ready(step)) {
         if (shutdown_requested()) return 130;
         inbox_.cv.wait_for(lock, std::chrono::milliseconds(50));
+        // Waiting is not silence: the status topic keeps saying this process is alive.
+        lock.unlock();
+        maybe_status();
+        lock.lock();
         if (Clock::now() - waited > std::chrono::seconds(5)) {
           spdlog::warn("agent {}: still waiting for step {} data from its neighbours{}", opt_.id, k_,
                        rt_.role() == Role::leader ? " or the leader process" : "");
           waited = Clock::now();
         }
       }
-      for (size_t k = 0; k < inbox_.slots.size(); ++k) {
-        auto& slot = inbox_.slots[k];
-        truth_buf_[k] = slot.truth[step];
-        msg_buf_[k] = slot.msg[step];
+      // Step k's data through the links (ready() saw all of it arrive).
+      for (size_t n = 0; n < inbox_.slots.size(); ++n) {
+        auto& slot = inbox_.slots[n];
+        rt_.link(n).deliver_truth(k_, slot.truth[step]);
+        rt_.link(n).deliver_broadcast(k_, slot.msg[step]);
         slot.truth.erase(slot.truth.begin(), slot.truth.upper_bound(step));
         slot.msg.erase(slot.msg.begin(), slot.msg.upper_bound(step));
-        nbr_truth_[k] = &truth_buf_[k];
-        nbr_msg_[k] = &msg_buf_[k];
       }
       if (rt_.role() == Role::leader) {
         ref = inbox_.ref[step];
@@ -301,7 +304,6 @@ class AgentNode {
   int run_realtime(std::int64_t k_end) {
     const double hz = s_.rates.control_hz;
     const auto period = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / hz));
-    const auto stale = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(opt_.stale_periods / hz));
     const auto sync_wait = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(opt_.sync_wait / hz));
     // Start when the neighbours are discovered (and, for a leader, its reference has arrived),
     // so that the first steps are not flown blind; give up waiting after 30 s. With a common start
@@ -370,30 +372,28 @@ class AgentNode {
         // lockstep, rather than on step k-1's whenever they are a little behind.
         std::unique_lock<std::mutex> lock(inbox_.m);
         inbox_.cv.wait_until(lock, start + sync_wait, [&] { return has_step(static_cast<std::uint64_t>(k_)) || shutdown_requested(); });
-        // The newest data of each neighbour, if fresh enough; its age is measured on this host's
-        // clock from its arrival, so it needs no clock synchronization between hosts.
-        for (size_t k = 0; k < inbox_.slots.size(); ++k) {
-          auto& slot = inbox_.slots[k];
-          const bool fresh = !slot.truth.empty() && !slot.msg.empty() && start - slot.truth_rx < stale && start - slot.msg_rx < stale;
-          if (fresh) {
-            // The simulated sensor measures the neighbour at this step: its truth moved on since
-            // it was published. Under a common start every airframe's step k is the same
-            // instant, so the age is exact in steps; otherwise it comes from the stamps (same
-            // host: exact; across hosts: as good as the clock synchronization).
-            const double age = common_start ? static_cast<double>(k_ - static_cast<std::int64_t>(slot.truth.rbegin()->first)) / hz
-                                            : wall_seconds() - slot.truth_stamp;
-            truth_buf_[k] = extrapolate(slot.truth.rbegin()->second, std::max(0.0, age));
-            msg_buf_[k] = slot.msg.rbegin()->second;
-            if (slot.msg_stamp > 0.0 && slot.msg_stamp != last_used_stamp_[k]) {
-              use_.add(wall_seconds() - slot.msg_stamp);  // each message once, when first used
-              last_used_stamp_[k] = slot.msg_stamp;
-            }
+        // Everything that arrived goes through the links, which decide what step k may use (the
+        // one stale rule, link.hpp). Under a common start every airframe's step k is the same
+        // instant, so a sample keeps its sender's step; otherwise its sender's stamp is placed on
+        // this agent's grid (same host: exact; across hosts: as good as the clock
+        // synchronization). The sensor carries a neighbour's truth forward by its age.
+        const double now_wall = wall_seconds();
+        const auto on_grid = [&](std::uint64_t sent, double stamp) {
+          return common_start ? static_cast<std::int64_t>(sent) : k_ - std::llround(std::max(0.0, now_wall - stamp) * hz);
+        };
+        for (size_t n = 0; n < inbox_.slots.size(); ++n) {
+          auto& slot = inbox_.slots[n];
+          for (const auto& [step, x] : slot.truth) rt_.link(n).deliver_truth(on_grid(step, slot.truth_stamp), x);
+          for (const auto& [step, m] : slot.msg) rt_.link(n).deliver_broadcast(on_grid(step, slot.msg_stamp), m);
+          if (!slot.msg.empty() && slot.msg_stamp > 0.0 && slot.msg_stamp != last_used_stamp_[n]) {
+            use_.add(now_wall - slot.msg_stamp);  // each message once, when it reaches the link
+            last_used_stamp_[n] = slot.msg_stamp;
+          }
+          if (!slot.truth.empty() || !slot.msg.empty()) {
             max_age_ = std::max(max_age_, std::chrono::duration<double>(start - std::min(slot.truth_rx, slot.msg_rx)).count());
           }
-          slot.truth.erase(slot.truth.begin(), slot.truth.empty() ? slot.truth.end() : std::prev(slot.truth.end()));
-          slot.msg.erase(slot.msg.begin(), slot.msg.empty() ? slot.msg.end() : std::prev(slot.msg.end()));
-          nbr_truth_[k] = fresh ? &truth_buf_[k] : nullptr;
-          nbr_msg_[k] = fresh ? &msg_buf_[k] : nullptr;
+          slot.truth.clear();
+          slot.msg.clear();
         }
         if (!inbox_.ref.empty()) {
           ref = inbox_.ref.rbegin()->second;
@@ -432,10 +432,6 @@ class AgentNode {
   v1::AgentState state_msg_;
   v1::Measurements meas_msg_;
   v1::AgentStatus status_msg_;
-  std::vector<const RigidBodyState*> nbr_truth_;
-  std::vector<const NeighborBroadcast*> nbr_msg_;
-  std::vector<RigidBodyState> truth_buf_;
-  std::vector<NeighborBroadcast> msg_buf_;
   std::int64_t k_ = 0;
   std::int64_t missed_ = 0, degraded_ = 0;
   std::int64_t missed_reported_ = 0;  // rate-limited warnings about missed deadlines
@@ -449,6 +445,7 @@ class AgentNode {
   std::atomic<std::uint64_t> waiting_for_{0};
   std::vector<std::uint64_t> received_;  // truth + state samples per neighbour
   std::uint64_t foreign_ = 0;
+  std::uint64_t write_failures_ = 0;
   /// Latency and lateness samples [s], for quantiles.
   struct Samples {
     static constexpr std::size_t kKeep = 200000;
@@ -493,7 +490,6 @@ int main(int argc, char** argv) {
   app.add_option("--sync-wait", opt.sync_wait,
                  "Real time: wait up to this fraction of a period for the neighbours' data of the same step (0: use what is there)")
       ->check(CLI::Range(0.0, 0.9));
-  app.add_option("--stale-periods", opt.stale_periods, "Real time: neighbour data older than this many periods is treated as missing")->check(CLI::PositiveNumber);
   CLI11_PARSE(app, argc, argv);
   bsw::Scenario s;
   if (!start_process(opt, &s)) return 2;

@@ -1,12 +1,15 @@
 # The core: laws, geometry, dynamics, scenarios, simulator. Pure C++17 + Eigen; no DDS header.
 add_library(bsw_core
   src/agent_runtime.cpp
+  src/airframe.cpp
   src/bearing.cpp
   src/control.cpp
-  src/dynamics.cpp
+  src/link.cpp
   src/reference.cpp
+  src/run_policy.cpp
   src/run_folder.cpp
   src/scenario.cpp
+  src/sensor.cpp
   src/simulator.cpp)
 add_library(bearingswarm::core ALIAS bsw_core)
 set_target_properties(bsw_core PROPERTIES EXPORT_NAME core OUTPUT_NAME bearingswarm_core

@@ -16,6 +16,7 @@
 
 #include "bsw/agent_runtime.hpp"
 #include "bsw/reference.hpp"
+#include "bsw/run_policy.hpp"
 #include "convert.hpp"
 #include "dds.hpp"
 #include "process.hpp"
@@ -61,7 +62,7 @@ class LeaderNode {
 
   int run() {
     const double hz = s_.rates.control_hz;
-    const std::int64_t k_end = std::llround((opt_.duration > 0 ? opt_.duration : s_.duration_s) * hz);
+    const std::int64_t k_end = end_step(opt_.duration > 0 ? opt_.duration : s_.duration_s, hz);
     spdlog::info("leader process: {} leader agents, {} clock, {} steps at {} Hz", leaders_.size(), opt_.clock, k_end, hz);
     const auto period = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / hz));
     auto next = Clock::now();
@@ -75,12 +76,13 @@ class LeaderNode {
       }
       if (common_start) {
         // Step 0's references ahead of the start, so that the leaders have them at their step 0.
-        publish(0);
+        publish(ReferenceGenerator(s_.schedule, hz).next(0));
         const GridStart g = join_common_start("leader process", t_start, period);
-        k0 = k_sched_ = g.k;
+        k0 = g.k;
         next = g.at;
       }
     }
+    ReferenceGenerator gen(s_.schedule, hz, k0);
     for (std::int64_t k = k0; k <= k_end; ++k) {
       if (lockstep_) {
         // Stay at most `window` steps ahead of the slowest leader agent.
@@ -95,9 +97,8 @@ class LeaderNode {
         sleep_until(next);
         next += period;
       }
-      apply_commands(k);
-      publish(k);
-      if (!held_) ++k_sched_;
+      take_commands(gen);
+      publish(gen.next(k));
     }
     // Wait (bounded) until the leader agents are done with the last reference.
     const auto t0 = Clock::now();
@@ -131,37 +132,26 @@ class LeaderNode {
                  std::chrono::duration<double>(Clock::now() - t0).count());
   }
 
-  /// HOLD freezes the schedule (zero velocity, same pose), RESUME continues it, LAND freezes it
-  /// for good. A command with an effective step applies there (deterministic on the simulated
-  /// clock); without one, at once.
-  void apply_commands(std::int64_t k) {
+  /// The operator's commands go to the core's reference generator (HOLD, RESUME, LAND; see
+  /// ReferenceGenerator). A command with an effective step applies there (deterministic on the
+  /// simulated clock); without one (step 0), at the next step.
+  void take_commands(ReferenceGenerator& gen) {
     std::lock_guard<std::mutex> lock(m_);
-    for (auto it = pending_.begin(); it != pending_.end();) {
-      const auto at = static_cast<std::int64_t>(it->effective_step());
-      if (at > k) {
-        ++it;
-        continue;
-      }
-      if (it->kind() == v1::COMMAND_HOLD && !landed_) held_ = true;
-      if (it->kind() == v1::COMMAND_RESUME && !landed_) held_ = false;
-      if (it->kind() == v1::COMMAND_LAND) held_ = landed_ = true;
-      spdlog::info("leader process: command {} applied at step {}", static_cast<int>(it->kind()), k);
-      it = pending_.erase(it);
+    for (const auto& c : pending_) {
+      const TimedCommand tc{from_idl(c.kind()), static_cast<std::int64_t>(c.effective_step())};
+      spdlog::info("leader process: command {} (sequence {}) for step {}", to_string(tc.kind), c.sequence_number(), tc.step);
+      gen.command(tc);
     }
+    pending_.clear();
   }
 
-  void publish(std::int64_t k) {
+  void publish(const ReferenceGenerator::Step& st) {
     const double hz = s_.rates.control_hz;
-    const double tau = tick_time(k_sched_, hz);
-    const FormationState f = evaluate(s_.schedule, tau);
-    const auto phase = static_cast<std::uint32_t>(phase_at(s_.schedule, tau));
-    const double stamp = lockstep_ ? tick_time(k, hz)
+    const double stamp = lockstep_ ? tick_time(st.k, hz)
                                    : std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
     for (auto& l : leaders_) {
-      const LeaderReference moving = leader_reference(f, l.offset_F);
-      const LeaderReference r = held_ ? frozen(moving) : moving;
-      fill_reference(msg_, l.id, static_cast<std::uint64_t>(k), stamp, r, f.scale, phase);
-      l.writer.write(msg_);
+      fill_reference(msg_, l.id, static_cast<std::uint64_t>(st.k), stamp, st.leader(l.offset_F), st.f.scale, st.phase);
+      if (!l.writer.write(msg_)) ++write_failures_;
     }
   }
 
@@ -177,8 +167,7 @@ class LeaderNode {
   std::set<size_t> stopped_;
   std::vector<v1::SwarmCommand> pending_;
   v1::LeaderReference msg_;  // reused every step
-  std::int64_t k_sched_ = 0;  // schedule ticks: they do not advance while held
-  bool held_ = false, landed_ = false;
+  std::uint64_t write_failures_ = 0;
   // Last member: destroyed first, so that no DDS listener thread outlives the state it uses.
   Participant dds_;
 };

@@ -10,6 +10,7 @@
 #include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
 
+#include "bsw/run_policy.hpp"
 #include "bsw/simulator.hpp"
 
 namespace {
@@ -22,13 +23,18 @@ int main(int argc, char** argv) {
   CLI::App app{"Runs a formation scenario with every agent in one process (deterministic) and writes a run folder: agents.csv, edges.csv, summary.json, scenario.yaml."};
   std::string scenario_path, out_dir, log_level = "info";
   double log_hz = 0.0, duration = 0.0;
-  bool quiet = false, check_only = false;
+  bool quiet = false, check_only = false, describe = false;
+  std::vector<std::string> commands;
   app.add_option("scenario", scenario_path, "Scenario file (YAML)")->required()->check(CLI::ExistingFile);
   app.add_option("--out", out_dir, "Run folder to write (created if missing); none when omitted");
   app.add_option("--log-hz", log_hz, "Logging rate [Hz] (default: the scenario's rates.log_hz); must divide the control rate")->check(CLI::PositiveNumber);
   app.add_option("--duration", duration, "Simulated time [s] (default: the scenario's duration)")->check(CLI::PositiveNumber);
   app.add_flag("--quiet,-q", quiet, "No progress line");
   app.add_flag("--check", check_only, "Only load and validate the scenario, print its checks and exit");
+  app.add_flag("--describe", describe, "Only load the scenario and print one line per agent, 'ID ROLE' (for scripts), and exit");
+  app.add_option("--command", commands,
+                 "An operator command at a simulated time, as bsw_command gives it to a DDS swarm: hold@SECONDS, "
+                 "resume@SECONDS or land@SECONDS (repeatable; applied in order)");
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error")->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}));
   CLI11_PARSE(app, argc, argv);
   spdlog::set_level(spdlog::level::from_str(log_level));
@@ -40,6 +46,10 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "error: %s\n", e.what());
     return 2;
   }
+  if (describe) {
+    for (const auto& a : s.agents) std::printf("%d %s\n", a.id, a.role == bsw::Role::leader ? "leader" : "follower");
+    return 0;
+  }
   for (const auto& w : s.warnings) spdlog::warn("{}: {}", scenario_path, w);
   spdlog::info("{}: {} agents, {} edges; rigid: {} (rank {} of {}), unique: {}, feed-forward lag {:.3g} s (limit {:.3g} s), attitude sync rate {:.3g} 1/s",
                s.name, s.agents.size(), s.graph.edges().size(), s.checks.rigidity.rigid, s.checks.rigidity.rank,
@@ -50,6 +60,13 @@ int main(int argc, char** argv) {
   if (!out_dir.empty()) opt.out_dir = out_dir;
   if (log_hz > 0.0) opt.log_hz = log_hz;
   if (duration > 0.0) opt.duration_s = duration;
+  try {
+    if (log_hz > 0.0) bsw::check_log_rate(s.rates.control_hz, log_hz);
+    for (const auto& c : commands) opt.commands.push_back(bsw::parse_timed_command(c, s.rates.control_hz));
+  } catch (const std::invalid_argument& e) {
+    std::fprintf(stderr, "error: %s\n", e.what());
+    return 2;
+  }
   // Ctrl-C or SIGTERM ends the run cleanly: the run folder gets what was simulated and a summary.
   static std::atomic<bool> stop{false};
   std::signal(SIGINT, [](int) { stop.store(true); });
@@ -68,11 +85,10 @@ int main(int argc, char** argv) {
   };
   try {
     const bsw::RunSummary r = bsw::simulate(s, opt);
-    if (r.interrupted) std::fprintf(stderr, "\ninterrupted at t = %.3f s\n", r.t_end);
+    if (r.outcome == bsw::Outcome::interrupted) std::fprintf(stderr, "\ninterrupted at t = %.3f s\n", r.t_end);
     print_summary(r);
     if (!out_dir.empty()) std::printf("run folder: %s\n", out_dir.c_str());
-    if (r.interrupted) return 130;
-    return r.pass() ? 0 : 1;
+    return bsw::exit_status(r);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "\nerror: %s\n", e.what());
     return 3;

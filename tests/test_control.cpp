@@ -6,7 +6,8 @@
 #include "bsw/agent_runtime.hpp"
 #include "bsw/bearing.hpp"
 #include "bsw/control.hpp"
-#include "bsw/dynamics.hpp"
+#include "bsw/airframe.hpp"
+#include "bsw/sensor.hpp"
 #include "bsw/reference.hpp"
 #include "bsw/rng.hpp"
 #include "bsw/scenario.hpp"
@@ -88,7 +89,7 @@ TEST_CASE("Law (22) in the formation frame equals the world-frame law for tilted
       other.q_WB = q_WF * Quat(Eigen::AngleAxisd(r.uniform(0, 0.5), Vec3(r.normal(), r.normal(), 0).normalized()));
       const Vec3 a_W = random_vec(r);
       in[static_cast<size_t>(k)].meas = sense(self, other);
-      in[static_cast<size_t>(k)].msg = make_broadcast(other, HeldCommand{a_W, Vec3::Zero()});
+      in[static_cast<size_t>(k)].msg = NeighborBroadcast{other.omega_B, other.q_WB.conjugate() * a_W};
       const Mat3 P_W = projection(q_WF * g_star[static_cast<size_t>(k)]);
       sum_W += P_W * (0.5 * (self.p_W - other.p_W) + 2.0 * (self.v_W - other.v_W) - a_W);
       xi_W += P_W;
@@ -98,12 +99,12 @@ TEST_CASE("Law (22) in the formation frame equals the world-frame law for tilted
     ci.neighbors = &in;
     const ControllerOutput out = step(p, ci);
     const Vec3 expected_W = -(xi_W.inverse() * sum_W);
-    REQUIRE((q_WF * out.accel_F - expected_W).norm() < 1e-12 * std::max(1.0, expected_W.norm()));
+    REQUIRE((q_WF * out.accel_torque().accel_F - expected_W).norm() < 1e-12 * std::max(1.0, expected_W.norm()));
     REQUIRE(out.status == StepStatus::ok);
     // The same inputs give the same output, bit for bit.
     const ControllerOutput again = step(p, ci);
-    REQUIRE(again.accel_F == out.accel_F);
-    REQUIRE(again.torque_B == out.torque_B);
+    REQUIRE(again.accel_torque().accel_F == out.accel_torque().accel_F);
+    REQUIRE(again.accel_torque().torque_B == out.accel_torque().torque_B);
   }
 }
 
@@ -121,7 +122,7 @@ TEST_CASE("Missing neighbours: (22) over the rest, or hold when their bearings a
   in[1].valid = false;  // +x and -x remain: collinear, xi singular (Lemma 1)
   const ControllerOutput out = step(p, ci);
   CHECK(out.status == StepStatus::hold);
-  CHECK(out.accel_F == Vec3::Zero());
+  CHECK(out.accel_torque().accel_F == Vec3::Zero());
   CHECK_THROWS_AS(make_params(Role::follower, Mat3::Identity(), {}, {}, {}, {Vec3(1, 0, 0), Vec3(-1, 0, 0)}, {1, 1}),
                   std::invalid_argument);
 }
@@ -154,7 +155,7 @@ TEST_CASE("Theorem 2: synchronization alone makes attitudes and rates agree, V n
   const AttitudeGains gains{1.0, 10.0};
   std::vector<RigidBodyState> x(n);
   std::vector<Mat3> J(n);
-  std::vector<PaperModel> models;
+  std::vector<DoubleIntegratorAirframe> models;
   for (int i = 0; i < n; ++i) {
     const Eigen::Matrix3d a = Eigen::Matrix3d::Random() * 0.05;
     J[static_cast<size_t>(i)] = Vec3(0.01 + 0.01 * i, 0.02, 0.03).asDiagonal().toDenseMatrix() + a * a.transpose();
@@ -178,7 +179,6 @@ TEST_CASE("Theorem 2: synchronization alone makes attitudes and rates agree, V n
   Vec3 sum0 = Vec3::Zero();
   for (const auto& xi : x) sum0 += xi.omega_B;
   double v = v0, worst_increase = 0.0;
-  std::vector<HeldCommand> held(n);
   // WHEN it runs for 400 s at 1 kHz
   for (int k = 0; k < 400000; ++k) {
     for (int i = 0; i < n; ++i) {
@@ -193,9 +193,9 @@ TEST_CASE("Theorem 2: synchronization alone makes attitudes and rates agree, V n
         p.weight.push_back(nb.weight);
       }
       const Vec3 wdot = sync_angular_accel(p, {x[static_cast<size_t>(i)].q_WB, x[static_cast<size_t>(i)].omega_B}, in);
-      held[static_cast<size_t>(i)].torque_B = torque_for(J[static_cast<size_t>(i)], x[static_cast<size_t>(i)].omega_B, wdot);
+      models[static_cast<size_t>(i)].hold(x[static_cast<size_t>(i)], AccelerationTorque{Vec3::Zero(), torque_for(J[static_cast<size_t>(i)], x[static_cast<size_t>(i)].omega_B, wdot)});
     }
-    for (int i = 0; i < n; ++i) models[static_cast<size_t>(i)].integrate(x[static_cast<size_t>(i)], held[static_cast<size_t>(i)], h);
+    for (int i = 0; i < n; ++i) models[static_cast<size_t>(i)].integrate(x[static_cast<size_t>(i)], h);
     const double next = lyapunov();
     worst_increase = std::max(worst_increase, next - v);
     v = next;
@@ -222,7 +222,7 @@ TEST_CASE("Leader attitude tracking follows a turning Q_d(t) with omega_d feed-f
   // A leader alone tracks a heading ramp of 0.1 rad/s about z from a 40 degree initial error.
   SplitMix64 r(51);
   AirframeParams af{0.8, (Mat3() << 1.0, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 0.9).finished()};
-  const PaperModel model(af);
+  DoubleIntegratorAirframe model(af);
   RigidBodyState x;
   x.q_WB = random_quat(r, 0.7);
   const AttitudeGains g{1.0, 10.0};
@@ -235,23 +235,25 @@ TEST_CASE("Leader attitude tracking follows a turning Q_d(t) with omega_d feed-f
     ref.omega_D = Vec3(0, 0, rate);
     err = relative_attitude(x.q_WB, ref.q_WD).vec().norm();
     const Vec3 wdot = tracking_angular_accel(g, {x.q_WB, x.omega_B}, ref);
-    model.integrate(x, {Vec3::Zero(), torque_for(af.inertia, x.omega_B, wdot)}, h);
+    model.hold(x, AccelerationTorque{Vec3::Zero(), torque_for(af.inertia, x.omega_B, wdot)});
+    model.integrate(x, h);
   }
   CHECK(err < 1e-5);
   CHECK((x.omega_B - Vec3(0, 0, rate)).norm() < 1e-5);
 }
 
-TEST_CASE("The paper model integrates torque-free rotation conserving energy and momentum", "[dynamics]") {
+TEST_CASE("The double integrator airframe integrates torque-free rotation conserving energy and momentum", "[dynamics]") {
   AirframeParams af{1.0, Vec3(0.02, 0.03, 0.05).asDiagonal().toDenseMatrix()};
-  const PaperModel model(af);
+  DoubleIntegratorAirframe model(af);
   RigidBodyState x;
+  model.hold(x, AccelerationTorque{Vec3(0, 0, 1), Vec3::Zero()});  // +z is unchanged by any heading
   x.omega_B = Vec3(0.3, 2.0, 0.1);  // near the unstable intermediate axis: a demanding case
   const auto energy = [&] { return 0.5 * x.omega_B.dot(af.inertia * x.omega_B); };
   const auto momentum_W = [&] { return Vec3(x.q_WB * (af.inertia * x.omega_B)); };
   const double e0 = energy();
   const Vec3 l0 = momentum_W();
   for (int k = 0; k < 20000; ++k) {
-    model.integrate(x, {Vec3(0, 0, 1), Vec3::Zero()}, 1e-3);
+    model.integrate(x, 1e-3);
     REQUIRE(std::abs(x.q_WB.norm() - 1.0) < 1e-15);
   }
   CHECK(std::abs(energy() - e0) < 1e-8 * e0);

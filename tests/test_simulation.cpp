@@ -10,6 +10,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "bsw/run_policy.hpp"
 #include "bsw/simulator.hpp"
 
 using namespace bsw;
@@ -162,7 +163,7 @@ TEST_CASE("Run folder: columns, sample counts, full-precision numbers, summary",
   std::stringstream summary;
   summary << std::ifstream(dir / "summary.json").rdbuf();
   const std::string j = summary.str();
-  for (const char* key : {"\"format_version\": 2", "\"scenario\": \"square\"", "\"phases\"", "\"max_bearing_error_end\"",
+  for (const char* key : {"\"format_version\": 3", "\"scenario\": \"square\"", "\"phases\"", "\"max_bearing_error_end\"",
                           "\"max_attitude_error_end\"", "\"final\"", "\"infinitesimally_rigid\": true", "\"unique\": true",
                           "\"threshold_bearing_error\"", "\"pass\"",
                           "\"leaders\": [1, 2]", "\"duration\": 2,", "\"log_hz\": 50}", "{\"i\": 3, \"j\": 4, \"weight\": 1, \"g_F\": [1, 0, 0]}"}) {
@@ -182,11 +183,16 @@ TEST_CASE("A diverged (NaN) error fails its phase instead of reading as zero", "
   CHECK(std::isnan(max_keep_nan(std::nan(""), 1.0)));
   CHECK(max_keep_nan(0.5, 0.25) == 0.5);
   CHECK(max_keep_nan(0.25, 0.5) == 0.5);
+  // GIVEN a square whose agent 4 has a NaN position at the run's last tick
   const Scenario s = load_scenario(kDir + "square.yaml");
-  RunSummary r = make_summary(s, "test", s.duration_s, s.rates.log_hz);
-  std::vector<EdgeError> e(6);
-  e[3].bearing = std::nan("");
-  record_phase_ends(r, s.duration_s, e, 1e-9);
+  const TickSchedule ticks(s, 1.0, s.rates.log_hz);
+  RunRecorder rec(s, ticks, "test", nullptr);
+  std::vector<RigidBodyState> x = initial_states(s);
+  x[3].p_W.x() = std::nan("");
+  // WHEN the run policy records it as the last sample
+  rec.record(ticks.end(), x, Quat::Identity(), nullptr, true);
+  const RunSummary& r = rec.finish(Outcome::completed, 0.0);
+  // THEN the final entry holds the NaN and fails
   REQUIRE(r.final.measured);
   CHECK(std::isnan(r.final.max_bearing_error_end));
   CHECK_FALSE(r.final.pass());

@@ -3,25 +3,30 @@
 namespace bsw {
 
 AgentRuntime::AgentRuntime(const Scenario& s, int index, const RigidBodyState& initial)
-    : index_(index),
-      params_(controller_params(s, index)),
-      model_(std::make_unique<PaperModel>(s.agents[static_cast<size_t>(index)].airframe)),
+    : params_(controller_params(s, index)),
+      airframe_(make_airframe(s.dynamics, s.agents[static_cast<size_t>(index)].airframe)),
+      h_(1.0 / s.rates.control_hz),
       dt_integration_(1.0 / s.rates.integration_hz),
       substeps_(s.rates.substeps()),
       x_(initial) {
   for (const auto& nb : s.graph.neighbors(index)) neighbors_.push_back(nb.index);
+  links_.assign(neighbors_.size(), Link(s.link));
   inputs_.resize(neighbors_.size());
 }
 
-void AgentRuntime::step(const std::vector<const RigidBodyState*>& nbr_truth,
-                        const std::vector<const NeighborBroadcast*>& nbr_msg,
-                        const LeaderReference* reference) {
-  for (size_t k = 0; k < neighbors_.size(); ++k) {
-    NeighborInput& in = inputs_[k];
-    in.valid = nbr_truth[k] != nullptr && nbr_msg[k] != nullptr;
+// The hot loop of every run: the links, the sensor and the controller are inlined into it
+// (flatten), so that the seams cost nothing on the exact path.
+#if defined(__GNUC__)
+__attribute__((flatten))
+#endif
+void AgentRuntime::step(std::int64_t k, const LeaderReference* reference) {
+  for (size_t n = 0; n < neighbors_.size(); ++n) {
+    NeighborInput& in = inputs_[n];
+    const std::optional<Link::Use> got = links_[n].use(k);
+    in.valid = got.has_value();
     if (!in.valid) continue;
-    in.meas = sense(x_, *nbr_truth[k]);
-    in.msg = *nbr_msg[k];
+    in.meas = sensor_.measure(x_, got->truth->value, static_cast<double>(k - got->truth->step) * h_);
+    in.msg = got->msg->value;
   }
   ControllerInputs ci;
   ci.own = {x_.q_WB, x_.omega_B};
@@ -32,8 +37,8 @@ void AgentRuntime::step(const std::vector<const RigidBodyState*>& nbr_truth,
     ci.navigation = &nav;
   }
   out_ = bsw::step(params_, ci);
-  held_ = model_->hold(x_, out_);
-  for (int k = 0; k < substeps_; ++k) model_->integrate(x_, held_, dt_integration_);
+  airframe_->hold(x_, out_.command);
+  for (int i = 0; i < substeps_; ++i) airframe_->integrate(x_, dt_integration_);
 }
 
 void edge_errors(const Scenario& s, const std::vector<RigidBodyState>& x, const Quat& q_WD,

@@ -111,19 +111,21 @@ ControllerOutput step(const ControllerParams& p, const ControllerInputs& in) {
   static const std::vector<NeighborInput> kNone;
   const std::vector<NeighborInput>& nbrs = in.neighbors ? *in.neighbors : kNone;
   ControllerOutput out;
+  AccelerationTorque cmd;
   Vec3 omega_dot = sync_angular_accel(p, in.own, nbrs);
   if (p.role == Role::follower) {
-    out.accel_F = follower_accel_F(p, R_FB_of(in.own.q_WB), nbrs, &out.status);
+    cmd.accel_F = follower_accel_F(p, R_FB_of(in.own.q_WB), nbrs, &out.status);
   } else {
     if (in.reference == nullptr || in.navigation == nullptr) {
       throw std::invalid_argument("step: a leader needs its reference and navigation");
     }
     const Vec3 u_W = leader_accel_W(p.formation, *in.navigation, *in.reference);
-    out.accel_F = heading_of(in.own.q_WB).conjugate() * u_W;
+    cmd.accel_F = heading_of(in.own.q_WB).conjugate() * u_W;
     omega_dot += tracking_angular_accel(p.tracking, in.own, *in.reference);
   }
   out.angular_accel_B = omega_dot;
-  out.torque_B = torque_for(p.inertia, in.own.omega_B, omega_dot);
+  cmd.torque_B = torque_for(p.inertia, in.own.omega_B, omega_dot);
+  out.command = cmd;
   return out;
 }
 

@@ -1,5 +1,8 @@
 #include "bsw/reference.hpp"
 
+#include <cmath>
+#include <stdexcept>
+
 namespace bsw {
 
 namespace {
@@ -77,6 +80,76 @@ int phase_at(const Schedule& schedule, double t) {
     if (schedule.phases[i].t_start <= t) k = static_cast<int>(i);
   }
   return k;
+}
+
+const char* to_string(OperatorCommand c) {
+  switch (c) {
+    case OperatorCommand::resume: return "resume";
+    case OperatorCommand::hold: return "hold";
+    case OperatorCommand::land: return "land";
+  }
+  return "?";
+}
+
+TimedCommand parse_timed_command(const std::string& text, double control_hz) {
+  const auto at = text.find('@');
+  if (at == std::string::npos) throw std::invalid_argument("'" + text + "': expected KIND@SECONDS, e.g. hold@60");
+  const std::string kind = text.substr(0, at), when = text.substr(at + 1);
+  TimedCommand c;
+  if (kind == "hold") {
+    c.kind = OperatorCommand::hold;
+  } else if (kind == "resume") {
+    c.kind = OperatorCommand::resume;
+  } else if (kind == "land") {
+    c.kind = OperatorCommand::land;
+  } else {
+    throw std::invalid_argument("'" + text + "': unknown command '" + kind + "' (hold, resume, land)");
+  }
+  size_t used = 0;
+  double t = 0.0;
+  try {
+    t = std::stod(when, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used == 0 || used != when.size() || !(t >= 0.0) || !std::isfinite(t)) {
+    throw std::invalid_argument("'" + text + "': '" + when + "' is not a time in seconds >= 0");
+  }
+  c.step = std::llround(t * control_hz);
+  return c;
+}
+
+ReferenceGenerator::ReferenceGenerator(const Schedule& schedule, double control_hz, std::int64_t first_step)
+    : schedule_(schedule), hz_(control_hz), k_sched_(first_step) {}
+
+void ReferenceGenerator::command(const TimedCommand& c) { pending_.push_back(c); }
+
+LeaderReference ReferenceGenerator::Step::leader(const Vec3& r_F) const {
+  const LeaderReference moving = leader_reference(f, r_F);
+  return held ? frozen(moving) : moving;
+}
+
+ReferenceGenerator::Step ReferenceGenerator::next(std::int64_t k) {
+  // Commands in the order given; each applies at its step (or now, when that has passed).
+  for (auto it = pending_.begin(); it != pending_.end();) {
+    if (it->step > k) {
+      ++it;
+      continue;
+    }
+    const bool landed = landed_at_ >= 0;
+    if (it->kind == OperatorCommand::hold && !landed) held_ = true;
+    if (it->kind == OperatorCommand::resume && !landed) held_ = false;
+    if (it->kind == OperatorCommand::land && !landed) held_ = true, landed_at_ = k;
+    it = pending_.erase(it);
+  }
+  Step st;
+  st.k = k;
+  st.schedule_t = static_cast<double>(k_sched_) / hz_;
+  st.f = evaluate(schedule_, st.schedule_t);
+  st.held = held_;
+  st.phase = static_cast<std::uint32_t>(phase_at(schedule_, st.schedule_t));
+  if (!held_) ++k_sched_;
+  return st;
 }
 
 }  // namespace bsw

@@ -70,6 +70,7 @@ void append_phase(std::string& j, const PhaseResult& p, bool with_name, const ch
   j += " \"max_bearing_error_end\": " + (p.measured ? json_number(p.max_bearing_error_end) : "null") +
        ", \"max_attitude_error_end\": " + (p.measured ? json_number(p.max_attitude_error_end) : "null") + ",\n";
   j += indent;
+  j += " \"edges_unjudged\": " + std::to_string(p.edges_unjudged) + ",";
   j += " \"threshold_bearing_error\": " + json_number(p.threshold_bearing) +
        ", \"threshold_attitude_error\": " + json_number(p.threshold_attitude) +
        ", \"pass\": " + (p.measured ? (p.pass() ? "true" : "false") : "null") + "}";
@@ -77,7 +78,18 @@ void append_phase(std::string& j, const PhaseResult& p, bool with_name, const ch
 
 }  // namespace
 
+const char* to_string(Outcome o) {
+  switch (o) {
+    case Outcome::completed: return "completed";
+    case Outcome::landed: return "landed";
+    case Outcome::lost: return "lost";
+    case Outcome::interrupted: return "interrupted";
+  }
+  return "?";
+}
+
 bool RunSummary::pass() const {
+  if (outcome != Outcome::completed) return false;
   for (const auto& p : phases) {
     if (p.measured && !p.pass()) return false;
   }
@@ -93,16 +105,32 @@ std::string summary_table(const RunSummary& r) {
     if (!p.measured) {
       std::snprintf(line, sizeof line, "%-14s %8.2f %8.2f %14s %14s  not reached\n", p.name.c_str(), p.t_start, p.t_end, "-", "-");
     } else {
-      std::snprintf(line, sizeof line, "%-14s %8.2f %8.2f %9.3e<%-4.0e %9.3e<%-4.0e  %s\n", p.name.c_str(), p.t_start, p.t_end,
+      char unjudged[48] = "";
+      if (p.edges_unjudged > 0) std::snprintf(unjudged, sizeof unjudged, " (%d edges not judged)", p.edges_unjudged);
+      std::snprintf(line, sizeof line, "%-14s %8.2f %8.2f %9.3e<%-4.0e %9.3e<%-4.0e  %s%s\n", p.name.c_str(), p.t_start, p.t_end,
                     p.max_bearing_error_end, p.threshold_bearing, p.max_attitude_error_end, p.threshold_attitude,
-                    p.pass() ? "PASS" : "FAIL");
+                    p.pass() ? "PASS" : "FAIL", unjudged);
     }
     out += line;
   };
   for (const auto& p : r.phases) row(p);
   row(r.final);
-  std::snprintf(line, sizeof line, "%s: %lld control steps in %.3f s of wall time\n",
-                r.interrupted ? "INTERRUPTED" : r.pass() ? "PASS" : "FAIL", static_cast<long long>(r.control_steps), r.wall_time_s);
+  for (const AgentLoss& l : r.losses) {
+    std::snprintf(line, sizeof line, "agent %d missing from t = %.3f s (step %lld, %s)", l.agent_id, l.t,
+                  static_cast<long long>(l.k), l.reason.c_str());
+    out += line;
+    if (l.k_back >= 0) {
+      std::snprintf(line, sizeof line, ", back at step %lld", static_cast<long long>(l.k_back));
+      out += line;
+    }
+    out += "\n";
+  }
+  const char* word = r.outcome == Outcome::completed ? (r.pass() ? "PASS" : "FAIL")
+                     : r.outcome == Outcome::landed  ? "LANDED"
+                     : r.outcome == Outcome::lost    ? "LOST"
+                                                     : "INTERRUPTED";
+  std::snprintf(line, sizeof line, "%s: %s, %lld control steps in %.3f s of wall time\n", word, to_string(r.outcome),
+                static_cast<long long>(r.control_steps), r.wall_time_s);
   out += line;
   return out;
 }
@@ -112,11 +140,13 @@ RunSummary make_summary(const Scenario& s, const std::string& source, double dur
   r.source = source;
   r.duration_s = duration_s;
   r.log_hz = log_hz;
+  const double hz = s.rates.control_hz;
   for (const Phase& ph : s.schedule.phases) {
     PhaseResult p;
     p.name = ph.name;
     p.t_start = ph.t_start;
     p.t_end = ph.t_end;
+    p.k_end = std::llround(ph.t_end * hz);
     p.threshold_bearing = ph.max_bearing_error;
     p.threshold_attitude = ph.max_attitude_error;
     r.phases.push_back(p);
@@ -124,26 +154,10 @@ RunSummary make_summary(const Scenario& s, const std::string& source, double dur
   r.final.name = "final";
   r.final.t_start = 0.0;
   r.final.t_end = duration_s;
+  r.final.k_end = std::llround(duration_s * hz);
   r.final.threshold_bearing = s.final_max_bearing_error;
   r.final.threshold_attitude = s.final_max_attitude_error;
   return r;
-}
-
-void record_phase_ends(RunSummary& summary, double t, const std::vector<EdgeError>& errors, double tol) {
-  double mb = 0.0, ma = 0.0;
-  for (const EdgeError& e : errors) {
-    mb = max_keep_nan(mb, e.bearing);
-    ma = max_keep_nan(ma, e.attitude);
-  }
-  const auto rec = [&](PhaseResult& p) {
-    if (std::abs(p.t_end - t) <= tol) {
-      p.max_bearing_error_end = mb;
-      p.max_attitude_error_end = ma;
-      p.measured = true;
-    }
-  };
-  for (auto& p : summary.phases) rec(p);
-  rec(summary.final);
 }
 
 RunFolderWriter::RunFolderWriter(const std::string& dir, const Scenario& s)
@@ -348,7 +362,16 @@ void RunFolderWriter::finish(const RunSummary& r) {
   }
   j += "]},\n";
   j += "  \"run\": {\"control_steps\": " + std::to_string(r.control_steps) + ", \"wall_time_s\": " + json_number(r.wall_time_s) +
-       ", \"interrupted\": " + (r.interrupted ? "true" : "false") + "},\n";
+       ", \"interrupted\": " + (r.outcome == Outcome::interrupted ? "true" : "false") + "},\n";
+  j += "  \"outcome\": " + json_string(to_string(r.outcome)) + ",\n";
+  j += "  \"losses\": [";
+  for (size_t k = 0; k < r.losses.size(); ++k) {
+    const AgentLoss& l = r.losses[k];
+    j += (k == 0 ? "\n    " : ",\n    ");
+    j += "{\"agent\": " + std::to_string(l.agent_id) + ", \"step\": " + std::to_string(l.k) + ", \"t\": " + json_number(l.t) +
+         ", \"reason\": " + json_string(l.reason) + ", \"step_back\": " + (l.k_back >= 0 ? std::to_string(l.k_back) : "null") + "}";
+  }
+  j += r.losses.empty() ? "],\n" : "\n  ],\n";
   j += "  \"pass\": " + std::string(r.pass() ? "true" : "false") + "\n}\n";
   std::ofstream out(fs::path(dir_) / "summary.json", std::ios::binary);
   out << j;

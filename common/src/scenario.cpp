@@ -202,7 +202,7 @@ Scenario parse_scenario(const std::string& text, const std::string& file) {
     rd.fail("(document)", std::string("invalid YAML: ") + e.what());
   }
   if (!root || !root.IsMap()) rd.fail("(document)", "expected a mapping at the top level");
-  rd.keys(root, "", {"format_version", "name", "description", "seed", "duration", "rates", "gains",
+  rd.keys(root, "", {"format_version", "name", "description", "seed", "duration", "dynamics", "link", "rates", "gains",
                      "defaults", "agents", "adjacency", "bearings", "schedule", "thresholds"});
   Scenario s;
   s.source_text = text;
@@ -216,6 +216,20 @@ Scenario parse_scenario(const std::string& text, const std::string& file) {
     s.seed = root["seed"].as<std::uint64_t>();
   }
   s.duration_s = rd.positive(root["duration"], "duration");
+  if (root["dynamics"]) {
+    const std::string d = rd.string(root["dynamics"], "dynamics");
+    const std::optional<Dynamics> kind = parse_dynamics(d);
+    if (!kind) rd.fail("dynamics", "unknown model '" + d + "' (this build has: double_integrator)");
+    s.dynamics = *kind;
+  }
+  if (root["link"]) {
+    const YAML::Node l = root["link"];
+    rd.keys(l, "link", {"max_age_periods"});
+    if (l["max_age_periods"]) {
+      s.link.max_age_periods = rd.integer(l["max_age_periods"], "link.max_age_periods");
+      if (s.link.max_age_periods < 0) rd.fail("link.max_age_periods", "must be 0 or more");
+    }
+  }
 
   // Rates.
   if (root["rates"]) {

@@ -1,5 +1,7 @@
 #include "bsw/simulator.hpp"
 
+#include "bsw/run_policy.hpp"
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -7,7 +9,10 @@
 
 namespace bsw {
 
-Simulation::Simulation(const Scenario& s) : s_(s) {
+Simulation::Simulation(const Scenario& s, const std::vector<TimedCommand>& commands)
+    : s_(s), gen_(s.schedule, s.rates.control_hz) {
+  for (const TimedCommand& c : commands) gen_.command(c);
+  ref_ = gen_.next(0);
   const std::vector<RigidBodyState> x0 = initial_states(s);
   const size_t n = s.agents.size();
   agents_.reserve(n);
@@ -17,34 +22,41 @@ Simulation::Simulation(const Scenario& s) : s_(s) {
   }
   x_ = x0;
   msgs_.resize(n);
-  nbr_truth_.resize(n);
-  nbr_msg_.resize(n);
-  for (size_t i = 0; i < n; ++i) {
-    for (const int j : agents_[i].neighbors()) {
-      nbr_truth_[i].push_back(&x_[static_cast<size_t>(j)]);
-      nbr_msg_[i].push_back(&msgs_[static_cast<size_t>(j)]);
-    }
-  }
 }
 
+// The links' deliveries are inlined (flatten): in-process they are a copy per edge and step.
+#if defined(__GNUC__)
+__attribute__((flatten))
+#endif
 void Simulation::step() {
   const size_t n = agents_.size();
   // Everything an agent publishes at tick k is fixed before anyone steps.
   for (size_t i = 0; i < n; ++i) msgs_[i] = agents_[i].broadcast();
-  const FormationState f = evaluate(s_.schedule, time());
+  // Each agent's links carry its neighbours' step-k data, as DDS does between processes.
+  for (size_t i = 0; i < n; ++i) {
+    const auto& nb = agents_[i].neighbors();
+    for (size_t m = 0; m < nb.size(); ++m) {
+      const auto j = static_cast<size_t>(nb[m]);
+      agents_[i].link(m).deliver_truth(k_, x_[j]);
+      agents_[i].link(m).deliver_broadcast(k_, msgs_[j]);
+    }
+  }
   for (size_t i = 0; i < n; ++i) {
     if (agents_[i].role() == Role::leader) {
-      const LeaderReference ref = leader_reference(f, leader_offsets_[i]);
-      agents_[i].step(nbr_truth_[i], nbr_msg_[i], &ref);
+      const LeaderReference ref = ref_.leader(leader_offsets_[i]);
+      agents_[i].step(k_, &ref);
     } else {
-      agents_[i].step(nbr_truth_[i], nbr_msg_[i], nullptr);
+      agents_[i].step(k_, nullptr);
     }
   }
   for (size_t i = 0; i < n; ++i) x_[i] = agents_[i].truth();
   ++k_;
+  ref_ = gen_.next(k_);
 }
 
-Quat Simulation::desired_orientation() const { return evaluate(s_.schedule, time()).orientation(); }
+std::int64_t Simulation::land_stop() const {
+  return gen_.landed_at() < 0 ? -1 : gen_.landed_at() + std::llround(kLandSettle_s * s_.rates.control_hz);
+}
 
 const std::vector<EdgeError>& Simulation::errors() {
   edge_errors(s_, x_, desired_orientation(), &errors_);
@@ -53,51 +65,29 @@ const std::vector<EdgeError>& Simulation::errors() {
 
 RunSummary simulate(const Scenario& s, const SimOptions& opt) {
   const auto wall0 = std::chrono::steady_clock::now();
-  const double hz = s.rates.control_hz;
-  const double duration = opt.duration_s.value_or(s.duration_s);
-  const double log_hz = opt.log_hz.value_or(s.rates.log_hz);
-  const double per_log = hz / log_hz;
-  if (!(log_hz > 0.0) || std::abs(per_log - std::round(per_log)) > 1e-9 || per_log < 1.0) {
-    throw std::invalid_argument("log rate " + std::to_string(log_hz) + " Hz must divide the control rate " + std::to_string(hz) + " Hz");
-  }
-  const std::int64_t log_every = std::llround(per_log);
-  const std::int64_t k_end = std::llround(duration * hz);
+  const TickSchedule ticks(s, opt.duration_s.value_or(s.duration_s), opt.log_hz.value_or(s.rates.log_hz));
+  const std::int64_t k_end = ticks.end();
   const std::int64_t progress_every = std::max<std::int64_t>(1, k_end / 100);
-  // Ticks at which a phase ends: the summary's maxima are taken there exactly.
-  RunSummary summary = make_summary(s, "in-process", duration, log_hz);
-  std::vector<std::int64_t> end_ticks;
-  for (const auto& p : summary.phases) end_ticks.push_back(std::llround(p.t_end * hz));
-  end_ticks.push_back(k_end);
-
   std::optional<RunFolderWriter> writer;
   if (opt.out_dir) writer.emplace(*opt.out_dir, s);
-  Simulation sim(s);
+  RunRecorder rec(s, ticks, "in-process", writer ? &*writer : nullptr);
+  Simulation sim(s, opt.commands);
+  Outcome outcome = Outcome::completed;
   for (std::int64_t k = 0;; ++k) {
-    const bool log = k % log_every == 0;
-    const bool end = std::find(end_ticks.begin(), end_ticks.end(), k) != end_ticks.end();
-    const bool prog = opt.progress && (k % progress_every == 0 || k == k_end);
-    if (log || end || prog) {
-      const auto& err = sim.errors();
-      if (log && writer) writer->log(sim.time(), sim.states(), sim.desired_orientation(), err);
-      if (end) record_phase_ends(summary, sim.time(), err, 0.5 / hz);
-      if (prog) {
-        double mb = 0.0, ma = 0.0;
-        for (const auto& e : err) mb = max_keep_nan(mb, e.bearing), ma = max_keep_nan(ma, e.attitude);
-        opt.progress(sim.time(), mb, ma);
-      }
-    }
-    if (k == k_end) break;
-    if (opt.stop && opt.stop->load(std::memory_order_relaxed)) {
-      // Log the last state reached, unless it was just logged.
-      if (!log && writer) writer->log(sim.time(), sim.states(), sim.desired_orientation(), sim.errors());
-      summary.interrupted = true;
+    // A LAND that took effect ends the run kLandSettle_s later, or at its end if that comes first.
+    const std::int64_t land_stop = sim.land_stop();
+    const bool stop_landed = land_stop >= 0 && k >= land_stop;
+    const bool stopping = k < k_end && !stop_landed && opt.stop && opt.stop->load(std::memory_order_relaxed);
+    const bool last = k == k_end || stop_landed || stopping;
+    if (ticks.needed(k) || last) rec.record(k, sim.states(), sim.desired_orientation(), nullptr, last);
+    if (opt.progress && (k % progress_every == 0 || last)) opt.progress(sim.time(), rec.last_max_bearing(), rec.last_max_attitude());
+    if (last) {
+      outcome = stopping ? Outcome::interrupted : land_stop >= 0 ? Outcome::landed : Outcome::completed;
       break;
     }
     sim.step();
   }
-  summary.t_end = sim.time();
-  summary.control_steps = sim.tick();
-  summary.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  RunSummary& summary = rec.finish(outcome, std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count());
   if (writer) writer->finish(summary);
   return summary;
 }

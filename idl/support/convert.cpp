@@ -92,4 +92,22 @@ v1::LoopHealth to_health(StepStatus s) {
   return v1::HEALTH_OK;
 }
 
+OperatorCommand from_idl(v1::CommandKind k) {
+  switch (k) {
+    case v1::COMMAND_RESUME: return OperatorCommand::resume;
+    case v1::COMMAND_HOLD: return OperatorCommand::hold;
+    case v1::COMMAND_LAND: return OperatorCommand::land;
+  }
+  return OperatorCommand::hold;  // an unknown kind: the safe one
+}
+
+v1::CommandKind to_idl(OperatorCommand c) {
+  switch (c) {
+    case OperatorCommand::resume: return v1::COMMAND_RESUME;
+    case OperatorCommand::hold: return v1::COMMAND_HOLD;
+    case OperatorCommand::land: return v1::COMMAND_LAND;
+  }
+  return v1::COMMAND_HOLD;
+}
+
 }  // namespace bsw::dds

@@ -8,7 +8,8 @@
 
 #include "bearingswarm.h"
 #include "bsw/control.hpp"
-#include "bsw/dynamics.hpp"
+#include "bsw/reference.hpp"
+#include "bsw/airframe.hpp"
 
 namespace bsw::dds {
 
@@ -33,5 +34,7 @@ LeaderReference from_reference(const v1::LeaderReference& r);
 void fill_measurement(v1::NeighborMeasurement& m, int neighbor_id, const NeighborInput& in);
 
 v1::LoopHealth to_health(StepStatus s);
+OperatorCommand from_idl(v1::CommandKind k);
+v1::CommandKind to_idl(OperatorCommand c);
 
 }  // namespace bsw::dds

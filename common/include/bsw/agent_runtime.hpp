@@ -1,19 +1,27 @@
-// One agent as it runs in a control loop: its simulated airframe, its sensor and its controller.
-// The in-process simulator holds one per agent; the agent process holds exactly one. Both call
-// the same two methods in the same order each control period:
-//   1. broadcast()  what the agent publishes at step k (its body rate at t_k and the
-//                   acceleration it held over the previous period), beside its truth();
-//   2. step(...)    sense every neighbour (from their truths at t_k), run the controller on those
-//                   measurements and on the neighbours' step-k broadcasts, hold the output, and
-//                   integrate the plant to t_{k+1} (hold-then-step).
+// One agent as it runs in a control loop, composed of the parts a UAV has:
+//
+//   neighbour j --(broadcast, truth)--> Link --> Sensor --> controller (step) --> Airframe
+//                                          (one per neighbour)   (control.hpp)   (airframe.hpp)
+//
+// The in-process simulator holds one per agent; the agent process holds exactly one. Both drive
+// it the same way each control period k:
+//   1. broadcast()       what the agent publishes at step k (its body rate at t_k and the
+//                        acceleration its airframe applied over the previous period), beside
+//                        its truth();
+//   2. link(n).deliver_* each neighbour's step-k broadcast and truth, as they arrive;
+//   3. step(k, ref)      take from each link what step k may use (the one stale rule, link.hpp),
+//                        sense it, run the controller on the measurements and the broadcasts,
+//                        latch the command in the airframe and integrate it to t_{k+1}.
 #pragma once
 
 #include <memory>
 #include <vector>
 
+#include "bsw/airframe.hpp"
 #include "bsw/control.hpp"
-#include "bsw/dynamics.hpp"
+#include "bsw/link.hpp"
 #include "bsw/scenario.hpp"
+#include "bsw/sensor.hpp"
 
 namespace bsw {
 
@@ -22,34 +30,36 @@ inline double tick_time(std::int64_t k, double control_hz) { return static_cast<
 
 class AgentRuntime {
  public:
+  /// The airframe is the scenario's `dynamics:`, the sensor exact, the links the scenario's.
   AgentRuntime(const Scenario& s, int index, const RigidBodyState& initial);
 
-  int index() const { return index_; }
   Role role() const { return params_.role; }
-  /// Neighbour agent indices, in the order step() expects its per-neighbour inputs.
+  /// Neighbour agent indices, in the order of link() and of the controller's inputs.
   const std::vector<int>& neighbors() const { return neighbors_; }
+  /// The link from neighbours()[n] to this agent.
+  Link& link(size_t n) { return links_[n]; }
 
   const RigidBodyState& truth() const { return x_; }
-  NeighborBroadcast broadcast() const { return make_broadcast(x_, held_); }
+  NeighborBroadcast broadcast() const { return {x_.omega_B, x_.q_WB.conjugate() * airframe_->achieved_accel_W()}; }
   const ControllerOutput& last_output() const { return out_; }
   /// The measurements and messages the last step used, in neighbour order.
   const std::vector<NeighborInput>& last_inputs() const { return inputs_; }
+  const Airframe& airframe() const { return *airframe_; }
 
-  /// One control period. `nbr_truth[k]` and `nbr_msg[k]` belong to neighbours()[k]; a null truth
-  /// marks a neighbour without fresh data this step. `reference` is required for leaders and
-  /// ignored for followers.
-  void step(const std::vector<const RigidBodyState*>& nbr_truth,
-            const std::vector<const NeighborBroadcast*>& nbr_msg, const LeaderReference* reference);
+  /// One control period, from t_k to t_{k+1}. `reference` is required for leaders and ignored for
+  /// followers.
+  void step(std::int64_t k, const LeaderReference* reference);
 
  private:
-  int index_;
   ControllerParams params_;
-  std::unique_ptr<DynamicsModel> model_;
+  std::unique_ptr<Airframe> airframe_;
+  Sensor sensor_;
+  std::vector<Link> links_;
+  double h_;  // control period [s]
   double dt_integration_;
   int substeps_;
   std::vector<int> neighbors_;
   RigidBodyState x_;
-  HeldCommand held_;
   ControllerOutput out_;
   std::vector<NeighborInput> inputs_;  // reused every step
 };

@@ -3,6 +3,7 @@
 // process both call AgentController::step with inputs built by the same functions.
 #pragma once
 
+#include <variant>
 #include <vector>
 
 #include "bsw/quaternion.hpp"
@@ -104,12 +105,24 @@ enum class StepStatus {
   hold,      ///< not enough data for (22): zero translational command this step
 };
 
-/// The output of one step, held by the plant over the next control period.
+/// The command of the double integrator with rigid-body attitude (airframe.hpp): the laws'
+/// outputs as the paper writes them.
+struct AccelerationTorque {
+  Vec3 accel_F = Vec3::Zero();   ///< commanded acceleration u_i in the formation frame [m/s^2]
+  Vec3 torque_B = Vec3::Zero();  ///< tau_i from (34) [N m]
+};
+
+/// What a controller commands an airframe. A thrust-and-torque command for a thrust-coupled
+/// airframe joins this variant without changing the control loop.
+using Command = std::variant<AccelerationTorque>;
+
+/// The output of one step, held by the airframe over the next control period.
 struct ControllerOutput {
-  Vec3 accel_F = Vec3::Zero();          ///< commanded acceleration u_i in the formation frame [m/s^2]
+  Command command;
   Vec3 angular_accel_B = Vec3::Zero();  ///< commanded omega_dot_i [rad/s^2]
-  Vec3 torque_B = Vec3::Zero();         ///< tau_i from (34) [N m]
   StepStatus status = StepStatus::ok;
+  /// The acceleration-and-torque command (throws std::bad_variant_access for another kind).
+  const AccelerationTorque& accel_torque() const { return std::get<AccelerationTorque>(command); }
 };
 
 /// Law (22) in i's formation frame F_i:

@@ -2,6 +2,7 @@
 // base velocity plus altitude changes, a scale, and a heading (the formation orientation R_d).
 #pragma once
 
+#include <cstdint>
 #include <optional>
 #include <string>
 #include <vector>
@@ -54,5 +55,63 @@ LeaderReference frozen(LeaderReference r);
 
 /// The index of the phase active at t (the last with t_start <= t).
 int phase_at(const Schedule& schedule, double t);
+
+/// The operator's commands to the whole swarm (bsw_command, or bsw_simulate --command).
+enum class OperatorCommand {
+  resume,  ///< continue the schedule from where it was held
+  hold,    ///< keep formation, stop translating: the reference freezes
+  land,    ///< freeze the reference for good; every agent stops after kLandSettle_s
+};
+const char* to_string(OperatorCommand c);
+
+/// After LAND, agents keep controlling this long before their loops stop [s] (a project choice).
+constexpr double kLandSettle_s = 20.0;
+
+/// A command that takes effect at a control step (the first step it applies to).
+struct TimedCommand {
+  OperatorCommand kind = OperatorCommand::hold;
+  std::int64_t step = 0;
+};
+
+/// Parses "KIND@SECONDS" (hold@60, resume@80, land@100) into a command at the step of that time;
+/// throws std::invalid_argument with the reason.
+TimedCommand parse_timed_command(const std::string& text, double control_hz);
+
+/// The leaders' references step by step: the schedule with the operator's commands applied at
+/// the steps they take effect. HOLD freezes the schedule (the same pose, at rest: frozen()),
+/// RESUME continues it from where it was held, LAND freezes it for good. The leader process and
+/// the in-process simulator both use it, so that commands do the same in both.
+class ReferenceGenerator {
+ public:
+  /// Starts at step first_step of the schedule (a late joiner of a common start starts later).
+  ReferenceGenerator(const Schedule& schedule, double control_hz, std::int64_t first_step = 0);
+  /// Queues a command; it applies at max(its step, the next step evaluated).
+  void command(const TimedCommand& c);
+
+  /// What one step of the generator gives.
+  struct Step {
+    std::int64_t k = 0;       ///< the control step
+    double schedule_t = 0.0;  ///< the schedule time it evaluates [s]; stops while held
+    FormationState f;
+    bool held = false;        ///< held or landed: every reference is frozen
+    std::uint32_t phase = 0;
+    /// The reference of a leader r_F from the anchor (leader_reference, frozen when held).
+    LeaderReference leader(const Vec3& r_F) const;
+  };
+  /// Step k's references: applies the commands due at k, then evaluates. Call for consecutive
+  /// steps, starting at first_step.
+  Step next(std::int64_t k);
+
+  /// The step at which LAND took effect, or -1.
+  std::int64_t landed_at() const { return landed_at_; }
+
+ private:
+  const Schedule& schedule_;
+  double hz_;
+  std::int64_t k_sched_;  // schedule ticks: they do not advance while held
+  bool held_ = false;
+  std::int64_t landed_at_ = -1;
+  std::vector<TimedCommand> pending_;
+};
 
 }  // namespace bsw

@@ -18,7 +18,7 @@
 
 namespace bsw {
 
-constexpr int kRunFolderFormatVersion = 2;  // 2: agents.csv gained position_error
+constexpr int kRunFolderFormatVersion = 3;  // 2: agents.csv gained position_error; 3: outcome, losses, edges_unjudged
 
 /// max(a, b) that keeps NaN: a diverged error must never read as zero.
 inline double max_keep_nan(double a, double b) { return (b > a || b != b) && a == a ? b : a; }
@@ -29,36 +29,57 @@ void append_number(std::string& out, double v);
 struct PhaseResult {
   std::string name;
   double t_start = 0.0, t_end = 0.0;
+  std::int64_t k_end = 0;  ///< the tick it is judged at
+  /// Maxima over the edges judged (both agents present).
   double max_bearing_error_end = 0.0, max_attitude_error_end = 0.0;
   double threshold_bearing = 0.0, threshold_attitude = 0.0;
-  bool measured = false;  ///< false if the run stopped before t_end
+  int edges_unjudged = 0;  ///< edges with an agent absent at k_end: the phase cannot pass
+  bool measured = false;   ///< false if the run stopped before k_end
   bool pass() const {
-    return measured && max_bearing_error_end < threshold_bearing && max_attitude_error_end < threshold_attitude;
+    return measured && edges_unjudged == 0 && max_bearing_error_end < threshold_bearing &&
+           max_attitude_error_end < threshold_attitude;
   }
+};
+
+/// How a run ended (run_policy.hpp).
+enum class Outcome {
+  completed,    ///< it reached its last tick with every agent
+  landed,       ///< a LAND ended it early; every agent came to rest and stopped
+  lost,         ///< some agent was absent from some sample: fell silent, stopped early, never came
+  interrupted,  ///< stopped by a signal, or the swarm made no progress
+};
+const char* to_string(Outcome o);
+
+/// One agent's absence, as the run policy saw it.
+struct AgentLoss {
+  int agent_id = 0;
+  std::int64_t k = 0;   ///< the first tick it was missing from
+  double t = 0.0;       ///< that tick's time [s]
+  std::string reason;   ///< "silent", "stopped early", "never heard"
+  std::int64_t k_back = -1;  ///< the tick it was present again, -1: never
 };
 
 struct RunSummary {
   std::string source;  ///< "in-process" or "dds"
   std::vector<PhaseResult> phases;
-  PhaseResult final;   ///< at the run's end, with the final thresholds
+  PhaseResult final;   ///< at the run's last sample, with the final thresholds
   double t_end = 0.0;
   double duration_s = 0.0;  ///< the run's planned duration (the scenario's unless overridden)
   double log_hz = 0.0;      ///< the run folder's sample rate (the scenario's unless overridden)
   double wall_time_s = 0.0;
   std::int64_t control_steps = 0;
-  bool interrupted = false;  ///< stopped before the scenario's end (Ctrl-C)
-  /// Every phase that was reached passed, and so did the run's end.
+  Outcome outcome = Outcome::completed;
+  std::vector<AgentLoss> losses;
+  /// The run completed, and every phase it reached passed, and so did its end.
   bool pass() const;
 };
 
 /// The per-phase table printed at the end of every run (simulator and monitor alike).
 std::string summary_table(const RunSummary& r);
 
-/// Phase results with thresholds filled in and nothing measured yet, for a run of `duration_s`
-/// logged at `log_hz`.
+/// Phase results with thresholds and judging ticks filled in and nothing measured yet, for a run
+/// of `duration_s` logged at `log_hz`.
 RunSummary make_summary(const Scenario& s, const std::string& source, double duration_s, double log_hz);
-/// Records the maxima of `errors` at time t into every phase (and the final entry) ending at t.
-void record_phase_ends(RunSummary& summary, double t, const std::vector<EdgeError>& errors, double tol);
 
 /// Formatting and writing happen on a background thread, so that a long run's logging overlaps
 /// its simulation; the output is the same, byte for byte, as if written inline.

@@ -11,7 +11,8 @@
 
 #include "bsw/bearing.hpp"
 #include "bsw/control.hpp"
-#include "bsw/dynamics.hpp"
+#include "bsw/airframe.hpp"
+#include "bsw/link.hpp"
 #include "bsw/reference.hpp"
 
 namespace bsw {
@@ -67,6 +68,8 @@ struct Scenario {
   std::string source_text;  ///< the file as read, copied into every run folder
   std::uint64_t seed = 1;
   double duration_s = 0.0;
+  Dynamics dynamics = Dynamics::double_integrator;  ///< every agent's airframe model
+  LinkParams link;                 ///< every neighbour link (today: the stale limit only)
   Rates rates;
   FormationGains formation;        ///< followers, law (22)
   FormationGains leader_position;  ///< leaders, reference tracking

@@ -1,5 +1,7 @@
 // The in-process simulator: every agent of a scenario in one process, deterministically, with
-// exactly the data flow of the distributed system (see agent_runtime.hpp).
+// exactly the data flow of the distributed system (see agent_runtime.hpp), the leader process's
+// reference generator with the operator's commands, and the run policy of the monitor
+// (run_policy.hpp).
 #pragma once
 
 #include <atomic>
@@ -9,6 +11,7 @@
 #include <vector>
 
 #include "bsw/agent_runtime.hpp"
+#include "bsw/reference.hpp"
 #include "bsw/run_folder.hpp"
 #include "bsw/scenario.hpp"
 
@@ -16,27 +19,31 @@ namespace bsw {
 
 class Simulation {
  public:
-  explicit Simulation(const Scenario& s);
+  explicit Simulation(const Scenario& s, const std::vector<TimedCommand>& commands = {});
   /// Advances every agent by one control period (from tick k to k + 1).
   void step();
   std::int64_t tick() const { return k_; }
   double time() const { return tick_time(k_, s_.rates.control_hz); }
   /// True states of every agent at the current tick.
   const std::vector<RigidBodyState>& states() const { return x_; }
-  const std::vector<AgentRuntime>& agents() const { return agents_; }
-  /// The schedule's desired formation orientation q_WD at the current tick.
-  Quat desired_orientation() const;
+  /// The references of the current tick (what the leader process publishes for it).
+  const ReferenceGenerator::Step& reference() const { return ref_; }
+  /// The desired formation orientation q_WD at the current tick.
+  Quat desired_orientation() const { return ref_.f.orientation(); }
+  /// The tick at which the agents' loops stop after a LAND (as agents do: kLandSettle_s after
+  /// it took effect), or -1.
+  std::int64_t land_stop() const;
   /// Per-edge errors at the current tick, against R_d of the current time.
   const std::vector<EdgeError>& errors();
 
  private:
   const Scenario& s_;
   std::int64_t k_ = 0;
+  ReferenceGenerator gen_;
+  ReferenceGenerator::Step ref_;
   std::vector<AgentRuntime> agents_;
   std::vector<RigidBodyState> x_;           // snapshot of truths at tick k
   std::vector<NeighborBroadcast> msgs_;     // broadcasts of tick k
-  std::vector<std::vector<const RigidBodyState*>> nbr_truth_;
-  std::vector<std::vector<const NeighborBroadcast*>> nbr_msg_;
   std::vector<Vec3> leader_offsets_;
   std::vector<EdgeError> errors_;
 };
@@ -45,14 +52,16 @@ struct SimOptions {
   std::optional<std::string> out_dir;  ///< no run folder when empty
   std::optional<double> log_hz;        ///< overrides the scenario's
   std::optional<double> duration_s;    ///< overrides the scenario's (shorter or longer runs)
+  std::vector<TimedCommand> commands;  ///< operator commands, as bsw_command gives them
   /// Called about every 1 % of the run with (t, max bearing error, max attitude error).
   std::function<void(double, double, double)> progress;
   /// When set and true, the run stops at the next control step: what was simulated is logged and
-  /// summarised (phases not reached are reported as such), and the summary says `interrupted`.
+  /// summarised (phases not reached are reported as such), and its outcome is `interrupted`.
   const std::atomic<bool>* stop = nullptr;
 };
 
-/// Runs a scenario to its end, logging and evaluating the phase ends. Returns the summary.
+/// Runs a scenario to its end (or its landing), logging and judging it by the run policy.
+/// Returns the summary.
 RunSummary simulate(const Scenario& s, const SimOptions& opt);
 
 }  // namespace bsw

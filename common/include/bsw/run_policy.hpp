@@ -1,0 +1,161 @@
+// The run policy: one set of rules, used by the in-process simulator and by the DDS monitor, for
+//   - the ticks a run samples (TickSchedule): every logged tick, every phase end, the last tick;
+//   - which agents are present in a sample, and when a tick can be sampled (SwarmTracker);
+//   - when an agent is alive or lost (one definition, below);
+//   - how a run ends, and its outcome: completed, landed, lost or interrupted (RunRecorder,
+//     SwarmTracker), with the exit status that goes with it.
+//
+// Definitions (README, "Run policy"):
+//   alive    an agent is alive while something of it (truth or status) was heard within the last
+//            kLivenessTimeout_s of wall time; agents publish their status at least every
+//            kStatusPeriod_s, also while a lockstep waits. Never heard: not yet alive.
+//   present  an agent is present in the sample of tick k when its newest truth at or before k is
+//            usable at k by the link's stale rule (link.hpp), and it has not finished before k.
+//            Lockstep samples need the exact truth of tick k. An absent agent leaves a gap in
+//            agents.csv, and its edges are not judged at a phase end (the phase fails).
+//   lost     the run's outcome when some agent was absent from a sample it should have been in:
+//            it fell silent, stopped before the end, or never came.
+#pragma once
+
+#include <algorithm>
+#include <cstdint>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "bsw/agent_runtime.hpp"
+#include "bsw/run_folder.hpp"
+#include "bsw/scenario.hpp"
+
+namespace bsw {
+
+constexpr double kLivenessTimeout_s = 2.0;
+constexpr double kStatusPeriod_s = 0.5;
+/// A swarm that samples no tick for this long while an agent is lost has stalled (a lockstep
+/// cannot step without every agent): the run ends, lost.
+constexpr double kStallTimeout_s = 5.0;
+
+/// The one end-step formula: the last control tick of a run of duration_s.
+std::int64_t end_step(double duration_s, double control_hz);
+/// Throws std::invalid_argument unless log_hz divides control_hz (the one check of it).
+void check_log_rate(double control_hz, double log_hz);
+
+/// The ticks a run samples.
+class TickSchedule {
+ public:
+  TickSchedule(const Scenario& s, double duration_s, double log_hz);
+  std::int64_t end() const { return end_; }
+  std::int64_t log_every() const { return log_every_; }
+  double control_hz() const { return hz_; }
+  double time(std::int64_t k) const { return tick_time(k, hz_); }
+  bool logged(std::int64_t k) const { return k >= 0 && k <= end_ && k % log_every_ == 0; }
+  bool phase_end(std::int64_t k) const;
+  bool needed(std::int64_t k) const { return logged(k) || phase_end(k); }
+  /// The first needed tick at or after k (end() + 1 past the end).
+  std::int64_t next(std::int64_t k) const;
+
+ private:
+  double hz_;
+  std::int64_t end_, log_every_;
+  std::vector<std::int64_t> phase_ends_;  // ascending, with end_
+};
+
+/// The exit statuses of bsw_simulate, bsw_monitor and run_square.sh (README, "Exit statuses"):
+/// completed 0 (every phase passed) or 1 (one failed), lost 4, landed 5, interrupted 130.
+int exit_status(const RunSummary& r);
+
+/// Turns samples into the run folder's rows and the summary's phase results.
+class RunRecorder {
+ public:
+  RunRecorder(const Scenario& s, const TickSchedule& ticks, const std::string& source, RunFolderWriter* writer);
+  /// The sample of tick k. `present` (null: everyone) marks the agents in it. It is logged when
+  /// the tick is, or when it is the run's last sample (`last`); the phases ending at k are
+  /// judged on it, and the final entry when it is the last.
+  void record(std::int64_t k, const std::vector<RigidBodyState>& x, const Quat& q_WD, const std::vector<bool>* present,
+              bool last = false);
+  /// Ends the run: the outcome, and the losses the tracker saw. Returns the summary.
+  RunSummary& finish(Outcome outcome, double wall_time_s);
+
+  RunSummary& summary() { return summary_; }
+  bool recorded() const { return last_k_ >= 0; }
+  std::int64_t last_tick() const { return last_k_; }
+  double last_max_bearing() const { return max_bearing_; }
+  double last_max_attitude() const { return max_attitude_; }
+
+ private:
+  const Scenario& s_;
+  const TickSchedule& ticks_;
+  RunFolderWriter* writer_;
+  RunSummary summary_;
+  std::vector<EdgeError> errors_;
+  std::int64_t last_k_ = -1;
+  bool last_recorded_ = false;
+  double max_bearing_ = 0.0, max_attitude_ = 0.0;
+};
+
+/// What the monitor hears of the swarm, and the policy that turns it into samples. DDS-free: the
+/// monitor feeds it from its listeners (under its own lock) and polls it from its loop. Times are
+/// seconds on the caller's steady clock.
+class SwarmTracker {
+ public:
+  enum class Report { running, stopped, landed };
+  SwarmTracker(const Scenario& s, const TickSchedule& ticks, bool lockstep);
+
+  /// A reader that joins a running swarm late samples from tick k on (earlier ticks: not reached).
+  void start_at(std::int64_t k) { next_ = std::max(next_, k); }
+
+  void on_truth(size_t agent, std::int64_t k, const RigidBodyState& x, double now);
+  /// A status sample: `final` is set by the agent's last one (stopped or landed at step k).
+  void on_status(size_t agent, std::int64_t k, Report report, double now);
+  void on_reference(std::int64_t k, const Quat& q_WD);
+
+  struct Sample {
+    std::int64_t k = 0;
+    std::vector<RigidBodyState> x;
+    std::vector<bool> present;
+    Quat q_WD = Quat::Identity();
+    bool last = false;
+  };
+  /// Appends every sample that can be taken now, in tick order. Returns the run's outcome once it
+  /// has ended (after its last sample), nothing while it goes on.
+  std::optional<Outcome> poll(double now, std::vector<Sample>* out);
+  /// Ends the run now (a signal, or the caller's timeout): the outcome it would have.
+  Outcome stop_now() const { return any_absent_ ? Outcome::lost : Outcome::interrupted; }
+
+  bool alive(size_t agent, double now) const;
+  size_t alive_count(double now) const;
+  const std::vector<AgentLoss>& losses() const { return losses_; }
+  std::int64_t next_tick() const { return next_; }
+
+ private:
+  struct View {
+    std::map<std::int64_t, RigidBodyState> truth;  // recent, by step
+    std::int64_t newest = -1;      // newest truth step
+    double heard = -1.0;           // when last heard (truth or status), -1: never
+    std::optional<std::int64_t> final_step;  // stopped or landed at this step
+    bool landed = false;
+    bool absent = false;           // absent from the last sample
+    std::int64_t extra = -1;       // lockstep: the kept step that is not a sampled tick
+  };
+  template <class T> void keep(std::map<std::int64_t, T>& history, std::int64_t* extra, std::int64_t k, const T& value);
+  bool present_at(const View& v, std::int64_t k) const;
+  std::int64_t reached(const View& v) const;
+  void take(std::int64_t k, bool last, double now, std::vector<Sample>* out);
+
+  const Scenario& s_;
+  const TickSchedule& ticks_;
+  bool lockstep_;
+  std::vector<View> views_;
+  std::map<std::int64_t, Quat> q_WD_;
+  std::int64_t newest_ref_ = -1;
+  std::int64_t q_extra_ = -1;
+  std::int64_t next_ = 0;            // the next tick to sample
+  std::int64_t last_taken_ = -1;
+  double last_progress_ = -1.0;
+  bool any_absent_ = false;
+  std::vector<AgentLoss> losses_;
+  size_t keep_steps_;
+};
+
+}  // namespace bsw
