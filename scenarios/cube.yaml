@@ -1,5 +1,9 @@
 # An 8-agent unit cube: 12 edges plus one diagonal on each face, leaders 1 and 2, with acquisition, scaling, a climb and a 60 degree turn.
 # The targets are the shape's vertices; bearings are derived from them. Format: scenarios/README.md.
+# Not from the paper: the shape, the graph, the leaders, the schedule, the +-1 m spread, the seed,
+# the rates, the thresholds and the diagonal inertia (a physically possible one, unlike Table 1's)
+# are this project's choices; only the gains (and the mass, which the double-integrator model
+# does not use) are Table 1's.
 format_version: 1
 name: cube
 description: >

@@ -1,5 +1,9 @@
 # A 12-agent icosahedron: its 30 edges, leaders 1 and 2, with acquisition, scaling, a climb and a 60 degree turn.
 # The targets are the shape's vertices; bearings are derived from them. Format: scenarios/README.md.
+# Not from the paper: the shape, the graph, the leaders, the schedule, the +-1 m spread, the seed,
+# the rates, the thresholds and the diagonal inertia (a physically possible one, unlike Table 1's)
+# are this project's choices; only the gains (and the mass, which the double-integrator model
+# does not use) are Table 1's.
 format_version: 1
 name: icosahedron
 description: >
