@@ -60,7 +60,7 @@ TEST_CASE("Every shipped scenario loads and passes its structural checks", "[sce
   CHECK(count >= 5);
 }
 
-TEST_CASE("square.yaml is Table 1 and Section 4", "[scenario]") {
+TEST_CASE("square.yaml has Table 1's parameters and the times of Section 4", "[scenario]") {
   const Scenario s = load_scenario(kDir + "square.yaml");
   REQUIRE(s.agents.size() == 4);
   CHECK(s.graph.edges().size() == 6);

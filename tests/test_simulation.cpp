@@ -1,4 +1,4 @@
-// The in-process simulator on the shipped scenarios: the paper's thresholds, the attitude
+// The in-process simulator on the shipped scenarios: the scenarios' thresholds, the attitude
 // synchronization rate, determinism and the run folder format.
 #include <catch2/catch.hpp>
 
@@ -27,7 +27,7 @@ std::vector<std::string> split(const std::string& line) {
 }
 }  // namespace
 
-TEST_CASE("square.yaml: every phase ends within the paper's thresholds, and the square really turns", "[simulation][square]") {
+TEST_CASE("square.yaml: every phase ends within the scenario's thresholds, and the square really turns", "[simulation][square]") {
   const Scenario s = load_scenario(kDir + "square.yaml");
   Simulation sim(s);
   double leader_gap_scaled = 0.0;
@@ -47,7 +47,8 @@ TEST_CASE("square.yaml: every phase ends within the paper's thresholds, and the 
   CHECK(r.final.max_attitude_error_end < 1e-2);
   CHECK(r.final.max_bearing_error_end > 1e-4);  // the turn's lag is real: not trivially zero
   CHECK(r.pass());
-  // Case 2 halves the leaders' distance; Case 4 turns the leaders' bearing from +x to +y.
+  // square.yaml's Case 2 halves the leaders' distance; its Case 4 turns the leaders' bearing from +x
+  // to +y (both sizes are the scenario's choice, not the paper's).
   CHECK(leader_gap_scaled == Approx(0.5).epsilon(1e-4));
 }
 
