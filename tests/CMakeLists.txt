@@ -33,9 +33,18 @@ if(BSW_WITH_DDS)
   find_program(BSW_IDLC idlc REQUIRED)
   add_subdirectory(cyclone)
   add_subdirectory(bench)
+  add_subdirectory(probe)
   set(bsw_dds_domain 101)
   foreach(case lockstep_equals_inprocess realtime_converges signals neighbours_only commands cyclone_subscriber)
     add_test(NAME dds.${case} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/dds_test.sh ${case}
+             ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR} ${bsw_dds_domain})
+    set_tests_properties(dds.${case} PROPERTIES TIMEOUT 900 RUN_SERIAL TRUE)
+    math(EXPR bsw_dds_domain "${bsw_dds_domain} + 1")
+  endforeach()
+  # Third-party Fast DDS participants beside the swarm: a plain participant that joins it, and a
+  # Discovery Server that serves it (tests/typeobject_test.sh).
+  foreach(case third_party_participant discovery_server)
+    add_test(NAME dds.${case} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/typeobject_test.sh ${case}
              ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR} ${bsw_dds_domain})
     set_tests_properties(dds.${case} PROPERTIES TIMEOUT 900 RUN_SERIAL TRUE)
     math(EXPR bsw_dds_domain "${bsw_dds_domain} + 1")
