@@ -3,6 +3,8 @@
 #include <csignal>
 
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <fastrtps/types/TypeObjectFactory.h>
+#include <spdlog/spdlog.h>
 
 namespace bsw::dds {
 
@@ -16,9 +18,60 @@ std::string reference_topic(int id) { return "bsw/v1/leader/" + std::to_string(i
 std::string command_topic() { return "bsw/v1/swarm/command"; }
 std::string summary_topic() { return "bsw/v1/monitor/summary"; }
 
+namespace {
+
+namespace xt = eprosima::fastrtps::types;
+
+bool contains_container_of_constructed(const xt::TypeIdentifier* id, int depth);
+
+// A container (sequence, array, map) whose element or key is a constructed type (struct, enum,
+// ...), or a constructed type with such a member, at any depth.
+bool container_of_constructed(const xt::TypeIdentifier* elem, int depth) {
+  return elem == nullptr || elem->_d() == xt::EK_MINIMAL || elem->_d() == xt::EK_COMPLETE ||
+         contains_container_of_constructed(elem, depth + 1);
+}
+
+bool contains_container_of_constructed(const xt::TypeIdentifier* id, int depth) {
+  if (id == nullptr || depth > 32) return true;
+  switch (id->_d()) {
+    case xt::TI_PLAIN_SEQUENCE_SMALL: return container_of_constructed(id->seq_sdefn().element_identifier(), depth);
+    case xt::TI_PLAIN_SEQUENCE_LARGE: return container_of_constructed(id->seq_ldefn().element_identifier(), depth);
+    case xt::TI_PLAIN_ARRAY_SMALL: return container_of_constructed(id->array_sdefn().element_identifier(), depth);
+    case xt::TI_PLAIN_ARRAY_LARGE: return container_of_constructed(id->array_ldefn().element_identifier(), depth);
+    case xt::TI_PLAIN_MAP_SMALL:
+      return container_of_constructed(id->map_sdefn().element_identifier(), depth) ||
+             container_of_constructed(id->map_sdefn().key_identifier(), depth);
+    case xt::TI_PLAIN_MAP_LARGE:
+      return container_of_constructed(id->map_ldefn().element_identifier(), depth) ||
+             container_of_constructed(id->map_ldefn().key_identifier(), depth);
+    case xt::EK_COMPLETE: break;
+    default: return false;  // primitives, strings, minimal identifiers
+  }
+  const xt::TypeObject* obj = xt::TypeObjectFactory::get_instance()->get_type_object(id);
+  if (obj == nullptr || obj->_d() != xt::EK_COMPLETE) return false;
+  const auto& c = obj->complete();
+  if (c._d() == xt::TK_ALIAS) return contains_container_of_constructed(&c.alias_type().body().common().related_type(), depth + 1);
+  if (c._d() != xt::TK_STRUCTURE) return false;
+  const auto& base = c.struct_type().header().base_type();
+  if (base._d() == xt::EK_COMPLETE && contains_container_of_constructed(&base, depth + 1)) return true;
+  for (const auto& m : c.struct_type().member_seq()) {
+    if (contains_container_of_constructed(&m.common().member_type_id(), depth + 1)) return true;
+  }
+  return false;
+}
+
+}  // namespace
+
+bool announces_type_object(const std::string& type_name) {
+  const auto* factory = xt::TypeObjectFactory::get_instance();
+  const xt::TypeIdentifier* id = factory->get_type_identifier(type_name, true);
+  return id != nullptr && !contains_container_of_constructed(id, 0);
+}
+
 Participant::Participant(const ParticipantOptions& opt) {
   auto* factory = DomainParticipantFactory::get_instance();
-  // Profiles must be loaded before any QoS is read (see ../shared/NOTES.md on lazy loading).
+  // Profiles must be loaded before any QoS is read: Fast DDS 2.9 loads XML profiles lazily, and
+  // a QoS read before that holds the built-in defaults.
   if (factory->load_XML_profiles_file(opt.qos_file) != ReturnCode_t::RETCODE_OK) {
     throw std::runtime_error(opt.qos_file + ": cannot load the QoS profiles");
   }
@@ -47,7 +100,11 @@ Topic* Participant::topic(const std::string& name, TypeSupport type) {
     // Discovery announces the TypeObject (tools can discover the types) but not the XTypes 1.3
     // TypeInformation: Fast DDS 2.9 encodes it for nested structs in a way Cyclone DDS 0.10
     // rejects, which would hide every endpoint from other vendors (found by the interop test).
-    type->auto_fill_type_object(true);
+    // Not the TypeObject of a type that holds a sequence of structs (Measurements): see
+    // announces_type_object.
+    const bool announce = announces_type_object(type.get_type_name());
+    if (!announce) spdlog::debug("type {}: its TypeObject is not announced (it would crash Fast DDS 2.9 peers)", type.get_type_name());
+    type->auto_fill_type_object(announce);
     type->auto_fill_type_information(false);
     if (type.register_type(participant_) != ReturnCode_t::RETCODE_OK) throw std::runtime_error("cannot register type " + type.get_type_name());
   }

@@ -46,6 +46,16 @@ template <> struct PubSub<v1::LeaderReference> { using type = v1::LeaderReferenc
 template <> struct PubSub<v1::SwarmCommand> { using type = v1::SwarmCommandPubSubType; };
 template <> struct PubSub<v1::MonitorSummary> { using type = v1::MonitorSummaryPubSubType; };
 
+/// Whether discovery announces the TypeObject of the registered type type_name. Not when the type
+/// holds a sequence, array or map of a constructed type (a struct, an enum), at any depth, as
+/// Measurements holds its sequence<NeighborMeasurement, 64>: a Fast DDS 2.9 participant that
+/// receives such a TypeObject dereferences a null element identifier while it builds a dynamic
+/// type from it (TypeObjectFactory::is_type_identifier_complete, called from
+/// PDP::check_and_notify_type_discovery; eProsima/Fast-DDS#3296) and dies with SIGSEGV. Every
+/// tool on the domain, a Discovery Server included, is such a participant. Not either for a type
+/// without a complete TypeObject.
+bool announces_type_object(const std::string& type_name);
+
 struct ParticipantOptions {
   int domain = 0;
   std::string qos_file = BSW_DEFAULT_QOS_FILE;
