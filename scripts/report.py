@@ -1,11 +1,9 @@
 #!/usr/bin/python3
 """Turns a run folder into the paper's Figures 5-11 and a Markdown report.
 
-Input: a run folder written by bsw_simulate or bsw_monitor (README.md, "Run folder"):
-  agents.csv     t,agent,role,px,py,pz,vx,vy,vz,qw,qx,qy,qz,wx,wy,wz,position_error
-  edges.csv      t,i,j,bearing_error,attitude_error
-  summary.json   format_version 2: phases, final, checks, graph, run
-  scenario.yaml  the scenario that ran
+Input: a run folder written by bsw_simulate or bsw_monitor (README.md, "Run folder"): agents.csv,
+  edges.csv, summary.json and scenario.yaml, read and validated by bsw_runfolder.py beside this
+  file (the one Python reader of the format, shared with the tests: its columns and version).
 Output (in RUN_DIR, or in --out DIR):
   figures/fig05_trajectories.png ... figures/fig11_euler_angles.png, figures/graph.png, each
       FIG_PIXELS in size (Sial et al., Drones 2022, Figures 5-11, and the graph at the last sample)
@@ -13,7 +11,7 @@ Output (in RUN_DIR, or in --out DIR):
   report.md      the result, the per-phase table (numbers exactly as in summary.json), the run, the
       scenario's parameters, the graph and its checks, every agent's gaps, the figures.
 
-Every row of both CSV files is validated first; a malformed folder is refused with exit status 2
+Every row of both CSV files is validated first (bsw_runfolder.Run); a malformed folder is refused with exit status 2
 and one line `report: error: FILE: PROBLEM` on stderr; a missing Python module exits 3. Series are
 drawn from at most MAX_PLOT_SAMPLES samples. An agent absent at some sample times (lost, then
 rejoined) shows as breaks in its lines and its edges', never as interpolated segments. The world
@@ -22,7 +20,6 @@ frame has z down: the figures plot altitude -z upwards.
 Run it with Debian's interpreter: /usr/bin/python3 scripts/report.py RUN_DIR [--out DIR] [-q].
 """
 import argparse
-import json
 import math
 import os
 import sys
@@ -31,14 +28,19 @@ import warnings
 
 try:
     import numpy as np
-    import yaml
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     from matplotlib.lines import Line2D
     from matplotlib.ticker import MaxNLocator
     from mpl_toolkits.mplot3d.art3d import Line3DCollection
+    # The run-folder reader shared with the tests: the column lists, the format version, the
+    # validation and its error messages.
+    from bsw_runfolder import Run, RunError
 except ImportError as error:
+    if error.name == "bsw_runfolder":
+        sys.stderr.write("report: scripts/bsw_runfolder.py (the run-folder reader) is missing beside report.py\n")
+        sys.exit(3)
     DEBIAN = {"numpy": "python3-numpy", "yaml": "python3-yaml", "matplotlib": "python3-matplotlib",
               "mpl_toolkits": "python3-matplotlib"}
     package = DEBIAN.get((error.name or "").split(".")[0], "python3-matplotlib python3-numpy python3-yaml")
@@ -46,7 +48,6 @@ except ImportError as error:
                      f"(scripts/setup.sh) and run with /usr/bin/python3\n")
     sys.exit(3)
 
-FORMAT_VERSION = 2
 FIG_SIZE_IN = (12.0, 7.0)
 FIG_DPI = 100
 FIG_PIXELS = (1200, 700)            # FIG_SIZE_IN * FIG_DPI: every PNG has exactly this size
@@ -64,28 +65,6 @@ ANIMATION_TRAIL_S = 3.0             # each agent's recent path drawn behind it
 PHASE_COLOURS = ("#e8eef8", "#f8efe2")
 LEADER, FOLLOWER = "tab:red", "tab:blue"
 
-AGENT_COLUMNS = ("t", "agent", "role", "px", "py", "pz", "vx", "vy", "vz", "qw", "qx", "qy", "qz",
-                 "wx", "wy", "wz", "position_error")
-EDGE_COLUMNS = ("t", "i", "j", "bearing_error", "attitude_error")
-
-NUMBER = "number"                   # a summary.json leaf that must be a number or null
-PHASE_LAYOUT = {"t_start": NUMBER, "t_end": NUMBER, "max_bearing_error_end": NUMBER,
-                "max_attitude_error_end": NUMBER, "threshold_bearing_error": NUMBER,
-                "threshold_attitude_error": NUMBER, "pass": None}
-SUMMARY_LAYOUT = {
-    "scenario": None, "source": None, "agents": None, "edges": None, "duration": NUMBER,
-    "t_end": NUMBER, "rates": {"control_hz": NUMBER, "integration_hz": NUMBER, "log_hz": NUMBER},
-    "phases": [dict(PHASE_LAYOUT, name=None)], "final": PHASE_LAYOUT,
-    "checks": {"rigidity": {"infinitesimally_rigid": None, "rank": None, "expected_rank": None, "method": None},
-               "uniqueness": {"unique": None, "b_ff_min_pivot_ratio": NUMBER},
-               "feedforward": {"nu_min": NUMBER, "lag_s": NUMBER, "limit_s": NUMBER},
-               "attitude_sync": {"mu_min": NUMBER, "slow_rate": NUMBER, "lambda_max": NUMBER, "zoh": NUMBER}},
-    "graph": {"leaders": None, "edges": [{"i": None, "j": None, "weight": NUMBER, "g_F": None}]},
-    "run": {"control_steps": None, "wall_time_s": NUMBER, "interrupted": None}, "pass": None}
-
-SCENARIO_LAYOUT = {"rates": dict, "gains": dict, "defaults": dict, "agents": list, "adjacency": dict,
-                   "bearings": list, "schedule": dict, "thresholds": dict}   # what the report reads
-
 FIGURES = (  # file, caption
     ("fig05_trajectories.png", "Fig. 5: 3D trajectories, the formation and its graph drawn at regular times "
      "(altitude −z upwards, y axis reversed so that the view is not mirrored)"),
@@ -99,235 +78,6 @@ FIGURES = (  # file, caption
     ("fig11_euler_angles.png", "Fig. 11: roll, pitch and (unwrapped) yaw per agent, ZYX convention"),
     ("graph.png", "The formation graph at the run's last sample: leaders, followers, edges"),
 )
-
-
-class RunError(Exception):
-    """A malformed run folder: which file, and what is wrong with it."""
-
-    def __init__(self, path, problem):
-        super().__init__(f"{path}: {problem}")
-
-
-# ---------------------------------------------------------------------------------- reading
-
-def read_text(path):
-    if not os.path.isfile(path):
-        raise RunError(path, "no such file")
-    with open(path, "rb") as f:
-        raw = f.read()
-    if not raw or raw.isspace():
-        raise RunError(path, "empty file")
-    try:
-        return raw.decode("utf-8")
-    except UnicodeDecodeError as e:
-        raise RunError(path, f"not UTF-8 text (byte {e.start})") from None
-
-
-def field_of(rows, k, n):
-    """Field k of every row of n fields, as text."""
-    if k == n - 1:
-        return [row.rpartition(",")[2] for row in rows]
-    return [row.split(",", k + 1)[k] for row in rows]
-
-
-def first_bad_number(path, rows, header, names):
-    """The error for the first field of the named columns that is not a number."""
-    columns = [(header.index(c), c) for c in names]
-    for k, row in enumerate(rows):
-        fields = row.split(",")
-        for i, name in columns:
-            try:
-                float(fields[i])
-            except ValueError:
-                what = "empty field" if not fields[i].strip() else f"not a number: {fields[i]!r}"
-                return RunError(path, f"line {k + 2}: column '{name}': {what}")
-    return RunError(path, "unreadable numbers")
-
-
-def check_finite(path, values, names, rows_of=None):
-    bad = np.argwhere(~np.isfinite(values))
-    if bad.size:
-        k, j = bad[0]
-        what = "NaN" if np.isnan(values[k, j]) else "infinite value"
-        line = (rows_of[k] if rows_of is not None else k) + 2
-        raise RunError(path, f"line {line}: {what} in {names[j]}")
-
-
-def read_csv(path, required, text_columns=(), optional_column=None):
-    """Validates a CSV file: returns {column: array}, floats except text_columns (str arrays).
-    optional_column may be empty: NaN then."""
-    text = read_text(path)
-    if not text.endswith("\n"):
-        raise RunError(path, "does not end with a newline (truncated last line)")
-    lines = text.split("\n")
-    lines.pop()                                   # the empty string after the last newline
-    header = lines[0].rstrip("\r").split(",")
-    for column in required:
-        if column not in header:
-            raise RunError(path, f"missing column '{column}'")
-    rows, n = lines[1:], len(header)
-    if not rows:
-        raise RunError(path, "no data rows (only the header)")
-    counts = np.fromiter((row.count(",") for row in rows), dtype=np.int64, count=len(rows)) + 1
-    bad = np.flatnonzero(counts != n)
-    if bad.size:
-        k = bad[0]
-        problem = (("empty line" if not rows[k] else f"truncated: {counts[k]} of {n} fields")
-                   if counts[k] < n else f"{counts[k]} fields, expected {n}")
-        raise RunError(path, f"line {k + 2}: {problem}")
-    numeric = sorted((c for c in required if c not in text_columns and c != optional_column), key=header.index)
-    try:
-        data = np.loadtxt(rows, delimiter=",", usecols=[header.index(c) for c in numeric],
-                          comments=None, ndmin=2, dtype=np.float64)
-    except ValueError:
-        raise first_bad_number(path, rows, header, numeric) from None
-    check_finite(path, data, numeric)
-    table = {c: data[:, k] for k, c in enumerate(numeric)}
-    for c in text_columns:
-        table[c] = np.array(field_of(rows, header.index(c), n))
-    if optional_column:
-        texts = field_of(rows, header.index(optional_column), n)
-        try:
-            values = np.array([float(s) if s else math.nan for s in texts])
-        except ValueError:
-            raise first_bad_number(path, rows, header, [optional_column]) from None
-        given = np.flatnonzero([bool(s) for s in texts])
-        check_finite(path, values[given, None], [optional_column], rows_of=given)
-        table[optional_column] = values
-    return table
-
-
-class Grid:
-    """The rows of one CSV file on the grid of every sample time in it: times (S,), keys (K items),
-    present (S, K) and values[column] (S, K), NaN where the item has no row at that time."""
-
-    def __init__(self, path, table, keys, describe, columns):
-        t = table["t"]
-        if np.any(np.diff(t) < 0):
-            k = np.flatnonzero(np.diff(t) < 0)[0] + 1
-            raise RunError(path, f"line {k + 2}: time goes backwards (t = {t[k]!r} after {t[k - 1]!r})")
-        self.times, sample = np.unique(t, return_inverse=True)
-        self.keys, self.first_row, self.item = np.unique(keys, return_index=True, return_inverse=True)
-        item = self.item
-        flat = sample * len(self.keys) + item
-        order = np.argsort(flat, kind="stable")
-        repeated = np.flatnonzero(np.diff(flat[order]) == 0)
-        if repeated.size:
-            k = order[repeated[0] + 1]
-            raise RunError(path, f"line {k + 2}: a second row for {describe(keys[k])} at t = {t[k]!r}")
-        self.present = np.zeros((len(self.times), len(self.keys)), dtype=bool)
-        self.present[sample, item] = True
-        self.values = {}
-        for column in columns:
-            self.values[column] = np.full(self.present.shape, np.nan)
-            self.values[column][sample, item] = table[column]
-        self.rows = len(t)
-
-
-def integral_ids(path, table, columns):
-    for c in columns:
-        bad = np.flatnonzero(table[c] != np.round(table[c]))
-        if bad.size:
-            raise RunError(path, f"line {bad[0] + 2}: {c} is not an integer id: {table[c][bad[0]]!r}")
-    return [table[c].astype(np.int64) for c in columns]
-
-
-def read_agents(path):
-    table = read_csv(path, AGENT_COLUMNS, text_columns=("role",), optional_column="position_error")
-    (ids,) = integral_ids(path, table, ("agent",))
-    roles = table.pop("role")
-    bad = np.flatnonzero((roles != "leader") & (roles != "follower"))
-    if bad.size:
-        raise RunError(path, f"line {bad[0] + 2}: role {roles[bad[0]]!r} is neither leader nor follower")
-    grid = Grid(path, table, ids, lambda a: f"agent {a}", AGENT_COLUMNS[3:])
-    grid.leader = roles[grid.first_row] == "leader"
-    changed = np.flatnonzero(grid.leader[grid.item] != (roles == "leader"))
-    if changed.size:
-        k = changed[0]
-        raise RunError(path, f"line {k + 2}: agent {ids[k]} changes role to {roles[k]}")
-    return grid
-
-
-def read_edges(path):
-    table = read_csv(path, EDGE_COLUMNS)
-    i, j = integral_ids(path, table, ("i", "j"))
-    low = min(i.min(), j.min())
-    span = int(max(i.max(), j.max()) - low) + 1
-
-    def pair(key):
-        return int(key // span + low), int(key % span + low)
-    grid = Grid(path, table, (i - low) * span + (j - low), lambda key: "edge %d-%d" % pair(key), EDGE_COLUMNS[3:])
-    grid.pairs = [pair(key) for key in grid.keys]
-    return grid
-
-
-def check_layout(path, value, layout, where=""):
-    """Checks that summary.json has every key this tool reads, and numbers where it needs them."""
-    if layout == NUMBER:
-        if value is not None and (isinstance(value, bool) or not isinstance(value, (int, float))):
-            raise RunError(path, f"{where}: not a number: {value!r}")
-    elif isinstance(layout, list):
-        if not isinstance(value, list):
-            raise RunError(path, f"{where}: not a list")
-        for k, item in enumerate(value):
-            check_layout(path, item, layout[0], f"{where}[{k}]")
-    elif isinstance(layout, dict):
-        if not isinstance(value, dict):
-            raise RunError(path, f"{where or 'top level'}: not an object")
-        for key, sub in layout.items():
-            name = f"{where}.{key}" if where else key
-            if key not in value:
-                raise RunError(path, f"missing key '{name}'")
-            check_layout(path, value[key], sub, name)
-
-
-def read_summary(path):
-    def no_constants(name):
-        raise ValueError(f"{name} is not allowed")
-    try:
-        summary = json.loads(read_text(path), parse_constant=no_constants)
-    except ValueError as e:
-        raise RunError(path, f"not valid JSON: {e}") from None
-    if not isinstance(summary, dict) or "format_version" not in summary:
-        raise RunError(path, "missing key 'format_version'")
-    if summary["format_version"] != FORMAT_VERSION:
-        raise RunError(path, f"format_version {summary['format_version']!r}: this tool reads "
-                       f"format_version {FORMAT_VERSION} (README.md, \"Run folder\")")
-    check_layout(path, summary, SUMMARY_LAYOUT)
-    return summary
-
-
-def read_scenario(path):
-    text = read_text(path)
-    try:
-        scenario = yaml.safe_load(text)
-    except yaml.YAMLError as e:
-        raise RunError(path, f"not valid YAML: {' '.join(str(e).split())}") from None
-    if not isinstance(scenario, dict):
-        raise RunError(path, "not a YAML mapping")
-    for key, kind in SCENARIO_LAYOUT.items():
-        value = scenario.get(key)
-        if key in scenario and value is None:
-            raise RunError(path, f"{key}: empty")
-        items = value if kind is list and isinstance(value, list) else [value]
-        if value is not None and (not isinstance(value, kind) or not all(isinstance(v, dict) for v in items)):
-            raise RunError(path, f"{key}: not a {'list of mappings' if kind is list else 'mapping'}")
-    if not isinstance(scenario.get("schedule", {}).get("phases", []), list):
-        raise RunError(path, "schedule.phases: not a list")
-    return scenario, text
-
-
-class Run:
-    """A validated run folder."""
-
-    def __init__(self, folder):
-        self.folder = folder
-        self.summary = read_summary(os.path.join(folder, "summary.json"))
-        self.scenario, self.scenario_text = read_scenario(os.path.join(folder, "scenario.yaml"))
-        self.agents = read_agents(os.path.join(folder, "agents.csv"))
-        self.edges = read_edges(os.path.join(folder, "edges.csv"))
-        self.name = str(self.summary["scenario"])
-        self.graph_pairs = [(int(e["i"]), int(e["j"])) for e in self.summary["graph"]["edges"]]
 
 
 # ----------------------------------------------------------------------------- series helpers
