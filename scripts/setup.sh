@@ -10,6 +10,7 @@ packages=(
   cyclonedds-dev cyclonedds-tools                           # another vendor's DDS, for the interop test
   bc
   python3-matplotlib python3-numpy python3-yaml python3-pil # plots and the report (Debian's /usr/bin/python3)
+  python3-pytest                                            # the test harness (tests/py, on /usr/bin/python3)
 )
 
 missing=()

@@ -12,31 +12,51 @@ target_link_libraries(bsw_tests PRIVATE bearingswarm::core Catch2::Catch2 bsw_fl
 target_compile_definitions(bsw_tests PRIVATE BSW_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 catch_discover_tests(bsw_tests)
 
-# The executables' own behaviour: exit codes, error messages, the generator.
-add_test(NAME cli.executables COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh
-         $<TARGET_FILE:bsw_simulate> $<TARGET_FILE:bsw_generate> ${PROJECT_SOURCE_DIR})
+# The executables, the report and the multi-process runs: a Python harness (tests/py) on Debian's
+# python3-pytest, run by Debian's interpreter (the one with matplotlib, numpy and PyYAML; another
+# python3 may come first on PATH). -B: no __pycache__ in the source tree.
+set(BSW_TEST_PYTHON /usr/bin/python3 CACHE FILEPATH "Debian's Python 3 with pytest, matplotlib, numpy, PyYAML and PIL")
+set(bsw_pytest ${BSW_TEST_PYTHON} -B -m pytest)
+set(bsw_py ${CMAKE_CURRENT_SOURCE_DIR}/py)
+
+# The executables' own behaviour: exit codes, error messages, the generator, signals.
+add_test(NAME cli.executables COMMAND ${bsw_pytest} ${bsw_py}/test_cli.py --build-dir ${PROJECT_BINARY_DIR})
 set_tests_properties(cli.executables PROPERTIES TIMEOUT 300)
 
-# The plots and the report of a run folder (scripts/report.py, Debian's /usr/bin/python3).
-add_test(NAME report.figures_and_errors COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/report_test.sh
-         $<TARGET_FILE:bsw_simulate> ${PROJECT_SOURCE_DIR})
+# Two bsw_simulate processes write the same run folder, byte for byte.
+add_test(NAME sim.determinism_across_processes COMMAND ${bsw_pytest} ${bsw_py}/test_determinism.py
+         --build-dir ${PROJECT_BINARY_DIR})
+set_tests_properties(sim.determinism_across_processes PROPERTIES TIMEOUT 300)
+
+# The run-folder format: the C++ writer's headers and version are the Python reader's
+# (scripts/bsw_runfolder.py) and README.md's.
+add_test(NAME runfolder.format COMMAND ${bsw_pytest} ${bsw_py}/test_runfolder.py --build-dir ${PROJECT_BINARY_DIR})
+set_tests_properties(runfolder.format PROPERTIES TIMEOUT 300)
+
+# The plots and the report of a run folder (scripts/report.py).
+add_test(NAME report.figures_and_errors COMMAND ${bsw_pytest} ${bsw_py}/test_report.py --build-dir ${PROJECT_BINARY_DIR})
 set_tests_properties(report.figures_and_errors PROPERTIES TIMEOUT 300)
 
 # The installed package works for a project that builds on the core.
-add_test(NAME package.find_package COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/package_test.sh ${PROJECT_BINARY_DIR})
-set_tests_properties(package.find_package PROPERTIES TIMEOUT 300 PASS_REGULAR_EXPRESSION "rank 8 of 8")
+add_test(NAME package.find_package COMMAND ${bsw_pytest} ${bsw_py}/test_package.py --build-dir ${PROJECT_BINARY_DIR})
+set_tests_properties(package.find_package PROPERTIES TIMEOUT 300)
 
-# The swarm over DDS: several processes on loopback, each case on its own domain.
+# The swarm over DDS: several processes on loopback, each case (a class of tests/py/test_dds.py)
+# on its own domain, from BSW_TEST_DOMAIN_BASE on; give each person's build its own range.
 if(BSW_WITH_DDS)
   # Another vendor's subscriber (Cyclone DDS from Debian) on the project's IDL.
   find_package(CycloneDDS REQUIRED)
   find_program(BSW_IDLC idlc REQUIRED)
   add_subdirectory(cyclone)
   add_subdirectory(bench)
-  set(bsw_dds_domain 101)
-  foreach(case lockstep_equals_inprocess realtime_converges signals neighbours_only commands cyclone_subscriber)
-    add_test(NAME dds.${case} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/dds_test.sh ${case}
-             ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR} ${bsw_dds_domain})
+  set(BSW_TEST_DOMAIN_BASE 101 CACHE STRING "DDS domain of the first DDS test case (the others follow it)")
+  set(bsw_dds_domain ${BSW_TEST_DOMAIN_BASE})
+  set(bsw_cases lockstep_equals_inprocess realtime_converges signals neighbours_only commands cyclone_subscriber)
+  set(bsw_classes TestLockstepEqualsInprocess TestRealtimeConverges TestSignals TestNeighboursOnly TestCommands
+      TestCycloneSubscriber)
+  foreach(case class IN ZIP_LISTS bsw_cases bsw_classes)
+    add_test(NAME dds.${case} COMMAND ${bsw_pytest} ${bsw_py}/test_dds.py::${class}
+             --build-dir ${PROJECT_BINARY_DIR} --domain ${bsw_dds_domain})
     set_tests_properties(dds.${case} PROPERTIES TIMEOUT 900 RUN_SERIAL TRUE)
     math(EXPR bsw_dds_domain "${bsw_dds_domain} + 1")
   endforeach()

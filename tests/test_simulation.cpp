@@ -1,5 +1,5 @@
 // The in-process simulator on the shipped scenarios: the paper's thresholds, the attitude
-// synchronization rate, determinism and the run folder format.
+// synchronization rate and the run folder format (determinism: across processes, tests/py).
 #include <catch2/catch.hpp>
 
 #include <unistd.h>
@@ -86,20 +86,7 @@ TEST_CASE("square_attitude.yaml: relative attitudes decay at about k_q / (2 k_w)
   CHECK(s.checks.sync_slow_rate == Approx(expected).epsilon(0.02));
 }
 
-TEST_CASE("The simulator is deterministic, bit for bit", "[simulation]") {
-  const Scenario s = load_scenario(kDir + "square_attitude.yaml");
-  Simulation a(s), b(s);
-  for (int k = 0; k < 5000; ++k) {
-    a.step();
-    b.step();
-  }
-  for (size_t i = 0; i < s.agents.size(); ++i) {
-    CHECK(a.states()[i].p_W == b.states()[i].p_W);
-    CHECK(a.states()[i].v_W == b.states()[i].v_W);
-    CHECK(a.states()[i].q_WB.coeffs() == b.states()[i].q_WB.coeffs());
-    CHECK(a.states()[i].omega_B == b.states()[i].omega_B);
-  }
-}
+// Determinism is tested across two processes, not two simulators in one: tests/py/test_determinism.py.
 
 TEST_CASE("Run folder: columns, sample counts, full-precision numbers, summary", "[simulation][runfolder]") {
   const Scenario s = load_scenario(kDir + "square.yaml");

@@ -1,0 +1,78 @@
+"""The Python test harness of the executables, the report and the multi-process DDS runs.
+
+Run with Debian's interpreter and pytest (python3-pytest, scripts/setup.sh); CTest runs every part
+(tests/CMakeLists.txt), by hand for example:
+
+    /usr/bin/python3 -B -m pytest tests/py/test_cli.py --build-dir build
+    /usr/bin/python3 -B -m pytest tests/py/test_dds.py::TestCommands --build-dir build --domain 180
+
+--build-dir (or BSW_BUILD_DIR; default SOURCE/build) holds the built executables. --domain (or
+BSW_TEST_DOMAIN) is the DDS domain of a DDS test: no default, so that two people's runs on one
+machine never meet by accident. BSW_KEEP_TMP=1 keeps the temporary folders.
+
+Every process a test starts (harness.Launcher) gets a process group of its own, a log file and a
+deadline; when the test module is done (or a DDS case, which stops its own), every group still
+alive gets SIGTERM, then SIGKILL after a grace period. Waiting is polling for a condition under
+a deadline, never a fixed sleep.
+"""
+import os
+import shutil
+import tempfile
+from pathlib import Path
+
+import pytest
+
+from harness import SOURCE_DIR, Launcher
+
+
+def pytest_addoption(parser):
+    parser.addoption("--build-dir", default=os.environ.get("BSW_BUILD_DIR"),
+                     help="the build folder (default: BSW_BUILD_DIR, else SOURCE/build)")
+    parser.addoption("--domain", type=int, default=os.environ.get("BSW_TEST_DOMAIN"),
+                     help="the DDS domain of a DDS test (default: BSW_TEST_DOMAIN; required by DDS tests)")
+
+
+# ------------------------------------------------------------------------------ paths, domain
+
+@pytest.fixture(scope="session")
+def source_dir():
+    return SOURCE_DIR
+
+
+@pytest.fixture(scope="session")
+def build_dir(request):
+    build = Path(request.config.getoption("--build-dir") or SOURCE_DIR / "build").resolve()
+    if not (build / "sim" / "bsw_simulate").is_file():
+        pytest.fail(f"{build}: no sim/bsw_simulate (build first: scripts/build.sh, or pass --build-dir)")
+    return build
+
+
+@pytest.fixture(scope="session")
+def domain(request):
+    value = request.config.getoption("--domain")
+    if value is None:
+        pytest.fail("a DDS test needs its domain: --domain ID or BSW_TEST_DOMAIN")
+    value = int(value)
+    if not 0 <= value <= 232:
+        pytest.fail(f"--domain {value}: Fast DDS's ports allow domains 0-232")
+    return value
+
+
+@pytest.fixture(scope="module")
+def workdir():
+    """A temporary folder for one test module, removed afterwards."""
+    path = Path(tempfile.mkdtemp(prefix="bsw_test_"))
+    yield path
+    if os.environ.get("BSW_KEEP_TMP") == "1":
+        print(f"kept {path}")
+    else:
+        shutil.rmtree(path, ignore_errors=True)
+
+
+@pytest.fixture(scope="module")
+def launcher(workdir):
+    launch = Launcher(workdir / "logs")
+    yield launch
+    killed = launch.stop_all()
+    if killed:
+        print(f"killed after the grace period: {', '.join(killed)}")

@@ -1,0 +1,221 @@
+"""Helpers of the Python test harness: processes with their own process group, a log file and a
+deadline; polling for conditions; Fast DDS's leftovers; the run-folder reader (scripts/
+bsw_runfolder.py, the one shared with report.py)."""
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+SOURCE_DIR = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(SOURCE_DIR / "scripts"))      # bsw_runfolder and report
+
+import bsw_runfolder  # noqa: E402  (the shared reader of the run-folder format)
+
+PYTHON = "/usr/bin/python3"                          # Debian's: matplotlib, numpy, PyYAML
+
+
+# ---------------------------------------------------------------------------------- processes
+
+def _child_setup():
+    # Default dispositions for the signals the tests send: a process started from a shell's
+    # background job may have inherited SIGINT ignored, and would not see a Ctrl-C.
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGPIPE):
+        signal.signal(sig, signal.SIG_DFL)
+
+
+class Process:
+    """One started process: its own process group (and session), its output in a log file."""
+
+    def __init__(self, name, argv, log, err, popen):
+        self.name, self.argv, self.log_path, self.err_path, self.popen = name, argv, log, err, popen
+        self.pid = popen.pid
+
+    @property
+    def returncode(self):
+        """The exit status, or -N if signal N killed it; None while it runs."""
+        return self.popen.poll()
+
+    def running(self):
+        return self.popen.poll() is None
+
+    def group_alive(self):
+        """Any process of its group left (its children included, after it exited)."""
+        self.popen.poll()
+        try:
+            os.killpg(self.pid, 0)
+            return True
+        except ProcessLookupError:
+            return False
+        except PermissionError:
+            return True
+
+    def wait(self, timeout):
+        """Its exit status; fails the test (with its log's tail) if it is not done in time."""
+        try:
+            return self.popen.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            pytest.fail(f"{self.name} still running after {timeout} s\n{self.tail()}")
+
+    def signal(self, sig):
+        if self.running():
+            os.kill(self.pid, sig)
+
+    def signal_group(self, sig):
+        """sig to its whole process group, as a terminal's Ctrl-C does."""
+        try:
+            os.killpg(self.pid, sig)
+        except ProcessLookupError:
+            pass
+
+    def output(self):
+        return self.log_path.read_text(errors="replace") if self.log_path.exists() else ""
+
+    def errors(self):
+        return self.err_path.read_text(errors="replace") if self.err_path and self.err_path.exists() else ""
+
+    def tail(self, lines=30):
+        text = (self.output() + self.errors()).rstrip("\n").split("\n")
+        return f"--- last lines of {self.log_path}:\n" + "\n".join(text[-lines:])
+
+
+class Launcher:
+    """Starts processes and stops every one it started: SIGTERM to each process group still
+    alive, then SIGKILL to what is left after the grace period."""
+
+    def __init__(self, logs):
+        self.logs = logs
+        self.logs.mkdir(parents=True, exist_ok=True)
+        self.started = []
+
+    def start(self, name, argv, env=None, separate_stderr=False, cwd=None):
+        """Starts argv in the background; stdout and stderr go to LOGS/NAME.log (stderr to
+        LOGS/NAME.err with separate_stderr)."""
+        argv = [str(a) for a in argv]
+        log = self.logs / f"{name}.log"
+        err = self.logs / f"{name}.err" if separate_stderr else None
+        with open(log, "wb") as out, open(err or os.devnull, "wb") as errf:
+            popen = subprocess.Popen(argv, stdin=subprocess.DEVNULL, stdout=out,
+                                     stderr=errf if separate_stderr else subprocess.STDOUT,
+                                     env=None if env is None else {**os.environ, **env}, cwd=cwd,
+                                     start_new_session=True, preexec_fn=_child_setup)
+        process = Process(name, argv, log, err, popen)
+        self.started.append(process)
+        return process
+
+    def run(self, name, argv, timeout, **kwargs):
+        """Runs argv to its end (at most timeout seconds): the finished Process."""
+        process = self.start(name, argv, **kwargs)
+        process.wait(timeout)
+        return process
+
+    def stop_all(self, grace=25.0):
+        """Every started process group gets SIGTERM; groups still alive after `grace` seconds get
+        SIGKILL. Returns the names of the processes that had to be killed."""
+        alive = [p for p in self.started if p.group_alive()]
+        for p in alive:
+            p.signal_group(signal.SIGTERM)
+        deadline = time.monotonic() + grace
+        while alive and time.monotonic() < deadline:
+            time.sleep(0.05)
+            alive = [p for p in alive if p.group_alive()]
+        for p in alive:
+            p.signal_group(signal.SIGKILL)
+        for p in self.started:
+            try:
+                p.popen.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                pass
+        return [p.name for p in alive]
+
+
+def wait_until(condition, timeout, what, interval=0.05, process=None):
+    """Polls condition() until it is true; fails the test after timeout seconds, or as soon as
+    `process` has exited without the condition having become true."""
+    deadline = time.monotonic() + timeout
+    while True:
+        value = condition()
+        if value:
+            return value
+        if process is not None and not process.running():
+            pytest.fail(f"{process.name} exited ({process.returncode}) before {what}\n{process.tail()}")
+        if time.monotonic() > deadline:
+            pytest.fail(f"timed out after {timeout} s waiting for {what}"
+                        + (f"\n{process.tail()}" if process else ""))
+        time.sleep(interval)
+
+
+def text_of(path):
+    """The file's text, or '' while it does not exist."""
+    try:
+        return Path(path).read_text(errors="replace")
+    except FileNotFoundError:
+        return ""
+
+
+# --------------------------------------------------------------------------------- DDS facts
+
+def shared_memory_files(domain):
+    """Fast DDS's shared-memory files of a domain in /dev/shm: fastrtps_port<N>* and
+    sem.fastrtps_port<N>*, N in the domain's ports 7400 + 250 * domain + [0, 250)."""
+    lo = 7400 + 250 * domain
+    found = []
+    for name in os.listdir("/dev/shm"):
+        m = re.match(r"(?:sem\.)?fastrtps_port(\d+)", name)
+        if m and lo <= int(m.group(1)) < lo + 250:
+            found.append(name)
+    return sorted(found)
+
+
+def processes_on_domain(domain):
+    """The processes whose command line has `--domain DOMAIN` (pid, command line), but for this
+    test process (its own options may say --domain DOMAIN)."""
+    found = []
+    for entry in os.listdir("/proc"):
+        if not entry.isdigit() or int(entry) == os.getpid():
+            continue
+        try:
+            args = Path(f"/proc/{entry}/cmdline").read_bytes().split(b"\0")
+        except OSError:
+            continue
+        if any(a == b"--domain" and b == str(domain).encode() for a, b in zip(args, args[1:])):
+            found.append((int(entry), b" ".join(args).decode(errors="replace")))
+    return found
+
+
+def udp_port_bound(pid, port):
+    """Whether process pid has a UDP socket bound to `port` (a DDS participant's discovery port
+    is 7400 + 250 * domain)."""
+    try:
+        inodes = {os.readlink(f"/proc/{pid}/fd/{fd}")[8:-1] for fd in os.listdir(f"/proc/{pid}/fd")
+                  if os.readlink(f"/proc/{pid}/fd/{fd}").startswith("socket:[")}
+    except OSError:
+        return False
+    for table in ("/proc/net/udp", "/proc/net/udp6"):
+        for line in text_of(table).split("\n")[1:]:
+            fields = line.split()
+            if len(fields) > 9 and int(fields[1].rsplit(":", 1)[1], 16) == port and fields[9] in inodes:
+                return True
+    return False
+
+
+# ------------------------------------------------------------------------------- run folders
+
+def read_run(folder):
+    """The validated run folder (bsw_runfolder.Run): fails the test with the reader's message."""
+    try:
+        return bsw_runfolder.Run(str(folder))
+    except bsw_runfolder.RunError as e:
+        pytest.fail(f"malformed run folder: {e}")
+
+
+def read_summary(folder):
+    """summary.json, validated (its layout and format version) by the shared reader."""
+    try:
+        return bsw_runfolder.read_summary(str(Path(folder) / "summary.json"))
+    except bsw_runfolder.RunError as e:
+        pytest.fail(f"malformed summary: {e}")

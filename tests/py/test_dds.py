@@ -1,0 +1,399 @@
+"""Multi-process tests of the swarm over DDS, on loopback (CTest dds.<case>, one class per case,
+each on its own DDS domain given by --domain). Every case runs its processes in its class
+fixture, under deadlines, stops every process it started (also on failure), and then checks that
+none left Fast DDS shared memory behind on its domain."""
+import math
+import os
+import re
+import signal
+import subprocess
+
+import numpy as np
+import pytest
+import yaml
+
+from harness import (SOURCE_DIR, processes_on_domain, read_run, read_summary, shared_memory_files,
+                     text_of, udp_port_bound, wait_until)
+
+import bsw_runfolder
+
+SQUARE = SOURCE_DIR / "scenarios" / "square.yaml"
+RUN_SQUARE = SOURCE_DIR / "scripts" / "run_square.sh"
+
+
+def run_square(launcher, name, build_dir, domain, *options):
+    """Starts scripts/run_square.sh (the README's main job) in a process group of its own."""
+    return launcher.start(name, [RUN_SQUARE, "--domain", domain, *options], env={"BUILD_DIR": str(build_dir)})
+
+
+def stop_and_check_shared_memory(launcher, domain):
+    """Stops whatever is left; the shared-memory files left on the domain (none is the pass)."""
+    killed = launcher.stop_all()
+    return killed, shared_memory_files(domain)
+
+
+def assert_no_leftovers(result):
+    killed, shm = result
+    assert killed == [], f"had to be killed after the grace period: {killed}"
+    assert shm == [], f"shared-memory files left on the domain: {shm}"
+
+
+# ------------------------------------------------------------------------------------------
+
+class TestLockstepEqualsInprocess:
+    """The simulated-clock DDS run of square.yaml equals the in-process simulator, bit for bit."""
+
+    @pytest.fixture(scope="class")
+    def runs(self, launcher, build_dir, domain, workdir):
+        duration = int(os.environ.get("BSW_LOCKSTEP_DURATION", "210"))
+        d = workdir / "lockstep"
+        # The main job as the README runs it: with its figures and report (no --no-report).
+        dds = run_square(launcher, "lockstep_dds", build_dir, domain, "--clock", "sim",
+                         "--duration", duration, "--out", d / "dds")
+        rc = dds.wait(timeout=720)
+        print("\n".join(dds.output().rstrip("\n").split("\n")[-10:]))
+        inproc = launcher.run("lockstep_inproc", [build_dir / "sim" / "bsw_simulate", SQUARE, "--duration", duration,
+                                                  "--out", d / "inproc", "-q"], timeout=120)
+        return dict(rc=rc, rc_in=inproc.returncode, dds=d / "dds", inproc=d / "inproc", duration=duration,
+                    log=dds.output(), leftovers=stop_and_check_shared_memory(launcher, domain))
+
+    def test_the_dds_run_and_the_in_process_run_agree_on_pass_fail(self, runs):
+        assert runs["rc"] == runs["rc_in"]
+
+    def test_agents_csv_is_identical_byte_for_byte(self, runs):
+        assert (runs["dds"] / "agents.csv").read_bytes() == (runs["inproc"] / "agents.csv").read_bytes()
+
+    def test_edges_csv_is_identical_byte_for_byte(self, runs):
+        assert (runs["dds"] / "edges.csv").read_bytes() == (runs["inproc"] / "edges.csv").read_bytes()
+
+    def test_agents_csv_has_every_sample(self, runs):
+        lines = (runs["dds"] / "agents.csv").read_bytes().count(b"\n")
+        assert lines == (runs["duration"] * 100 + 1) * 4 + 1
+
+    def test_summary_json_agrees_except_source_and_wall_time(self, runs):
+        dds, inproc = read_summary(runs["dds"]), read_summary(runs["inproc"])
+        for s in (dds, inproc):
+            del s["source"], s["run"]["wall_time_s"]
+        assert dds == inproc
+
+    def test_summary_json_says_source_dds(self, runs):
+        assert read_summary(runs["dds"])["source"] == "dds"
+
+    def test_run_square_drew_the_figures_and_the_report_and_printed_its_path(self, runs):
+        d = runs["dds"]
+        assert (d / "report.md").stat().st_size > 0
+        assert len(list((d / "figures").glob("*.png"))) == 9
+        assert re.search(rf"^report: {re.escape(str(d))}/report\.md", runs["log"], re.M)
+
+    def test_no_process_killed_no_shared_memory_left(self, runs):
+        assert_no_leftovers(runs["leftovers"])
+
+
+# ------------------------------------------------------------------------------------------
+
+class TestRealtimeConverges:
+    """A short real-time run converges; loose bounds, for a loaded 2-core machine. At 200 Hz: six
+    processes at 1 kHz need most of both cores, and a loop that cannot keep its rate falls behind
+    the leader process's wall-clock references for good (BENCHMARKS.md)."""
+
+    @pytest.fixture(scope="class")
+    def rt(self, launcher, build_dir, domain, workdir):
+        d = workdir / "realtime"
+        d.mkdir()
+        text, n = re.subn(r"^rates: .*", "rates: {control_hz: 200, integration_hz: 200, log_hz: 100}",
+                          SQUARE.read_text(), flags=re.M)
+        assert n == 1
+        (d / "square200.yaml").write_text(text)
+        p = run_square(launcher, "realtime", build_dir, domain, "--scenario", d / "square200.yaml",
+                       "--clock", "real", "--duration", 45, "--out", d / "rt", "--no-report")
+        rc = p.wait(timeout=400)
+        print("\n".join(p.output().rstrip("\n").split("\n")[-9:]))
+        for i in (1, 2, 3, 4):
+            print(f"  agent {i}:", *re.findall(r".*stopped at step.*", text_of(d / "rt" / "logs" / f"agent_{i}.log")))
+        return dict(rc=rc, out=d / "rt", leftovers=stop_and_check_shared_memory(launcher, domain))
+
+    def test_the_real_time_square_passes_its_phases(self, rt):
+        assert rt["rc"] == 0
+
+    def test_final_max_bearing_error_below_1e_2(self, rt):
+        final = read_summary(rt["out"])["final"]["max_bearing_error_end"]
+        print(f"final max bearing error {final}")
+        assert final is not None and final < 1e-2
+
+    def test_the_live_status_shows_4_of_4_alive_their_loop_rates_the_errors_and_the_phase(self, rt):
+        # The live view shows what the report shows later: agents alive, loop rates, errors, phase.
+        assert re.search(r"alive 4/4  loop Hz \[[0-9]+ [0-9]+ [0-9]+ [0-9]+\]  max bearing [0-9.e+-]+  "
+                         r"max attitude [0-9.e+-]+  phase [a-z_]+", text_of(rt["out"] / "logs" / "monitor.err"))
+
+    def test_no_process_killed_no_shared_memory_left(self, rt):
+        assert_no_leftovers(rt["leftovers"])
+
+
+# ------------------------------------------------------------------------------------------
+
+EXECUTABLES = ("agent/bsw_agent", "leader/bsw_leader", "leader/bsw_command", "monitor/bsw_monitor",
+               "tests/bench/bsw_pingpong")
+# Each process, and how to tell it has started (its handlers are installed before that).
+STOPPABLE = {"bsw_agent": "agent 3 (", "bsw_leader": "leader process: ", "bsw_monitor": "monitor: ",
+             "bsw_simulate": None}      # None: its run folder's scenario.yaml
+
+
+class TestSignals:
+    """Every executable answers --help, and shuts down cleanly, with exit status 130, on SIGINT and
+    on SIGTERM; so does the main job on a group SIGINT (a terminal's Ctrl-C)."""
+
+    @pytest.fixture(scope="class")
+    def results(self, launcher, build_dir, domain, workdir):
+        d = workdir / "signals"
+        d.mkdir()
+        helps = {exe: launcher.run(f"help_{exe.split('/')[1]}", [build_dir / exe, "--help"], timeout=30)
+                 for exe in EXECUTABLES}
+        stopped = {}
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            for exe in STOPPABLE:
+                name = f"{exe}_{sig.name}"
+                if exe == "bsw_simulate":
+                    out = d / f"sim_{sig.name}"
+                    argv = [build_dir / "sim" / exe, SQUARE, "-q", "--duration", 100000, "--out", out]
+                    started = lambda p, out=out: (out / "scenario.yaml").is_file() and \
+                        (out / "scenario.yaml").stat().st_size > 0
+                else:
+                    folder = {"bsw_agent": "agent", "bsw_leader": "leader", "bsw_monitor": "monitor"}[exe]
+                    extra = {"bsw_agent": ["--id", 3], "bsw_monitor": ["--out", d / f"mon_{sig.name}"]}.get(exe, [])
+                    argv = [build_dir / folder / exe, *extra, "--scenario", SQUARE, "--clock", "real",
+                            "--domain", domain]
+                    started = lambda p, line=STOPPABLE[exe]: line in p.output()
+                p = launcher.start(name, argv)
+                wait_until(lambda: started(p), timeout=60, what=f"{exe} to start", process=p)
+                p.signal(sig)
+                try:
+                    stopped[name] = p.popen.wait(timeout=30)
+                except subprocess.TimeoutExpired:
+                    stopped[name] = None           # still running: fails its test, killed below
+        # The main job on Ctrl-C: every process stops, the run folder says interrupted, the report
+        # is drawn. A terminal's Ctrl-C signals the whole process group: the run has a group of its
+        # own (the launcher's), and the group gets SIGINT.
+        out = d / "sq_int"
+        p = run_square(launcher, "run_square_int", build_dir, domain, "--clock", "sim", "--duration", 100, "--out", out)
+
+        def flown():        # the monitor's live status has reached t >= 2 s: the swarm is flying
+            times = re.findall(r"t=\s*([0-9.]+) s  alive", text_of(out / "logs" / "monitor.err"))
+            return times and max(float(t) for t in times) >= 2.0
+        wait_until(flown, timeout=120, what="the square to fly 2 s", process=p, interval=0.1)
+        p.signal_group(signal.SIGINT)
+        try:
+            rc = p.popen.wait(timeout=60)
+        except subprocess.TimeoutExpired:
+            rc = None
+        left = processes_on_domain(domain)
+        return dict(helps=helps, stopped=stopped, rc=rc, left=left, out=out, mon=d / "mon_SIGINT",
+                    leftovers=stop_and_check_shared_memory(launcher, domain))
+
+    @pytest.mark.parametrize("exe", EXECUTABLES)
+    def test_help_exits_0_and_describes_its_options(self, results, exe):
+        p = results["helps"][exe]
+        assert p.returncode == 0 and "--domain" in p.output()
+
+    @pytest.mark.parametrize("sig", ["SIGINT", "SIGTERM"])
+    @pytest.mark.parametrize("exe", list(STOPPABLE))
+    def test_it_stops_on_the_signal_with_exit_130(self, results, exe, sig):
+        assert results["stopped"][f"{exe}_{sig}"] == 130
+
+    def test_the_interrupted_monitor_still_wrote_a_summary(self, results):
+        assert read_summary(results["mon"])["run"]["interrupted"] is True
+
+    def test_run_square_stops_on_a_group_sigint_with_exit_130(self, results):
+        assert results["rc"] == 130
+
+    def test_no_process_of_its_run_is_left(self, results):
+        assert results["left"] == []
+
+    def test_its_run_folder_says_interrupted(self, results):
+        assert read_run(results["out"]).summary["run"]["interrupted"] is True
+
+    def test_its_report_was_drawn(self, results):
+        report = text_of(results["out"] / "report.md")
+        assert report and "INTERRUPTED" in report
+
+    def test_no_process_killed_no_shared_memory_left(self, results):
+        assert_no_leftovers(results["leftovers"])
+
+
+# ------------------------------------------------------------------------------------------
+
+class TestNeighboursOnly:
+    """Agent i only ever receives its neighbours' samples, and the samples delivered per step are
+    2 topics x 2 directions x edges: they grow with the edges, not with N^2."""
+
+    STEPS = 1000            # 1 s at the generator's 1 kHz control rate
+
+    @pytest.fixture(scope="class")
+    def lattices(self, launcher, build_dir, domain, workdir):
+        d = workdir / "neighbours"
+        d.mkdir()
+        found = {}
+        for n in (8, 27):
+            scenario = d / f"lattice_{n}.yaml"
+            g = launcher.run(f"gen_{n}", [build_dir / "sim" / "bsw_generate", "--n", n, "--k", 4, "--out", scenario],
+                             timeout=60)
+            assert g.returncode == 0, g.tail()
+            p = run_square(launcher, f"lattice_{n}", build_dir, domain, "--scenario", scenario, "--clock", "sim",
+                           "--duration", 1, "--out", d / f"run_{n}", "--no-report")
+            p.wait(timeout=300)
+            found[n] = (yaml.safe_load(scenario.read_text()), d / f"run_{n}")
+        return dict(lattices=found, leftovers=stop_and_check_shared_memory(launcher, domain))
+
+    @pytest.mark.parametrize("n", [8, 27])
+    def test_every_agent_heard_exactly_its_neighbours_nothing_foreign(self, lattices, n):
+        scenario, run = lattices["lattices"][n]
+        assert scenario["rates"]["control_hz"] == self.STEPS
+        edges = [tuple(e[:2]) for e in scenario["adjacency"]["edges"]]
+        bad = []
+        for agent in scenario["agents"]:
+            i = agent["id"]
+            line = re.search(r"^received .*$", text_of(run / "logs" / f"agent_{i}.log"), re.M)
+            assert line, f"agent {i}: no 'received' line"
+            heard = sorted(int(k) for k, _ in re.findall(r"(\d+): (\d+)", line.group(0)))
+            expect = sorted([b for a, b in edges if a == i] + [a for a, b in edges if b == i])
+            if heard != expect or not line.group(0).endswith("foreign 0"):
+                bad.append(f"agent {i} heard from {heard}, neighbours {expect}: {line.group(0)}")
+        assert bad == []
+
+    @pytest.mark.parametrize("n", [8, 27])
+    def test_deliveries_per_step_are_4_x_edges_within_1_percent(self, lattices, n):
+        scenario, run = lattices["lattices"][n]
+        edges = len(scenario["adjacency"]["edges"])
+        total = 0
+        for agent in scenario["agents"]:
+            line = re.search(r"^received .*$", text_of(run / "logs" / f"agent_{agent['id']}.log"), re.M).group(0)
+            total += sum(int(c) for _, c in re.findall(r"(\d+): (\d+)", line))
+        per_step = total / self.STEPS
+        print(f"N = {n}: {edges} edges, N(N-1) = {n * (n - 1)}, samples delivered per step {per_step:.3f} "
+              f"(4 x edges = {4 * edges})")
+        assert 4 * edges <= per_step <= 4.04 * edges
+
+    def test_no_process_killed_no_shared_memory_left(self, lattices):
+        assert_no_leftovers(lattices["leftovers"])
+
+
+# ------------------------------------------------------------------------------------------
+
+class TestCommands:
+    """HOLD freezes the translation and keeps the formation, RESUME continues the schedule, LAND
+    brings every agent to rest. Simulated clock, commands at fixed steps: deterministic."""
+
+    @pytest.fixture(scope="class")
+    def flown(self, launcher, build_dir, domain, workdir):
+        out = workdir / "commands" / "cmd"
+        p = run_square(launcher, "commands", build_dir, domain, "--clock", "sim", "--duration", 80, "--out", out,
+                       "--no-report")
+        # The swarm's processes are being started once run_square.sh has made the logs folder;
+        # each command waits (at most 30 s) for its 5 readers: 4 agents and the leader process.
+        wait_until(lambda: (out / "logs").is_dir(), timeout=300, what="run_square.sh to start the swarm", process=p)
+        commands = [launcher.run(f"command_{kind}", [build_dir / "leader" / "bsw_command", kind, "--at-step", step,
+                                                     "--domain", domain, "--seq", seq, "--readers", 5, "--wait", 30],
+                                 timeout=90)
+                    for kind, step, seq in (("hold", 30000, 1), ("resume", 40000, 2), ("land", 50000, 3))]
+        rc = p.wait(timeout=600)
+        print("\n".join(p.output().rstrip("\n").split("\n")[-4:]))
+        for c in commands:
+            print(c.output().rstrip("\n"))
+        return dict(rc=rc, out=out, commands=commands, leftovers=stop_and_check_shared_memory(launcher, domain))
+
+    @pytest.fixture(scope="class")
+    def run(self, flown):
+        return read_run(flown["out"])
+
+    @staticmethod
+    def speed(run, t):
+        """The largest speed of an agent at time t [m/s]."""
+        a, k = run.agents, run.agents.at(t)
+        return float(np.nanmax(np.sqrt(a.values["vx"][k] ** 2 + a.values["vy"][k] ** 2 + a.values["vz"][k] ** 2)))
+
+    @staticmethod
+    def bearing(run, t):
+        """The largest bearing error of an edge at time t."""
+        return float(np.nanmax(run.edges.values["bearing_error"][run.edges.at(t)]))
+
+    def test_the_monitor_ends_the_run_when_the_landed_agents_stop(self, flown):
+        # exit status of a landed run: see run policy
+        # (measured on this code: 0, "every phase passed", for a run that was landed at 50 s)
+        assert flown["rc"] == 0
+
+    def test_every_command_reached_its_5_readers(self, flown):
+        assert [c.returncode for c in flown["commands"]] == [0, 0, 0]
+
+    def test_before_hold_the_swarm_translates(self, run):
+        print(f"max speed at 29 s {self.speed(run, 29):.6f}, at 40 s {self.speed(run, 40):.6f}, "
+              f"at 49 s {self.speed(run, 49):.6f}, at 70 s {self.speed(run, 70):.6f}; "
+              f"max bearing error at 40 s {self.bearing(run, 40):.3e}")
+        assert self.speed(run, 29) > 0.4
+
+    def test_hold_stops_the_translation_within_10_s(self, run):
+        assert self.speed(run, 40) < 0.05
+
+    def test_hold_keeps_the_formation(self, run):
+        assert self.bearing(run, 40) < 1e-3
+
+    def test_resume_continues_the_schedule(self, run):
+        assert self.speed(run, 49) > 0.4
+
+    def test_land_brings_every_agent_to_rest(self, run):
+        assert len(np.flatnonzero(run.agents.present[run.agents.at(70)])) == 4, "every agent at 70 s"
+        assert self.speed(run, 70) < 0.01
+
+    def test_after_land_every_loop_stopped_before_the_80_s_end(self, run):
+        last = float(run.agents.times[-1])
+        print(f"last sample at {last} s")
+        assert last < 75
+
+    def test_no_process_killed_no_shared_memory_left(self, flown):
+        assert_no_leftovers(flown["leftovers"])
+
+
+# ------------------------------------------------------------------------------------------
+
+class TestCycloneSubscriber:
+    """A subscriber built with another vendor's DDS (Cyclone, its idlc on our IDL) receives every
+    documented topic, with values that check out and equal the run folder's bit for bit."""
+
+    @pytest.fixture(scope="class")
+    def seen(self, launcher, build_dir, domain, workdir):
+        d = workdir / "cyclone"
+        listener = launcher.start("cyclone", [build_dir / "tests" / "cyclone" / "bsw_cyclone_listener", domain, 120,
+                                              5000, 3, 4000, "1:leader", "2:leader", 3, 4])
+        # Its participant is up once it has bound the domain's discovery port.
+        wait_until(lambda: udp_port_bound(listener.pid, 7400 + 250 * domain), timeout=30,
+                   what="the Cyclone participant", process=listener)
+        p = run_square(launcher, "run", build_dir, domain, "--clock", "sim", "--duration", 5, "--out", d / "run",
+                       "--no-report")
+        wait_until(lambda: (d / "run" / "logs").is_dir(), timeout=300, what="run_square.sh to start the swarm",
+                   process=p)
+        # A command the listener must see on its topic (at a step never reached: it changes nothing).
+        command = launcher.run("command", [build_dir / "leader" / "bsw_command", "hold", "--at-step", 999999999,
+                                           "--domain", domain, "--readers", 5, "--wait", 30], timeout=90)
+        p.wait(timeout=300)
+        rc = listener.wait(timeout=150)
+        print(listener.output())
+        return dict(rc=rc, log=listener.output(), run=d / "run", command=command,
+                    leftovers=stop_and_check_shared_memory(launcher, domain))
+
+    def test_the_cyclone_subscriber_saw_every_topic_no_wrong_sample(self, seen):
+        assert seen["rc"] == 0
+
+    def test_it_saw_all_20_topics(self, seen):
+        assert len(re.findall(r"^topic ", seen["log"], re.M)) == 4 * 4 + 2 + 2 == 20
+
+    def test_agent_3s_truth_at_step_4000_seen_by_cyclone_equals_agents_csv_at_4_s(self, seen):
+        probe = re.search(r"^probe 3 4000 (.*)$", seen["log"], re.M)
+        assert probe, "no probe line"
+        cyclone = [float(v) for v in probe.group(1).split()]
+        a = read_run(seen["run"]).agents
+        k, i = a.at(4.0), list(a.keys).index(3)
+        csv = [float(a.values[c][k, i]) for c in bsw_runfolder.AGENT_COLUMNS[3:16]]
+        print(f"  Cyclone: {cyclone}\n  csv:     {csv}")
+        assert len(cyclone) == len(csv) == 13
+        assert cyclone == csv and all(math.isfinite(v) for v in csv)
+
+    def test_no_process_killed_no_shared_memory_left(self, seen):
+        assert_no_leftovers(seen["leftovers"])

@@ -1,0 +1,328 @@
+"""scripts/report.py (CTest report.figures_and_errors): every figure at its exact pixel size, a
+report whose table equals summary.json, refusal of malformed run folders with exit status 2 and
+a message naming the file and the problem, a lost-and-rejoined agent's gap, and summary bands for
+a 12-agent formation."""
+import re
+import shutil
+import struct
+
+import numpy as np
+import pytest
+
+from harness import PYTHON, SOURCE_DIR, read_summary
+
+import report                         # scripts/report.py, on the path through harness
+
+FIGURES = ("fig05_trajectories fig06a_bearing_error fig06b_position_error fig07_attitude_error "
+           "fig08_linear_velocity fig09_angular_velocity fig10_quaternions fig11_euler_angles graph").split()
+SIZE = (1200, 700)                    # FIG_PIXELS of report.py, stated here on purpose
+REPORT = SOURCE_DIR / "scripts" / "report.py"
+
+
+def png_size(path):
+    """Width, height from the PNG's IHDR chunk."""
+    data = path.read_bytes()[:24]
+    assert data[:8] == b"\x89PNG\r\n\x1a\n" and data[12:16] == b"IHDR", f"{path}: not a PNG"
+    return struct.unpack(">II", data[16:24])
+
+
+def figure_problems(folder):
+    """What is wrong with the figures of a report folder: each exists, is non-empty, has the
+    expected size and is linked from report.md (empty: nothing)."""
+    problems = []
+    text = (folder / "report.md").read_text()
+    for f in FIGURES:
+        png = folder / "figures" / f"{f}.png"
+        if not png.is_file() or png.stat().st_size == 0:
+            problems.append(f"missing or empty: {f}.png")
+            continue
+        if png_size(png) != SIZE:
+            problems.append(f"{f}.png is {png_size(png)}")
+        if f"](figures/{f}.png)" not in text:
+            problems.append(f"report.md does not link {f}.png")
+    return problems
+
+
+def table_equals_summary(report_md, summary):
+    """Asserts the report's per-phase table equals summary.json, every phase and final, errors,
+    thresholds and result; returns (rows, numbers compared)."""
+    rows = {}
+    for line in report_md.read_text().split("\n"):
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) == 8 and cells[0] != "phase" and not cells[0].startswith("---"):
+            rows.setdefault(cells[0], cells)
+    expected = [(p["name"], p) for p in summary["phases"]] + [("final", summary["final"])]
+    keys = ("t_start", "t_end", "max_bearing_error_end", "threshold_bearing_error",
+            "max_attitude_error_end", "threshold_attitude_error")
+    compared = 0
+    for name, phase in expected:
+        cells = rows.get(name)
+        assert cells, f"no row for {name}"
+        for key, cell in zip(keys, cells[1:7]):
+            want = phase[key]
+            got = None if cell == "—" else float(cell)
+            assert (want is None and got is None) or (want is not None and got == float(want)), \
+                f"{name}.{key}: report {cell} != summary {want}"
+            compared += want is not None
+        result = {True: "PASS", False: "FAIL", None: "not reached"}[phase["pass"]]
+        assert cells[7] == result, f"{name}: result {cells[7]} != {result}"
+    assert list(rows)[:len(expected)] == [n for n, _ in expected], f"rows {list(rows)}"
+    print(f"{report_md}: {len(expected)} rows, {compared} numbers equal")
+    return len(expected), compared
+
+
+def gaps_section(report_md):
+    """The lines from '## Gaps' to '## Figures'."""
+    text = report_md.read_text()
+    return text[text.index("## Gaps"):text.index("## Figures")]
+
+
+@pytest.fixture(scope="module")
+def sim(build_dir):
+    return build_dir / "sim" / "bsw_simulate"
+
+
+def make_report(launcher, name, folder, *options):
+    return launcher.run(f"report_{name}", [PYTHON, "-B", REPORT, folder, *options], timeout=300,
+                        separate_stderr=True)
+
+
+# ------------------------------------------------------------------- a 20 s square at 20 Hz
+
+@pytest.fixture(scope="module")
+def square(launcher, sim, source_dir, workdir):
+    run = workdir / "run"
+    simulated = launcher.run("sim_square", [sim, source_dir / "scenarios" / "square.yaml", "--out", run,
+                                            "--duration", 20, "--log-hz", 20, "-q"], timeout=120)
+    return simulated, make_report(launcher, "square", run), run
+
+
+def test_simulate_writes_a_20_s_square_at_20_hz(square):
+    simulated, _, run = square
+    assert simulated.returncode == 0, simulated.tail()
+    assert (run / "agents.csv").stat().st_size > 0
+
+
+def test_report_exits_0_on_a_good_run_folder(square):
+    _, made, _ = square
+    assert made.returncode == 0, made.tail()
+
+
+def test_the_last_stdout_line_is_report_path(square):
+    _, made, run = square
+    assert made.output().rstrip("\n").split("\n")[-1] == f"report: {run}/report.md"
+
+
+def test_report_md_exists(square):
+    assert (square[2] / "report.md").stat().st_size > 0
+
+
+def test_every_figure_exists_has_its_size_and_is_linked(square):
+    assert figure_problems(square[2]) == []
+
+
+def test_nothing_on_stderr(square):
+    assert square[1].errors() == ""
+
+
+def test_the_table_equals_summary_json_20_s(square):
+    rows, compared = table_equals_summary(square[2] / "report.md", read_summary(square[2]))
+    assert rows >= 2 and compared > 0
+
+
+def test_the_table_equals_summary_json_full_210_s_every_phase_reached(launcher, sim, source_dir, workdir):
+    full = workdir / "full"
+    simulated = launcher.run("sim_full", [sim, source_dir / "scenarios" / "square.yaml", "--out", full,
+                                          "--log-hz", 10, "-q"], timeout=300)
+    assert simulated.returncode == 0, simulated.tail()
+    made = make_report(launcher, "full", full, "-q")
+    assert made.returncode == 0, made.tail()
+    summary = read_summary(full)
+    assert all(p["pass"] is not None for p in summary["phases"]), "a phase was not reached"
+    table_equals_summary(full / "report.md", summary)
+
+
+# ---------------------------------------------------------------- malformed run folders
+
+def set_field(path, line, field, value):
+    """Field `field` (1-based) of line `line` (1-based) of a CSV file set to value."""
+    lines = path.read_text().split("\n")
+    cells = lines[line - 1].split(",")
+    cells[field - 1] = value
+    lines[line - 1] = ",".join(cells)
+    path.write_text("\n".join(lines))
+
+
+def shorten_line(path, line, chars):
+    lines = path.read_text().split("\n")
+    lines[line - 1] = lines[line - 1][:chars]
+    path.write_text("\n".join(lines))
+
+
+BREAKERS = {  # name: (the message after FOLDER/, a regular expression; how the copy is broken)
+    "missing_agents": (r"agents\.csv: no such file", lambda d: (d / "agents.csv").unlink()),
+    "no_qw": (r"agents\.csv: missing column 'qw'",
+              lambda d: (d / "agents.csv").write_text((d / "agents.csv").read_text().replace(",qw,", ",qq,", 1))),
+    "nan_edge": (r"edges\.csv: line 7: NaN in bearing_error", lambda d: set_field(d / "edges.csv", 7, 4, "nan")),
+    "nan_agent": (r"agents\.csv: line 30: NaN in px", lambda d: set_field(d / "agents.csv", 30, 4, "nan")),
+    "empty_edges": (r"edges\.csv: empty file", lambda d: (d / "edges.csv").write_bytes(b"")),
+    "truncated": (r"agents\.csv: does not end with a newline \(truncated last line\)",
+                  lambda d: (d / "agents.csv").write_bytes((d / "agents.csv").read_bytes()[:-25])),
+    "short_row": (r"agents\.csv: line 40: truncated: [0-9]+ of 17 fields", lambda d: shorten_line(d / "agents.csv", 40, 30)),
+    "empty_summary": (r"summary\.json: empty file", lambda d: (d / "summary.json").write_bytes(b"")),
+    "old_summary": (r"summary\.json: format_version 1: this tool reads format_version 2 .*",
+                    lambda d: (d / "summary.json").write_text(
+                        (d / "summary.json").read_text().replace('"format_version": 2', '"format_version": 1'))),
+}
+
+
+@pytest.mark.parametrize("name", list(BREAKERS))
+def test_a_malformed_run_folder_exits_2_naming_file_and_problem(square, launcher, workdir, name):
+    want, breaker = BREAKERS[name]
+    d = workdir / f"bad_{name}"
+    d.mkdir()
+    for f in ("agents.csv", "edges.csv", "summary.json", "scenario.yaml"):
+        shutil.copy(square[2] / f, d / f)
+    breaker(d)
+    made = make_report(launcher, f"bad_{name}", d)
+    print(made.errors())
+    assert made.returncode == 2
+    lines = made.errors().rstrip("\n").split("\n")
+    assert len(lines) == 1, "one line on stderr"
+    assert re.fullmatch(f"report: error: {re.escape(str(d))}/{want}", lines[0])
+
+
+# ------------------------------------------------------------ a lost and rejoined agent
+
+@pytest.fixture(scope="module")
+def gap(square, launcher, workdir):
+    """Agent 3's rows and its edges' rows removed for 5 <= t < 8 s."""
+    run, g = square[2], workdir / "gap"
+    g.mkdir()
+    for f in ("summary.json", "scenario.yaml"):
+        shutil.copy(run / f, g / f)
+
+    def keep(path, drop):
+        lines = (run / path).read_text().split("\n")
+        kept = [lines[0]] + [line for line in lines[1:-1] if not drop(line.split(","))]
+        (g / path).write_text("\n".join(kept) + "\n")
+    keep("agents.csv", lambda c: c[1] == "3" and 5 <= float(c[0]) < 8)
+    keep("edges.csv", lambda c: "3" in (c[1], c[2]) and 5 <= float(c[0]) < 8)
+    return make_report(launcher, "gap", g, "-q"), g
+
+
+def test_the_gap_case_exits_0_with_every_figure(gap):
+    made, g = gap
+    assert made.returncode == 0, made.tail()
+    assert figure_problems(g) == []
+
+
+def test_the_gaps_section_names_agent_3_from_5_to_7_95_s_60_samples(gap):
+    assert re.search(r"^\| 3 \| 5\.0 \| 7\.95 \| 60 \| 4\.95 \| 8\.0 \|", gaps_section(gap[1] / "report.md"), re.M)
+
+
+def test_the_gaps_section_lists_no_other_agent(gap):
+    assert len(re.findall(r"^\| [0-9]+ \|", gaps_section(gap[1] / "report.md"), re.M)) == 1
+
+
+def test_the_gaps_section_names_agent_3s_edges(gap):
+    assert "1–3, 2–3, 3–4" in gaps_section(gap[1] / "report.md")
+
+
+def test_the_20_s_run_reports_no_gaps(square):
+    assert re.search(r"^None", gaps_section(square[2] / "report.md"), re.M)
+
+
+def test_the_plotted_series_of_agent_3_and_its_edges_are_nan_in_the_gap_finite_elsewhere(gap):
+    run = report.Run(str(gap[1]))
+    a, e = run.agents, run.edges
+    t, (vx,) = report.decimate(a.times, [a.values["vx"]])
+    k = list(a.keys).index(3)
+    inside = (t >= 5) & (t < 8)
+    assert np.isnan(vx[inside, k]).all() and np.isfinite(vx[~inside, k]).all(), "agent 3's line"
+    assert np.isfinite(np.delete(vx, k, axis=1)).all(), "the other agents' lines"
+    et, (bearing,) = report.decimate(e.times, [e.values["bearing_error"]])
+    with3 = np.array([3 in pair for pair in e.pairs])
+    assert np.isnan(bearing[(et >= 5) & (et < 8)][:, with3]).all(), "agent 3's edges"
+    assert np.isfinite(bearing[:, ~with3]).all() and np.isfinite(bearing[~((et >= 5) & (et < 8))]).all()
+    # The same through decimation (100 samples of 401, stride 5): a gap still breaks the line.
+    t, (vx,) = report.decimate(a.times, [a.values["vx"]], limit=100)
+    assert len(t) <= 100, len(t)
+    inside = (t >= 5) & (t < 8)        # samples 0.25 s apart: each stands for the 5 samples from it
+    assert inside.sum() == 12 and np.isnan(vx[inside, k]).all() and np.isfinite(vx[~inside, k]).all(), \
+        "decimated agent 3"
+
+
+# ------------------------------------------------------- 12 agents and 30 edges: summary bands
+
+@pytest.fixture(scope="module")
+def ico(launcher, sim, source_dir, workdir):
+    run, out = workdir / "ico", workdir / "ico_report"
+    simulated = launcher.run("sim_ico", [sim, source_dir / "scenarios" / "icosahedron.yaml", "--out", run,
+                                         "--duration", 10, "--log-hz", 20, "-q"], timeout=120)
+    # 10 s are too short for the final thresholds (exit 1): the folder is what matters here.
+    assert simulated.returncode in (0, 1) and (run / "summary.json").is_file(), simulated.tail()
+    return make_report(launcher, "ico", run, "--out", out, "-q"), run, out
+
+
+def test_the_icosahedron_exits_0_and_out_holds_every_figure(ico):
+    made, _, out = ico
+    assert made.returncode == 0, made.tail()
+    assert figure_problems(out) == []
+
+
+def test_out_the_last_line_names_its_report_md(ico):
+    made, _, out = ico
+    assert made.output().rstrip("\n").split("\n")[-1] == f"report: {out}/report.md"
+
+
+def caption_after(report_md, figure):
+    """The link line of a figure and the two lines after it."""
+    lines = report_md.read_text().split("\n")
+    k = next(k for k, line in enumerate(lines) if f"figures/{figure}.png" in line)
+    return "\n".join(lines[k:k + 3])
+
+
+def test_its_edge_figures_are_summary_bands(ico):
+    assert "summary bands" in caption_after(ico[2] / "report.md", "fig06a_bearing_error")
+
+
+def test_its_agent_figures_are_summary_bands(ico):
+    assert "summary bands" in caption_after(ico[2] / "report.md", "fig08_linear_velocity")
+
+
+def test_the_squares_figures_are_not(square):
+    assert "summary bands" not in (square[2] / "report.md").read_text()
+
+
+def test_the_icosahedrons_table_equals_summary_json(ico):
+    _, run, out = ico
+    table_equals_summary(out / "report.md", read_summary(run))
+
+
+# ------------------------------------------------- --animate: an animated GIF of the formation
+
+@pytest.fixture(scope="module")
+def animated(ico, launcher, workdir):
+    return make_report(launcher, "ico_anim", ico[1], "--out", workdir / "ico_anim", "--animate", "-q"), \
+        workdir / "ico_anim"
+
+
+def test_animate_exits_0(animated):
+    assert animated[0].returncode == 0, animated[0].tail()
+
+
+def test_animation_gif_is_a_640x480_gif_of_120_frames(animated):
+    from PIL import Image
+    with Image.open(animated[1] / "figures" / "animation.gif") as im:
+        assert (im.format, im.size, im.n_frames) == ("GIF", (640, 480), 120)
+
+
+def test_the_report_shows_it(animated):
+    assert "](figures/animation.gif)" in (animated[1] / "report.md").read_text()
+
+
+def test_without_animate_there_is_none(ico):
+    out = ico[2]
+    assert not (out / "figures" / "animation.gif").exists()
+    assert "animation.gif" not in (out / "report.md").read_text()
