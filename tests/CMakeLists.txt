@@ -6,6 +6,7 @@ add_executable(bsw_tests
   test_quaternion.cpp
   test_bearing.cpp
   test_control.cpp
+  test_run_policy.cpp
   test_scenario.cpp
   test_simulation.cpp)
 target_link_libraries(bsw_tests PRIVATE bearingswarm::core Catch2::Catch2 bsw_flags)

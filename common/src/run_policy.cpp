@@ -116,6 +116,7 @@ SwarmTracker::SwarmTracker(const Scenario& s, const TickSchedule& ticks, bool lo
 void SwarmTracker::on_truth(size_t i, std::int64_t k, const RigidBodyState& x, double now) {
   View& v = views_[i];
   v.heard = now;
+  if (first_heard_ < 0.0) first_heard_ = now;
   if (!lockstep_ && k < v.newest) {
     // Steps only go forward in one agent process: this is a restarted one.
     v.truth.clear();
@@ -145,6 +146,7 @@ template <class T> void SwarmTracker::keep(std::map<std::int64_t, T>& history, s
 void SwarmTracker::on_status(size_t i, std::int64_t k, Report report, double now) {
   View& v = views_[i];
   v.heard = now;
+  if (first_heard_ < 0.0) first_heard_ = now;
   if (report == Report::running) {
     if (v.final_step && k < *v.final_step) v.final_step.reset(), v.landed = false;  // restarted
     return;
@@ -254,8 +256,14 @@ std::optional<Outcome> SwarmTracker::poll(double now, std::vector<Sample>* out) 
         any_landed = any_landed || v.landed;
         if (*v.final_step < k) continue;  // finished before k
       }
+      if (v.heard < 0.0) {
+        // Never heard. A lockstep cannot start without it; in real time the others wait for it
+        // kJoinTimeout_s after the first agent was heard, then fly on without it.
+        if (lockstep_ || first_heard_ < 0.0 || now - first_heard_ < kJoinTimeout_s) blocked = true;
+        continue;
+      }
       if (!alive(i, now)) {
-        lost_now = lost_now || (v.heard >= 0.0 && !v.final_step);
+        lost_now = lost_now || !v.final_step;
         continue;
       }
       active = true;

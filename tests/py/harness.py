@@ -219,3 +219,16 @@ def read_summary(folder):
         return bsw_runfolder.read_summary(str(Path(folder) / "summary.json"))
     except bsw_runfolder.RunError as e:
         pytest.fail(f"malformed summary: {e}")
+
+
+def first_difference(a, b):
+    """None when files a and b are byte for byte the same; otherwise where they first differ, as
+    'line N: <a's line> != <b's line>' (a plain == on megabytes makes pytest diff them for minutes)."""
+    x, y = Path(a).read_bytes(), Path(b).read_bytes()
+    if x == y:
+        return None
+    lx, ly = x.split(b"\n"), y.split(b"\n")
+    for n, (p, q) in enumerate(zip(lx, ly), 1):
+        if p != q:
+            return f"line {n}: {p[:200]!r} != {q[:200]!r}"
+    return f"{len(lx)} lines != {len(ly)} lines"

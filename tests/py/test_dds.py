@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 import yaml
 
-from harness import (SOURCE_DIR, processes_on_domain, read_run, read_summary, shared_memory_files,
+from harness import (first_difference, SOURCE_DIR, processes_on_domain, read_run, read_summary, shared_memory_files,
                      text_of, udp_port_bound, wait_until)
 
 import bsw_runfolder
@@ -61,10 +61,10 @@ class TestLockstepEqualsInprocess:
         assert runs["rc"] == runs["rc_in"]
 
     def test_agents_csv_is_identical_byte_for_byte(self, runs):
-        assert (runs["dds"] / "agents.csv").read_bytes() == (runs["inproc"] / "agents.csv").read_bytes()
+        assert first_difference(runs["dds"] / "agents.csv", runs["inproc"] / "agents.csv") is None
 
     def test_edges_csv_is_identical_byte_for_byte(self, runs):
-        assert (runs["dds"] / "edges.csv").read_bytes() == (runs["inproc"] / "edges.csv").read_bytes()
+        assert first_difference(runs["dds"] / "edges.csv", runs["inproc"] / "edges.csv") is None
 
     def test_agents_csv_has_every_sample(self, runs):
         lines = (runs["dds"] / "agents.csv").read_bytes().count(b"\n")
@@ -333,7 +333,7 @@ class TestCommands:
     def test_the_in_process_run_with_the_same_commands_is_the_same_bit_for_bit(self, flown):
         assert flown["rc_in"] == 5
         for f in ("agents.csv", "edges.csv"):
-            assert (flown["out"] / f).read_bytes() == (flown["inproc"] / f).read_bytes(), f
+            assert first_difference(flown["out"] / f, flown["inproc"] / f) is None, f
         dds, inproc = read_summary(flown["out"]), read_summary(flown["inproc"])
         for s in (dds, inproc):
             del s["source"], s["run"]["wall_time_s"]

@@ -4,7 +4,7 @@ wall time aside). Two processes, not two simulators in one: uninitialised memory
 as keys, or the writer thread's timing would make them differ."""
 import re
 
-from harness import SOURCE_DIR, read_run
+from harness import SOURCE_DIR, first_difference, read_run
 
 WALL = re.compile(r'"wall_time_s": [^,}]+')
 
@@ -19,7 +19,7 @@ def test_two_processes_write_identical_run_folders(launcher, build_dir, workdir)
     duration, hz = run.summary["duration"], run.summary["rates"]["log_hz"]
     assert len(run.agents.times) == round(duration * hz) + 1 and run.agents.rows == 4 * len(run.agents.times)
     for f in ("agents.csv", "edges.csv", "scenario.yaml"):
-        assert (workdir / "a" / f).read_bytes() == (workdir / "b" / f).read_bytes(), f"{f} differs"
+        assert first_difference(workdir / "a" / f, workdir / "b" / f) is None, f"{f} differs"
     summary_a, summary_b = ((workdir / d / "summary.json").read_text() for d in "ab")
     assert len(WALL.findall(summary_a)) == 1
     assert WALL.sub("", summary_a) == WALL.sub("", summary_b)

@@ -8,7 +8,8 @@
 // Definitions (README, "Run policy"):
 //   alive    an agent is alive while something of it (truth or status) was heard within the last
 //            kLivenessTimeout_s of wall time; agents publish their status at least every
-//            kStatusPeriod_s, also while a lockstep waits. Never heard: not yet alive.
+//            kStatusPeriod_s, also while a lockstep waits. Never heard: not yet alive; a
+//            lockstep waits for it, real time for kJoinTimeout_s.
 //   present  an agent is present in the sample of tick k when its newest truth at or before k is
 //            usable at k by the link's stale rule (link.hpp), and it has not finished before k.
 //            Lockstep samples need the exact truth of tick k. An absent agent leaves a gap in
@@ -35,6 +36,9 @@ constexpr double kStatusPeriod_s = 0.5;
 /// A swarm that samples no tick for this long while an agent is lost has stalled (a lockstep
 /// cannot step without every agent): the run ends, lost.
 constexpr double kStallTimeout_s = 5.0;
+/// Real time: an agent never heard holds the others back this long after the first agent was
+/// heard, then the run goes on without it (lost, "never heard"). A lockstep always waits.
+constexpr double kJoinTimeout_s = 5.0;
 
 /// The one end-step formula: the last control tick of a run of duration_s.
 std::int64_t end_step(double duration_s, double control_hz);
@@ -153,6 +157,7 @@ class SwarmTracker {
   std::int64_t next_ = 0;            // the next tick to sample
   std::int64_t last_taken_ = -1;
   double last_progress_ = -1.0;
+  double first_heard_ = -1.0;
   bool any_absent_ = false;
   std::vector<AgentLoss> losses_;
   size_t keep_steps_;

@@ -1,0 +1,321 @@
+// The run policy (run_policy.hpp), the link's stale rule (link.hpp) and the reference generator
+// with the operator's commands (reference.hpp): the rules the simulator and the monitor share.
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <stdexcept>
+
+#include "bsw/link.hpp"
+#include "bsw/reference.hpp"
+#include "bsw/run_policy.hpp"
+#include "bsw/scenario.hpp"
+#include "bsw/simulator.hpp"
+
+using namespace bsw;
+
+namespace {
+const std::string kDir = std::string(BSW_SOURCE_DIR) + "/scenarios/";
+
+/// Feeds agent i's truth and a running status at every step in [from, to], at a wall time that
+/// advances one period per step from t0.
+void fly(SwarmTracker& tr, size_t i, std::int64_t from, std::int64_t to, double t0, double hz = 1000.0) {
+  for (std::int64_t k = from; k <= to; ++k) {
+    RigidBodyState x;
+    x.p_W = Vec3(static_cast<double>(i), 0.001 * static_cast<double>(k), 0.0);
+    tr.on_truth(i, k, x, t0 + static_cast<double>(k - from) / hz);
+  }
+  tr.on_status(i, to, SwarmTracker::Report::running, t0 + static_cast<double>(to - from) / hz);
+}
+
+void references(SwarmTracker& tr, std::int64_t to) {
+  for (std::int64_t k = 0; k <= to; ++k) tr.on_reference(k, Quat::Identity());
+}
+}  // namespace
+
+TEST_CASE("TickSchedule: log ticks, phase ends by tick and the last tick", "[policy]") {
+  const Scenario s = load_scenario(kDir + "square.yaml");  // 1 kHz, phases ending at 40, 80, ... s
+  const TickSchedule t(s, 45.0, 100.0);
+  CHECK(t.end() == 45000);
+  CHECK(t.log_every() == 10);
+  CHECK(t.next(0) == 0);
+  CHECK(t.next(1) == 10);
+  CHECK(t.next(39991) == 40000);
+  CHECK(t.phase_end(40000));
+  CHECK_FALSE(t.phase_end(40010));
+  CHECK(t.next(45000) == 45000);
+  CHECK(t.next(45001) == 45001);  // past the end
+  CHECK_FALSE(t.needed(45010));
+  // A rate that does not divide the control rate is refused, in one place.
+  CHECK_THROWS_AS(TickSchedule(s, 10.0, 300.0), std::invalid_argument);
+  CHECK_NOTHROW(check_log_rate(1000.0, 250.0));
+  CHECK(end_step(210.0, 1000.0) == 210000);
+}
+
+TEST_CASE("Link: one stale rule, newest data at or before the step, out of order sorted in", "[link]") {
+  CHECK(usable_at(10, 10, 5));
+  CHECK(usable_at(5, 10, 5));
+  CHECK_FALSE(usable_at(4, 10, 5));
+  CHECK_FALSE(usable_at(11, 10, 5));  // from the future (a neighbour ahead): not yet
+  Link l(LinkParams{3});
+  RigidBodyState x;
+  NeighborBroadcast m;
+  CHECK_FALSE(l.use(0).has_value());  // nothing yet
+  for (std::int64_t k : {0, 2, 1}) {  // out of order
+    x.p_W.x() = static_cast<double>(k);
+    l.deliver_truth(k, x);
+    l.deliver_broadcast(k, m);
+  }
+  CHECK(l.complete(1));
+  CHECK(l.newest() == 2);
+  auto u = l.use(1);
+  REQUIRE(u.has_value());
+  CHECK(u->truth->step == 1);
+  CHECK(u->truth->value.p_W.x() == 1.0);
+  u = l.use(5);  // step 2's data is 3 periods old: still usable
+  REQUIRE(u.has_value());
+  CHECK(u->truth->step == 2);
+  CHECK_FALSE(l.use(6).has_value());  // 4 periods old: missing
+  // A truth without its broadcast is not usable either.
+  l.deliver_truth(7, x);
+  CHECK_FALSE(l.complete(7));
+  CHECK_FALSE(l.use(7).has_value());
+  l.deliver_broadcast(7, m);
+  CHECK(l.use(7).has_value());
+  // A repeat replaces; a long run keeps the ring bounded.
+  for (std::int64_t k = 8; k < 1000; ++k) l.deliver_truth(k, x), l.deliver_broadcast(k, m);
+  CHECK(l.use(999)->truth->step == 999);
+}
+
+TEST_CASE("SwarmTracker: a whole run with every agent is completed, each agent present in each sample", "[policy]") {
+  const Scenario s = load_scenario(kDir + "square.yaml");
+  const TickSchedule ticks(s, 2.0, 100.0);
+  for (const bool lockstep : {true, false}) {
+    SwarmTracker tr(s, ticks, lockstep);
+    std::vector<SwarmTracker::Sample> out;
+    CHECK_FALSE(tr.poll(0.0, &out).has_value());  // nobody heard yet
+    references(tr, 2000);
+    for (size_t i = 0; i < 4; ++i) fly(tr, i, 0, 2000, 0.0);
+    const auto o = tr.poll(2.0, &out);
+    REQUIRE(o.has_value());
+    CHECK(*o == Outcome::completed);
+    REQUIRE(out.size() == 201);  // every 10th step of 2000, both ends
+    CHECK(out.back().k == 2000);
+    CHECK(out.back().last);
+    for (const auto& smp : out) {
+      for (size_t i = 0; i < 4; ++i) REQUIRE(smp.present[i]);
+      REQUIRE(smp.x[2].p_W.y() == 0.001 * static_cast<double>(smp.k));  // the exact truth of the tick
+    }
+    CHECK(tr.losses().empty());
+  }
+}
+
+TEST_CASE("SwarmTracker: an agent that falls silent in real time leaves a gap and makes the run lost", "[policy]") {
+  const Scenario s = load_scenario(kDir + "square.yaml");
+  const TickSchedule ticks(s, 6.0, 100.0);
+  SwarmTracker tr(s, ticks, false);
+  std::vector<SwarmTracker::Sample> out;
+  // GIVEN four agents flying until 1 s, then agent index 2 (id 3) silent while the others go on
+  for (size_t i = 0; i < 4; ++i) fly(tr, i, 0, 1000, 0.0);
+  CHECK_FALSE(tr.poll(1.0, &out).has_value());
+  for (size_t i : {0, 1, 3}) fly(tr, i, 1001, 1500, 1.001);
+  // WHEN less than the liveness timeout has passed, the silent agent still holds the ticks back
+  CHECK_FALSE(tr.poll(1.5, &out).has_value());
+  CHECK(out.back().k == 1000);
+  CHECK(tr.alive_count(1.5) == 4);
+  // THEN past it, the others are sampled without it: present for max_age steps, then absent
+  for (size_t i : {0, 1, 3}) fly(tr, i, 1501, 6000, 1.501);
+  const auto o = tr.poll(6.0, &out);
+  REQUIRE(o.has_value());
+  CHECK(*o == Outcome::lost);
+  CHECK(tr.alive_count(6.0) == 3);
+  REQUIRE(tr.losses().size() == 1);
+  CHECK(tr.losses()[0].agent_id == 3);
+  CHECK(tr.losses()[0].reason == "silent");
+  CHECK(tr.losses()[0].k == 1010);  // the first sampled tick more than 5 steps after its last truth
+  CHECK(tr.losses()[0].k_back == -1);
+  for (const auto& smp : out) {
+    REQUIRE(smp.present[0]);
+    REQUIRE(smp.present[2] == (smp.k <= 1005));
+  }
+  CHECK(out.back().k == 6000);
+}
+
+TEST_CASE("SwarmTracker: a lost agent stalls a lockstep; the run ends lost after the stall timeout", "[policy]") {
+  const Scenario s = load_scenario(kDir + "square.yaml");
+  const TickSchedule ticks(s, 60.0, 100.0);
+  SwarmTracker tr(s, ticks, true);
+  std::vector<SwarmTracker::Sample> out;
+  references(tr, 2700);
+  for (size_t i = 0; i < 4; ++i) fly(tr, i, 0, 2600, 0.0);  // agent index 1 dies at step 2600
+  for (size_t i : {0, 2, 3}) fly(tr, i, 2601, 2601, 2.6);   // the others cannot go further
+  double now = 2.7;
+  CHECK_FALSE(tr.poll(now, &out).has_value());
+  CHECK(out.back().k == 2600);
+  // The waiting agents keep publishing their status: alive, but no tick can be sampled.
+  std::optional<Outcome> o;
+  double ended = 0.0;
+  for (; now < 30.0 && !o; now += 0.5) {
+    for (size_t i : {0, 2, 3}) tr.on_status(i, 2601, SwarmTracker::Report::running, now);
+    CHECK(tr.alive(1, now) == (now - 2.6 < kLivenessTimeout_s));
+    o = tr.poll(now, &out);
+    ended = now;
+  }
+  REQUIRE(o.has_value());
+  CHECK(*o == Outcome::lost);
+  // The last sample was taken at 2.7 s; the agent was lost from 2.6 + 2 s (liveness); the run
+  // ends at the first poll kStallTimeout_s after the last sample.
+  CHECK(ended > 2.7 + kStallTimeout_s);
+  CHECK(ended <= 2.7 + kStallTimeout_s + 0.5);
+  REQUIRE(tr.losses().size() == 1);
+  CHECK(tr.losses()[0].agent_id == 2);
+  CHECK(out.back().k == 2600);
+}
+
+TEST_CASE("SwarmTracker: landed agents end the run at their last step, landed", "[policy]") {
+  const Scenario s = load_scenario(kDir + "square.yaml");
+  const TickSchedule ticks(s, 10.0, 100.0);
+  for (const bool lockstep : {true, false}) {
+    SwarmTracker tr(s, ticks, lockstep);
+    std::vector<SwarmTracker::Sample> out;
+    references(tr, 5005);
+    for (size_t i = 0; i < 4; ++i) {
+      fly(tr, i, 0, 5005, 0.0);
+      tr.on_status(i, 5005, SwarmTracker::Report::landed, 5.1);
+    }
+    std::optional<Outcome> o = tr.poll(5.2, &out);
+    if (!o) o = tr.poll(5.2 + kLivenessTimeout_s, &out);  // they are gone
+    REQUIRE(o.has_value());
+    CHECK(*o == Outcome::landed);
+    CHECK(out.back().k == 5005);  // not a logged tick: taken as the last sample
+    CHECK(out.back().last);
+    CHECK(tr.losses().empty());
+  }
+}
+
+TEST_CASE("SwarmTracker: a real-time run whose last best-effort sample was lost still completes", "[policy]") {
+  // The final status says each agent reached the last step; its truth of the step before stands
+  // in for the lost one (extrapolated), instead of waiting for a sample that never comes.
+  const Scenario s = load_scenario(kDir + "square.yaml");
+  const TickSchedule ticks(s, 3.0, 100.0);
+  SwarmTracker tr(s, ticks, false);
+  std::vector<SwarmTracker::Sample> out;
+  for (size_t i = 0; i < 4; ++i) {
+    fly(tr, i, 0, 2999, 0.0);
+    tr.on_status(i, 3000, SwarmTracker::Report::stopped, 3.0);
+  }
+  const auto o = tr.poll(3.0, &out);
+  REQUIRE(o.has_value());
+  CHECK(*o == Outcome::completed);
+  CHECK(out.back().k == 3000);
+  CHECK(out.back().present[1]);
+  CHECK(out.back().x[1].p_W.y() == Approx(2.999));  // at rest in y in this synthetic feed
+}
+
+TEST_CASE("SwarmTracker: a silent swarm ends the same way under both clocks: lost", "[policy]") {
+  const Scenario s = load_scenario(kDir + "square.yaml");
+  const TickSchedule ticks(s, 60.0, 100.0);
+  for (const bool lockstep : {true, false}) {
+    SwarmTracker tr(s, ticks, lockstep);
+    std::vector<SwarmTracker::Sample> out;
+    references(tr, 1000);
+    for (size_t i = 0; i < 4; ++i) fly(tr, i, 0, 1000, 0.0);
+    CHECK_FALSE(tr.poll(1.0, &out).has_value());
+    const auto o = tr.poll(1.0 + kLivenessTimeout_s + 0.1, &out);  // everyone silent
+    REQUIRE(o.has_value());
+    CHECK(*o == Outcome::lost);
+    CHECK(tr.losses().size() == 4);
+  }
+}
+
+TEST_CASE("ReferenceGenerator: HOLD freezes the schedule, RESUME continues it, LAND is final", "[reference][commands]") {
+  const Scenario s = load_scenario(kDir + "square.yaml");
+  ReferenceGenerator g(s.schedule, 1000.0);
+  g.command({OperatorCommand::hold, 1000});
+  g.command({OperatorCommand::resume, 3000});
+  g.command({OperatorCommand::land, 4000});
+  g.command({OperatorCommand::resume, 5000});  // after LAND: ignored
+  ReferenceGenerator::Step st;
+  for (std::int64_t k = 0; k <= 6000; ++k) {
+    st = g.next(k);
+    if (k == 999) CHECK(!st.held);
+    if (k == 1000 || k == 2999) {
+      CHECK(st.held);
+      CHECK(st.schedule_t == 1.0);
+      const LeaderReference r = st.leader(Vec3(1, 0, 0));
+      CHECK(r.v_W == Vec3::Zero());  // frozen: at rest
+      CHECK(r.p_W == leader_reference(evaluate(s.schedule, 1.0), Vec3(1, 0, 0)).p_W);
+    }
+    if (k == 3500) CHECK(st.schedule_t == 1.5);  // continued from where it was held
+  }
+  CHECK(st.held);
+  CHECK(st.schedule_t == 2.0);
+  CHECK(g.landed_at() == 4000);
+  CHECK(parse_timed_command("hold@60", 1000.0).step == 60000);
+  CHECK(parse_timed_command("land@0.5", 200.0).kind == OperatorCommand::land);
+  CHECK_THROWS_AS(parse_timed_command("jump@3", 1000.0), std::invalid_argument);
+  CHECK_THROWS_AS(parse_timed_command("hold@", 1000.0), std::invalid_argument);
+  CHECK_THROWS_AS(parse_timed_command("hold@-1", 1000.0), std::invalid_argument);
+  CHECK_THROWS_AS(parse_timed_command("hold", 1000.0), std::invalid_argument);
+}
+
+TEST_CASE("simulate: a LAND ends the run 20 s later, landed, never 'every phase passed'", "[simulation][commands]") {
+  const Scenario s = load_scenario(kDir + "square.yaml");
+  SimOptions opt;
+  opt.duration_s = 40.0;
+  opt.commands = {parse_timed_command("land@30", s.rates.control_hz)};
+  const RunSummary r = simulate(s, opt);
+  CHECK(r.outcome == Outcome::landed);
+  CHECK(r.t_end == 40.0);  // 30 s + 20 s of settling is past the end: the agents stop at the end
+  CHECK_FALSE(r.pass());
+  CHECK(exit_status(r) == 5);
+  opt.duration_s = 80.0;
+  opt.commands = {parse_timed_command("hold@5", s.rates.control_hz), parse_timed_command("land@10", s.rates.control_hz)};
+  const RunSummary q = simulate(s, opt);
+  CHECK(q.outcome == Outcome::landed);
+  CHECK(q.t_end == 30.0);
+  CHECK(q.control_steps == 30000);
+  CHECK_FALSE(q.phases[0].measured);  // acquisition ends at 40 s: not reached
+  CHECK(q.final.measured);
+  CHECK(q.final.t_end == 30.0);
+  // Without commands the same run completes and passes.
+  opt.commands.clear();
+  const RunSummary c = simulate(s, opt);
+  CHECK(c.outcome == Outcome::completed);
+  CHECK(exit_status(c) == (c.pass() ? 0 : 1));
+}
+
+TEST_CASE("SwarmTracker: agents not yet heard hold a lockstep back, and real time for the join timeout", "[policy]") {
+  const Scenario s = load_scenario(kDir + "square.yaml");
+  const TickSchedule ticks(s, 2.0, 100.0);
+  {
+    SwarmTracker tr(s, ticks, true);
+    std::vector<SwarmTracker::Sample> out;
+    references(tr, 10);
+    fly(tr, 0, 0, 0, 0.0);  // agent 1 is up and waits; the others are still starting
+    for (double now = 0.0; now < 30.0; now += 0.5) {
+      tr.on_status(0, 0, SwarmTracker::Report::running, now);
+      REQUIRE_FALSE(tr.poll(now, &out).has_value());
+    }
+    CHECK(out.empty());  // no sample, and nobody declared lost while the swarm starts
+    CHECK(tr.losses().empty());
+  }
+  {
+    SwarmTracker tr(s, ticks, false);
+    std::vector<SwarmTracker::Sample> out;
+    for (size_t i : {0, 1, 2}) fly(tr, i, 0, 2000, 0.0);  // agent index 3 never comes
+    const auto heartbeat = [&](double now) {
+      for (size_t i : {0, 1, 2}) tr.on_status(i, 2000, SwarmTracker::Report::running, now);
+    };
+    heartbeat(kJoinTimeout_s - 0.6);
+    CHECK_FALSE(tr.poll(kJoinTimeout_s - 0.5, &out).has_value());
+    CHECK(out.empty());
+    heartbeat(kJoinTimeout_s + 0.4);
+    const auto o = tr.poll(kJoinTimeout_s + 0.5, &out);
+    REQUIRE(o.has_value());
+    CHECK(*o == Outcome::lost);
+    REQUIRE(tr.losses().size() == 1);
+    CHECK(tr.losses()[0].agent_id == 4);
+    CHECK(tr.losses()[0].reason == "never heard");
+    CHECK(tr.losses()[0].k == 0);
+  }
+}
