@@ -321,6 +321,7 @@ class AgentNode {
       }
       const auto now = Clock::now();
       if (discovered || shutdown_requested() || (common_start ? now >= t_start : now - t_wait > std::chrono::seconds(30))) break;
+      maybe_status();  // waiting is not silence (run policy: alive)
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
     }
     const double waited_s = std::chrono::duration<double>(Clock::now() - t_wait).count();
@@ -339,6 +340,10 @@ class AgentNode {
     }
     auto next = Clock::now();
     if (common_start) {
+      while (!shutdown_requested() && Clock::now() < t_start - std::chrono::milliseconds(100)) {
+        maybe_status();  // the common start may be seconds away: keep saying this process is alive
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      }
       const GridStart g = join_common_start("agent " + std::to_string(opt_.id), t_start, period);
       k_ = g.k;
       next = g.at;
