@@ -100,6 +100,45 @@ TEST_CASE("square.yaml is Table 1 and Section 4", "[scenario]") {
   }
 }
 
+TEST_CASE("Golden initial states: the seeded draws are the same on every compiler", "[scenario][golden]") {
+  // scenarios/README.md promises the same initial states on every machine. The values were printed
+  // with %.17g from this build (gcc 12) and from clang 14 after the draws were sequenced one per
+  // statement; before that, gcc evaluated Vec3(draw, draw, draw) right to left and clang left to
+  // right, which swapped x and z. The tests/clang_build.sh CTest runs this case under clang.
+  // Positions are bit-exact (IEEE + and * of SplitMix64's exact uniforms); attitudes go through
+  // libm's log, cos and sin (Box-Muller, AngleAxis), so they get 1e-15 for a libm that rounds a
+  // last bit differently. An order change moves values by tenths, not ulps.
+  const std::vector<Vec3> p_golden{{1.5654596772847209, -1.568316992515153, 0.12659659325051775},
+                                   {2.2243657539748547, 0.32354416599731595, -1.1362171705670798},
+                                   {-1.0656538115993206, 1.1797111390040556, 0.40948221704061738},
+                                   {1.3711674504749309, 1.1398096179262445, -0.19990769837491551}};
+  // (w, x, y, z) of square_attitude.yaml's q_WB: 30 degrees of spread about a random axis.
+  const std::vector<Quat> q_golden{
+      {0.98798751634412452, -0.065407528668367715, -0.077629859312101077, 0.11651664123569823},
+      {0.99343942288842257, -0.089207256399480836, -0.071510930435514083, -0.002522951652800599},
+      {0.98548082499484912, -0.092802105092607431, -0.050244858414213139, 0.13300664291977318},
+      {0.99200160833737172, 0.033968146847009953, 0.12146805350807771, 0.0049483363675608353}};
+  const auto x = initial_states(load_scenario(kDir + "square.yaml"));
+  REQUIRE(x.size() == 4);
+  for (size_t i = 0; i < 4; ++i) {
+    INFO("agent index " << i);
+    CHECK(x[i].p_W.x() == p_golden[i].x());
+    CHECK(x[i].p_W.y() == p_golden[i].y());
+    CHECK(x[i].p_W.z() == p_golden[i].z());
+    CHECK(x[i].q_WB.coeffs() == Quat::Identity().coeffs());
+    CHECK(x[i].v_W == Vec3::Zero());
+    CHECK(x[i].omega_B == Vec3::Zero());
+  }
+  // The same seed and ids: square_attitude.yaml draws the same positions, then the attitudes.
+  const auto y = initial_states(load_scenario(kDir + "square_attitude.yaml"));
+  REQUIRE(y.size() == 4);
+  for (size_t i = 0; i < 4; ++i) {
+    INFO("agent index " << i);
+    CHECK(y[i].p_W == x[i].p_W);
+    CHECK((y[i].q_WB.coeffs() - q_golden[i].coeffs()).cwiseAbs().maxCoeff() < 1e-15);
+  }
+}
+
 TEST_CASE("square_attitude.yaml starts from random attitudes up to 30 degrees", "[scenario]") {
   const Scenario s = load_scenario(kDir + "square_attitude.yaml");
   double largest = 0.0;

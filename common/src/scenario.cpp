@@ -521,8 +521,14 @@ std::vector<RigidBodyState> initial_states(const Scenario& s) {
     SplitMix64 rng(s.seed, static_cast<std::uint64_t>(a.id));
     const Vec3 target = f0.origin + f0.scale * (f0.orientation() * (s.shape_W0[i] - s.shape_W0[static_cast<size_t>(s.anchor)]));
     if (a.initial.random_position) {
+      // One draw per statement: the order in which a constructor's arguments are evaluated is
+      // unspecified in C++ (gcc goes right to left, clang left to right), and the draws must be
+      // x, y, z on every compiler.
       const double d = a.initial.position_spread_m;
-      x[i].p_W = target + Vec3(rng.uniform(-d, d), rng.uniform(-d, d), rng.uniform(-d, d));
+      const double dx = rng.uniform(-d, d);
+      const double dy = rng.uniform(-d, d);
+      const double dz = rng.uniform(-d, d);
+      x[i].p_W = target + Vec3(dx, dy, dz);
     } else {
       x[i].p_W = a.initial.position_W;
     }
@@ -530,8 +536,11 @@ std::vector<RigidBodyState> initial_states(const Scenario& s) {
     Quat q = a.initial.q_WB;
     if (a.initial.attitude_spread_rad > 0.0) {
       // A uniformly distributed axis (normalised Gaussian) and an angle uniform in [0, spread].
-      Vec3 axis(rng.normal(), rng.normal(), rng.normal());
-      axis.normalize();
+      // Drawn in sequence, as the position above.
+      const double ax = rng.normal();
+      const double ay = rng.normal();
+      const double az = rng.normal();
+      const Vec3 axis = Vec3(ax, ay, az).normalized();
       const double angle = rng.uniform(0.0, a.initial.attitude_spread_rad);
       q = Quat(Eigen::AngleAxisd(angle, axis)) * q;
     }
