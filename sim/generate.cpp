@@ -44,7 +44,11 @@ std::vector<bsw::Vec3> lattice(const Config& c) {
   for (int iz = 0; static_cast<int>(p.size()) < c.n; ++iz) {
     for (int iy = 0; iy < ny && static_cast<int>(p.size()) < c.n; ++iy) {
       for (int ix = 0; ix < nx && static_cast<int>(p.size()) < c.n; ++ix) {
-        const bsw::Vec3 j(rng.uniform(-1, 1), rng.uniform(-1, 1), rng.uniform(-1, 1));
+        // One draw per statement: argument evaluation order is unspecified (compiler-dependent).
+        const double jx = rng.uniform(-1, 1);
+        const double jy = rng.uniform(-1, 1);
+        const double jz = rng.uniform(-1, 1);
+        const bsw::Vec3 j(jx, jy, jz);
         p.push_back(c.spacing * (bsw::Vec3(ix, iy, iz) + c.jitter * j));
       }
     }
