@@ -3,6 +3,8 @@
 
 #include <cmath>
 
+#include <Eigen/Eigenvalues>
+
 #include "bsw/agent_runtime.hpp"
 #include "bsw/bearing.hpp"
 #include "bsw/control.hpp"
@@ -16,9 +18,19 @@ using namespace bsw;
 
 namespace {
 
+// Draws are sequenced one per statement (or in a braced list): the order in which a function's
+// arguments are evaluated is unspecified, and gcc and clang must test the same inputs.
 Quat random_quat(SplitMix64& r, double max_angle) {
-  Vec3 axis(r.normal(), r.normal(), r.normal());
-  return Quat(Eigen::AngleAxisd(r.uniform(0.0, max_angle), axis.normalized()));
+  const double x = r.normal(), y = r.normal(), z = r.normal();
+  const double angle = r.uniform(0.0, max_angle);
+  return Quat(Eigen::AngleAxisd(angle, Vec3(x, y, z).normalized()));
+}
+/// The rotation Exp(phi) of a rotation vector, written independently of the code under test.
+Quat exp_quat(const Vec3& phi) {
+  const double angle = phi.norm();
+  if (angle == 0.0) return Quat::Identity();
+  const Vec3 v = std::sin(0.5 * angle) * phi / angle;
+  return {std::cos(0.5 * angle), v.x(), v.y(), v.z()};
 }
 Vec3 random_vec(SplitMix64& r) { return {r.normal(), r.normal(), r.normal()}; }
 
@@ -75,7 +87,10 @@ TEST_CASE("Law (22) in the formation frame equals the world-frame law for tilted
     RigidBodyState self;
     self.p_W = random_vec(r);
     self.v_W = random_vec(r);
-    self.q_WB = q_WF * Quat(Eigen::AngleAxisd(r.uniform(0, 0.5), Vec3(r.normal(), r.normal(), 0).normalized()));
+    {
+      const double angle = r.uniform(0, 0.5), ux = r.normal(), uy = r.normal();
+      self.q_WB = q_WF * Quat(Eigen::AngleAxisd(angle, Vec3(ux, uy, 0).normalized()));
+    }
     std::vector<Vec3> g_star{Vec3(1, 0, 0), Vec3(0, 1, 0), Vec3(0.6, 0, 0.8)};
     const ControllerParams p = make_params(Role::follower, Mat3::Identity(), {0.5, 2.0, 1.0}, {}, {}, g_star, {1, 1, 1});
     std::vector<NeighborInput> in(m);
@@ -85,7 +100,10 @@ TEST_CASE("Law (22) in the formation frame equals the world-frame law for tilted
       RigidBodyState other;
       other.p_W = self.p_W + random_vec(r);
       other.v_W = random_vec(r);
-      other.q_WB = q_WF * Quat(Eigen::AngleAxisd(r.uniform(0, 0.5), Vec3(r.normal(), r.normal(), 0).normalized()));
+      {
+        const double angle = r.uniform(0, 0.5), ux = r.normal(), uy = r.normal();
+        other.q_WB = q_WF * Quat(Eigen::AngleAxisd(angle, Vec3(ux, uy, 0).normalized()));
+      }
       const Vec3 a_W = random_vec(r);
       in[static_cast<size_t>(k)].meas = sense(self, other);
       in[static_cast<size_t>(k)].msg = make_broadcast(other, HeldCommand{a_W, Vec3::Zero()});
@@ -107,21 +125,95 @@ TEST_CASE("Law (22) in the formation frame equals the world-frame law for tilted
   }
 }
 
-TEST_CASE("Missing neighbours: (22) over the rest, or hold when their bearings are collinear", "[control]") {
-  const std::vector<Vec3> g_star{Vec3(1, 0, 0), Vec3(0, 1, 0), Vec3(-1, 0, 0)};
-  const ControllerParams p = make_params(Role::follower, Mat3::Identity(), {}, {}, {}, g_star, {1, 1, 1});
-  std::vector<NeighborInput> in(3);
-  for (size_t k = 0; k < 3; ++k) in[k].meas.bearing_B = g_star[k];
-  ControllerInputs ci;
-  ci.neighbors = &in;
-  CHECK(step(p, ci).status == StepStatus::ok);
-  in[0].valid = false;
-  CHECK(step(p, ci).status == StepStatus::degraded);
-  in[0].valid = true;
-  in[1].valid = false;  // +x and -x remain: collinear, xi singular (Lemma 1)
-  const ControllerOutput out = step(p, ci);
-  CHECK(out.status == StepStatus::hold);
-  CHECK(out.accel_F == Vec3::Zero());
+TEST_CASE("Missing neighbours: (22) and (34) over the rest with xi_i recomputed, or hold when their bearings are collinear", "[control]") {
+  // GIVEN a follower with four neighbours whose desired bearings are +x, +y, -x, +z (in F), every
+  // agent tilted and turned to a common heading psi, and nonzero relative positions, velocities,
+  // accelerations, attitudes and rates for every neighbour, including the ones marked missing
+  // (their last, stale sample must be ignored, not used).
+  SplitMix64 r(37);
+  const std::vector<Vec3> g_star{Vec3(1, 0, 0), Vec3(0, 1, 0), Vec3(-1, 0, 0), Vec3(0, 0, 1)};
+  const std::vector<double> a{1.0, 0.5, 2.0, 1.5};
+  const FormationGains fg{0.5, 2.0, 1.0};
+  const AttitudeGains sync{1.0, 10.0};
+  const ControllerParams p = make_params(Role::follower, Mat3::Identity(), fg, sync, {}, g_star, a);
+  const auto tilted = [&](const Quat& q_WF) {
+    const double ux = r.normal(), uy = r.normal();
+    const double angle = r.uniform(0.0, 0.5);
+    return Quat(q_WF * Quat(Eigen::AngleAxisd(angle, Vec3(ux, uy, 0).normalized())));
+  };
+  int degraded_cases = 0, hold_cases = 0;
+  // Which neighbours are present: all but z (xi = diag(1, 2, 3) in F), all but y, only y and z,
+  // only +x and +y; then the collinear ones: +x and -x, only +x, none.
+  const std::vector<std::vector<bool>> masks{{true, true, true, false}, {true, false, true, true},
+                                             {false, true, false, true}, {true, true, false, false},
+                                             {true, false, true, false}, {true, false, false, false},
+                                             {false, false, false, false}};
+  for (int trial = 0; trial < 50; ++trial) {
+    const Quat q_WF = yaw_quat(r.uniform(-3.0, 3.0));
+    RigidBodyState self;
+    self.p_W = random_vec(r);
+    self.v_W = random_vec(r);
+    self.q_WB = tilted(q_WF);
+    self.omega_B = random_vec(r);
+    std::vector<NeighborInput> in(4);
+    std::vector<RigidBodyState> other(4);
+    std::vector<Vec3> a_W(4);
+    for (size_t k = 0; k < 4; ++k) {
+      other[k].p_W = self.p_W + random_vec(r);
+      other[k].v_W = random_vec(r);
+      other[k].q_WB = tilted(q_WF);
+      other[k].omega_B = random_vec(r);
+      a_W[k] = random_vec(r);
+      in[k].meas = sense(self, other[k]);
+      in[k].msg = make_broadcast(other[k], HeldCommand{a_W[k], Vec3::Zero()});
+    }
+    for (const auto& mask : masks) {
+      for (size_t k = 0; k < 4; ++k) in[k].valid = mask[k];
+      // Expected, written in W over the present neighbours only: xi_i and the sum both.
+      Vec3 sum_W = Vec3::Zero(), sync_B = Vec3::Zero();
+      Mat3 xi_W = Mat3::Zero(), xi_all_W = Mat3::Zero();
+      for (size_t k = 0; k < 4; ++k) {
+        const Mat3 P_W = projection(q_WF * g_star[k]);
+        xi_all_W += P_W;
+        if (!mask[k]) continue;
+        sum_W += P_W * (fg.kp * (self.p_W - other[k].p_W) + fg.kv * (self.v_W - other[k].v_W) - a_W[k]);
+        xi_W += P_W;
+        sync_B -= a[k] * (sync.kq * relative_attitude(self.q_WB, other[k].q_WB).vec() +
+                          sync.kw * (self.omega_B - other[k].omega_B));
+      }
+      ControllerInputs ci;
+      ci.own = {self.q_WB, self.omega_B};
+      ci.neighbors = &in;
+      const ControllerOutput out = step(p, ci);
+      INFO("trial " << trial << ", present " << mask[0] << mask[1] << mask[2] << mask[3]);
+      // (34) always runs over the present neighbours, whatever (22) does.
+      CHECK((out.angular_accel_B - sync_B).norm() < 1e-12 * std::max(1.0, sync_B.norm()));
+      const Eigen::SelfAdjointEigenSolver<Mat3> es(xi_W, Eigen::EigenvaluesOnly);
+      if (es.eigenvalues()(0) > 0.5) {
+        // THEN (22) over the rest, with xi_i over the rest (Lemma 1), and the status says so
+        const Vec3 expected_W = -(xi_W.inverse() * sum_W);
+        CHECK(out.status == StepStatus::degraded);
+        CHECK((q_WF * out.accel_F - expected_W).norm() < 1e-12 * std::max(1.0, expected_W.norm()));
+        // (the full xi_i^-1 would give another answer: the case discriminates)
+        CHECK((xi_all_W.inverse() * sum_W + expected_W).norm() > 1e-2);
+        ++degraded_cases;
+      } else {
+        // THEN with collinear (or no) bearings xi_i is singular: no translational command
+        CHECK(es.eigenvalues()(0) < 1e-12);
+        CHECK(out.status == StepStatus::hold);
+        CHECK(out.accel_F == Vec3::Zero());
+        if (mask[0]) CHECK(sum_W.norm() > 1e-6);  // there was something to ignore
+        ++hold_cases;
+      }
+    }
+    for (auto& n : in) n.valid = true;
+    ControllerInputs ci;
+    ci.own = {self.q_WB, self.omega_B};
+    ci.neighbors = &in;
+    CHECK(step(p, ci).status == StepStatus::ok);
+  }
+  CHECK(degraded_cases == 50 * 4);
+  CHECK(hold_cases == 50 * 3);
   CHECK_THROWS_AS(make_params(Role::follower, Mat3::Identity(), {}, {}, {}, {Vec3(1, 0, 0), Vec3(-1, 0, 0)}, {1, 1}),
                   std::invalid_argument);
 }
@@ -239,6 +331,143 @@ TEST_CASE("Leader attitude tracking follows a turning Q_d(t) with omega_d feed-f
   }
   CHECK(err < 1e-5);
   CHECK((x.omega_B - Vec3(0, 0, rate)).norm() < 1e-5);
+}
+
+TEST_CASE("Leader attitude tracking: the commanded omega_dot gives omega~_dot = -k_q q~ - k_omega omega~ for any omega_d(t)", "[control][tracking]") {
+  // GIVEN random attitudes Q_i, Q_d, rates omega_i, omega_d (any axis) and a random omega_d_dot.
+  // Along Q_i(t) = Q_i (x) Exp(omega_i t), omega_i(t) = omega_i + u t with u the law's output, and
+  // Q_d(t) = Q_d (x) Exp(omega_d t), omega_d(t) = omega_d + omega_d_dot t, the error
+  // omega~(t) = omega_i(t) - R(Q~(t)) omega_d(t) of (32) must have, at t = 0, the derivative
+  // -k_q q~ - k_omega omega~. Without the R(Q~) omega_d_dot term, or the omega~ x R(Q~) omega_d
+  // term, the derivative is off by that term, of order one for these inputs.
+  // Central differences with h = 1e-5: truncation h^2/6 |d3 omega~/dt3|, which is below about
+  // (|omega_i| + |omega_d|)^3 (|omega_d| + |omega_d_dot|) < 1e3 for these magnitudes, i.e. < 2e-8;
+  // rounding eps |omega~| / h < 1e-10. The tolerance is 1e-7.
+  SplitMix64 r(53);
+  const AttitudeGains g{1.3, 4.0};
+  const double h = 1e-5;
+  double worst = 0.0, worst_q = 0.0, smallest_ff = 1e9;
+  for (int trial = 0; trial < 500; ++trial) {
+    const Quat q0 = random_quat(r, 3.0), qd0 = random_quat(r, 3.0);
+    const Vec3 w0 = random_vec(r), wd0 = random_vec(r), wd_dot = random_vec(r);
+    LeaderReference ref;
+    ref.q_WD = qd0;
+    ref.omega_D = wd0;
+    ref.domega_D = wd_dot;
+    const Vec3 u = tracking_angular_accel(g, {q0, w0}, ref);
+    const auto q_err_at = [&](double t) {
+      return Quat(exp_quat(wd0 * t).conjugate() * qd0.conjugate() * q0 * exp_quat(w0 * t));
+    };
+    const auto omega_err_at = [&](double t) {
+      return Vec3((w0 + t * u) - paper_R(q_err_at(t)) * (wd0 + t * wd_dot));
+    };
+    const Quat q_err = relative_attitude(q0, qd0);
+    const Vec3 omega_err = omega_err_at(0.0);
+    const Vec3 fd = (omega_err_at(h) - omega_err_at(-h)) / (2.0 * h);
+    const Vec3 expected = -g.kq * q_err.vec() - g.kw * omega_err;
+    worst = std::max(worst, (fd - expected).norm());
+    REQUIRE((fd - expected).norm() < 1e-7);
+    // And omega~ is the body rate of Q~: d/dt Q~ = 1/2 Q~ (x) (omega~, 0), so (32)-(33) agree with
+    // the code's frames.
+    const Eigen::Vector4d dq = (q_err_at(h).coeffs() - q_err_at(-h).coeffs()) / (2.0 * h);
+    worst_q = std::max(worst_q, (dq - quat_derivative_coeffs(q_err_at(0.0), omega_err)).norm());
+    REQUIRE((dq - quat_derivative_coeffs(q_err_at(0.0), omega_err)).norm() < 1e-7);
+    // Both feed-forward terms are far above the tolerance in every trial.
+    const Vec3 wd_B = paper_R(q_err) * wd0;
+    smallest_ff = std::min({smallest_ff, (paper_R(q_err) * wd_dot).norm(), omega_err.cross(wd_B).norm()});
+  }
+  INFO("worst |fd - expected| " << worst << ", quaternion " << worst_q << ", smallest feed-forward term " << smallest_ff);
+  CHECK(worst < 1e-7);
+  CHECK(smallest_ff > 1e-4);
+}
+
+TEST_CASE("Leader attitude tracking of a Q_d(t) with a time-varying omega_d(t) follows the error dynamics and converges", "[control][tracking]") {
+  // GIVEN a desired attitude turning about a moving axis, omega_d(t) = (0.4 sin 0.9t, 0.3 cos 0.5t,
+  // 0.2 + 0.3 sin 0.7t) rad/s in D (so omega_d_dot != 0 and omega_d is not along a fixed axis),
+  // and a leader starting 2 rad off with a 1 rad/s rate error. The closed loop Q_i' = 1/2 Q_i (x)
+  // omega_i, omega_i' = u(Q_i, omega_i, Q_d, omega_d, omega_d_dot) is integrated together with
+  // Q_d' = 1/2 Q_d (x) omega_d by RK4 at h = 1 ms (the law is evaluated at every stage: this
+  // tests the law, not the zero-order hold), and so is the error system alone:
+  // Q~' = 1/2 Q~ (x) omega~, omega~' = -k_q q~ - k_omega omega~.
+  // THEN the two agree along the way (two RK4 integrations of one continuous system in different
+  // coordinates: they differ by RK4's global error, ~h^4, seen at 1e-13), and the tracking
+  // error vanishes. Without the R(Q~) omega_d_dot term the error stays near |omega_d_dot| / k_q;
+  // without the omega~ x R(Q~) omega_d term it still converges (that term does no work on
+  // V = 2 k_q (1 - eta~) + |omega~|^2 / 2) but along another path, which the comparison catches.
+  // Gains with a slow linearised root of s^2 + k_omega s + k_q / 2 at -0.38 1/s.
+  const AttitudeGains g{2.0, 3.0};
+  const auto omega_d = [](double t) {
+    return Vec3(0.4 * std::sin(0.9 * t), 0.3 * std::cos(0.5 * t), 0.2 + 0.3 * std::sin(0.7 * t));
+  };
+  const auto omega_d_dot = [](double t) {
+    return Vec3(0.36 * std::cos(0.9 * t), -0.15 * std::sin(0.5 * t), 0.21 * std::cos(0.7 * t));
+  };
+  using V4 = Eigen::Vector4d;
+  struct X {  // the leader and its reference
+    V4 q, qd;
+    Vec3 w;
+  };
+  struct E {  // the error system alone
+    V4 qe;
+    Vec3 we;
+  };
+  const auto fx = [&](double t, const X& x) {
+    const Quat q(x.q / x.q.norm()), qd(x.qd / x.qd.norm());
+    LeaderReference ref;
+    ref.q_WD = qd;
+    ref.omega_D = omega_d(t);
+    ref.domega_D = omega_d_dot(t);
+    return X{quat_derivative_coeffs(q, x.w), quat_derivative_coeffs(qd, omega_d(t)),
+             tracking_angular_accel(g, {q, x.w}, ref)};
+  };
+  const auto fe = [&](const E& e) {
+    const Quat qe(e.qe / e.qe.norm());
+    return E{quat_derivative_coeffs(qe, e.we), -g.kq * canonical(qe).vec() - g.kw * e.we};
+  };
+  const Quat q0(Eigen::AngleAxisd(2.0, Vec3(1, -2, 0.5).normalized()));
+  const Quat qd0(Eigen::AngleAxisd(0.7, Vec3(0.3, 1, -0.2).normalized()));
+  X x{q0.coeffs(), qd0.coeffs(), Vec3::Zero()};
+  E e{(qd0.conjugate() * q0).coeffs(), Vec3::Zero()};
+  x.w = paper_R(Quat(e.qe)) * omega_d(0.0) + Vec3(0.6, -0.5, 0.6);
+  e.we = x.w - paper_R(Quat(e.qe)) * omega_d(0.0);
+  const double h = 1e-3;
+  double worst_q = 0.0, worst_w = 0.0, err_early = 0.0;
+  for (int k = 0; k < 60000; ++k) {
+    const double t = k * h;
+    const X k1 = fx(t, x);
+    const X k2 = fx(t + h / 2, {x.q + h / 2 * k1.q, x.qd + h / 2 * k1.qd, x.w + h / 2 * k1.w});
+    const X k3 = fx(t + h / 2, {x.q + h / 2 * k2.q, x.qd + h / 2 * k2.qd, x.w + h / 2 * k2.w});
+    const X k4 = fx(t + h, {x.q + h * k3.q, x.qd + h * k3.qd, x.w + h * k3.w});
+    x.q += h / 6 * (k1.q + 2 * k2.q + 2 * k3.q + k4.q);
+    x.qd += h / 6 * (k1.qd + 2 * k2.qd + 2 * k3.qd + k4.qd);
+    x.w += h / 6 * (k1.w + 2 * k2.w + 2 * k3.w + k4.w);
+    x.q.normalize();
+    x.qd.normalize();
+    const E m1 = fe(e);
+    const E m2 = fe({e.qe + h / 2 * m1.qe, e.we + h / 2 * m1.we});
+    const E m3 = fe({e.qe + h / 2 * m2.qe, e.we + h / 2 * m2.we});
+    const E m4 = fe({e.qe + h * m3.qe, e.we + h * m3.we});
+    e.qe += h / 6 * (m1.qe + 2 * m2.qe + 2 * m3.qe + m4.qe);
+    e.we += h / 6 * (m1.we + 2 * m2.we + 2 * m3.we + m4.we);
+    e.qe.normalize();
+    // The simulated error against the predicted one over the transient (the first 20 s).
+    if (k < 20000) {
+      const Quat q_err = canonical(Quat(x.qd).conjugate() * Quat(x.q));
+      const Vec3 w_err = x.w - paper_R(q_err) * omega_d(t + h);
+      worst_q = std::max(worst_q, (q_err.coeffs() - canonical(Quat(e.qe)).coeffs()).norm());
+      worst_w = std::max(worst_w, (w_err - e.we).norm());
+      if (k == 1999) err_early = q_err.vec().norm();
+    }
+  }
+  const Quat q_err_end = relative_attitude(Quat(x.q), Quat(x.qd));
+  const Vec3 w_err_end = x.w - paper_R(q_err_end) * omega_d(60.0);
+  INFO("worst deviation from the error dynamics over 20 s: quaternion " << worst_q << ", rate " << worst_w
+       << "; tracking error |q~| at 2 s " << err_early << ", at 60 s " << q_err_end.vec().norm());
+  CHECK(worst_q < 1e-9);
+  CHECK(worst_w < 1e-9);
+  CHECK(err_early > 0.1);  // a real transient was compared
+  CHECK(q_err_end.vec().norm() < 1e-6);
+  CHECK(w_err_end.norm() < 1e-6);
 }
 
 TEST_CASE("The paper model integrates torque-free rotation conserving energy and momentum", "[dynamics]") {
