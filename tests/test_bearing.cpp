@@ -1,6 +1,8 @@
 // Bearing geometry on frameworks whose answers are known, and invariants on random ones.
 #include <catch2/catch.hpp>
 
+#include <cmath>
+
 #include <Eigen/Eigenvalues>
 
 #include "bsw/bearing.hpp"
@@ -170,4 +172,56 @@ TEST_CASE("Grounded Laplacian: smallest eigenvalue and the attitude synchronizat
   // Table 1: overdamped modes decay at about k_q / (2 k_w) = 0.05 1/s.
   CHECK(attitude_sync_slow_rate(1.0, 10.0, 4.0) == Approx(0.05).epsilon(0.01));
   CHECK(attitude_sync_slow_rate(1.0, 10.0, 0.01) == Approx(0.05));  // underdamped: k_w mu / 2
+}
+
+TEST_CASE("Attitude synchronization rate depends on the graph: exact values on small grounded graphs", "[bearing][theorem2]") {
+  // Expected values computed independently (mpmath, 30 digits: the smallest eigenvalue of the
+  // matrix L + D written out below, then the roots of s^2 + k_w mu s + k_q mu / 2), and checked
+  // here also as roots of that polynomial. The gains are chosen so that k_q / (2 k_w), the graph-
+  // free approximation, is wrong by 2% to 2000%: a function of the gains alone fails every case.
+  struct Case {
+    const char* name;
+    Graph graph;
+    std::vector<bool> leader;
+    double leader_weight, kq, kw;
+    double mu, rate;  // exact
+  };
+  const std::vector<Case> cases{
+      // Path 0-1-2 grounded at 0: L + D = [[2,-1,0],[-1,2,-1],[0,-1,1]], mu = 4 sin^2(pi/14).
+      // Underdamped (k_w^2 mu < 2 k_q): both roots have real part -k_w mu / 2.
+      {"path grounded at an end", Graph(3, {{0, 1, 1.0}, {1, 2, 1.0}}), {true, false, false}, 1.0, 4.0, 1.0,
+       0.19806226419516174753, 0.099031132097580873764},
+      // Triangle grounded at 0 with weight 0.5: L + D = [[2.5,-1,-1],[-1,2,-1],[-1,-1,2]],
+      // mu = (3.5 - sqrt(10.25)) / 2 (the mode (a, b, b)). Overdamped: roots -0.627 and -0.119.
+      {"triangle, leader weight 1/2", Graph(3, {{0, 1, 1.0}, {0, 2, 1.0}, {1, 2, 1.0}}), {true, false, false}, 0.5,
+       1.0, 5.0, 0.14921894064178782838, 0.11897087449921916918},
+      // The paper's K4 with leaders 0 and 1, Table 1's gains: mu = (5 - sqrt(17)) / 2 (the mode
+      // (a, a, b, b)), roots -4.334 and -0.0506, close to but not k_q / (2 k_w) = 0.05.
+      {"K4, two leaders (Section 4)", Graph(4, {{0, 1, 1.0}, {0, 2, 1.0}, {0, 3, 1.0}, {1, 2, 1.0}, {1, 3, 1.0}, {2, 3, 1.0}}),
+       {true, true, false, false}, 1.0, 1.0, 10.0, 0.43844718719116972509, 0.050583581977586640538},
+      // Weighted path 0 -(2)- 1 -(0.5)- 2 grounded at 0: L + D = [[3,-2,0],[-2,2.5,-0.5],[0,-0.5,0.5]].
+      // Underdamped: rate k_w mu / 2 = mu for k_w = 2.
+      {"weighted path", Graph(3, {{0, 1, 2.0}, {1, 2, 0.5}}), {true, false, false}, 1.0, 1.0, 2.0,
+       0.20871215252207999671, 0.20871215252207999671},
+  };
+  for (const Case& c : cases) {
+    INFO(c.name);
+    const double mu = grounded_laplacian_min_eigenvalue(c.graph, c.leader, c.leader_weight);
+    CHECK(mu == Approx(c.mu).epsilon(1e-10));
+    const double rate = attitude_sync_slow_rate(c.kq, c.kw, c.mu);
+    CHECK(rate == Approx(c.rate).epsilon(1e-12));
+    CHECK(std::abs(rate - c.kq / (2.0 * c.kw)) > 5e-4);  // the graph-free answer is not this one
+    // -rate is the real part of the slow root: a root itself when overdamped, the half-sum of the
+    // pair when underdamped.
+    const double b = c.kw * c.mu, k = 0.5 * c.kq * c.mu;
+    if (b * b >= 4.0 * k) {
+      CHECK(std::abs(rate * rate - b * rate + k) < 1e-14);
+    } else {
+      CHECK(rate == Approx(0.5 * b).epsilon(1e-14));
+    }
+  }
+  // Leader weight: with the leaders grounded harder the slow mode speeds up (triangle, weights
+  // 0.5 and 2: mu = ((3 + w) - sqrt((3 + w)^2 - 4 w)) / 2).
+  const Graph tri(3, {{0, 1, 1.0}, {0, 2, 1.0}, {1, 2, 1.0}});
+  CHECK(grounded_laplacian_min_eigenvalue(tri, {true, false, false}, 2.0) == Approx((5.0 - std::sqrt(17.0)) / 2.0).epsilon(1e-10));
 }

@@ -2,9 +2,11 @@
 // naming the file, the field and the reason.
 #include <catch2/catch.hpp>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <vector>
 
 #include "bsw/scenario.hpp"
 
@@ -98,6 +100,17 @@ TEST_CASE("square.yaml is Table 1 and Section 4", "[scenario]") {
     CHECK((x[i].p_W - s.shape_W0[i]).cwiseAbs().maxCoeff() <= 2.0);
     CHECK(x[i].p_W == x2[i].p_W);
   }
+}
+
+TEST_CASE("square.yaml: the attitude synchronization check uses its graph (K4, leaders 1 and 2)", "[scenario][theorem2]") {
+  // L + D of K4 grounded at the two leaders with weight k_q(leaders) / k_q = 1: its smallest
+  // eigenvalue is (5 - sqrt 17) / 2 (mode (a, a, b, b)); the slow root of s^2 + 10 mu s + mu / 2
+  // is 0.050583581977586640538 1/s (mpmath), not the graph-free k_q / (2 k_w) = 0.05.
+  const Scenario s = load_scenario(kDir + "square.yaml");
+  CHECK(s.checks.sync_mu_min == Approx((5.0 - std::sqrt(17.0)) / 2.0).epsilon(1e-10));
+  CHECK(s.checks.sync_slow_rate == Approx(0.050583581977586640538).epsilon(1e-9));
+  // The fastest mode: (5 + sqrt 17) / 2 against 5 for (1, -1, 0, 0): lambda_max = 5.
+  CHECK(s.checks.sync_lambda_max == Approx(5.0).epsilon(1e-8));
 }
 
 TEST_CASE("Golden initial states: the seeded draws are the same on every compiler", "[scenario][golden]") {
