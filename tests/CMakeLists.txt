@@ -7,7 +7,8 @@ add_executable(bsw_tests
   test_bearing.cpp
   test_control.cpp
   test_scenario.cpp
-  test_simulation.cpp)
+  test_simulation.cpp
+  test_reference.cpp)
 target_link_libraries(bsw_tests PRIVATE bearingswarm::core Catch2::Catch2 bsw_flags)
 target_compile_definitions(bsw_tests PRIVATE BSW_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 catch_discover_tests(bsw_tests)

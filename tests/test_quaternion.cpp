@@ -1,17 +1,31 @@
 // Property tests of the quaternion, rotation and projection algebra on seeded random inputs.
 #include <catch2/catch.hpp>
 
+#include <algorithm>
+#include <cmath>
+
 #include "bsw/bearing.hpp"
+#include "bsw/dynamics.hpp"
 #include "bsw/quaternion.hpp"
 #include "bsw/rng.hpp"
 
 using namespace bsw;
 
 namespace {
+// Draws one per statement (or in a braced list, which is evaluated in order): the order in which
+// a function's arguments are evaluated is unspecified, and gcc and clang must test the same inputs.
 Quat random_quat(SplitMix64& r) {
-  Quat q(r.normal(), r.normal(), r.normal(), r.normal());
-  return q.normalized();
+  const double w = r.normal(), x = r.normal(), y = r.normal(), z = r.normal();
+  return Quat(w, x, y, z).normalized();
 }
+/// Exp(phi) of a rotation vector, written here independently of the code under test.
+Quat exp_quat(const Vec3& phi) {
+  const double angle = phi.norm();
+  if (angle == 0.0) return Quat::Identity();
+  const Vec3 v = std::sin(0.5 * angle) * phi / angle;
+  return {std::cos(0.5 * angle), v.x(), v.y(), v.z()};
+}
+Quat negated(const Quat& q) { return {-q.w(), -q.x(), -q.y(), -q.z()}; }
 Vec3 random_vec(SplitMix64& r) { return {r.normal(), r.normal(), r.normal()}; }
 constexpr int kTrials = 500;
 }  // namespace
@@ -122,4 +136,102 @@ TEST_CASE("Projection P_x: symmetric, idempotent, null space span{x}, eigenvalue
     REQUIRE(std::abs(p.trace() - 2.0) < 1e-14);
     REQUIRE((projection(-3.0 * x) - p).norm() < 1e-14);
   }
+}
+
+TEST_CASE("Group properties: identity, inverse of a product, R a homomorphism, Q and -Q one rotation", "[quaternion]") {
+  SplitMix64 r(18);
+  for (int k = 0; k < kTrials; ++k) {
+    const Quat a = random_quat(r), b = random_quat(r), c3 = random_quat(r);
+    const Vec3 v = random_vec(r);
+    REQUIRE((a * Quat::Identity()).coeffs() == a.coeffs());
+    REQUIRE((Quat::Identity() * a).coeffs() == a.coeffs());
+    REQUIRE((a * b).conjugate().coeffs().isApprox((b.conjugate() * a.conjugate()).coeffs(), 1e-14));
+    // paper_R maps world to body, so R(a (x) b) = R(b) R(a) (b is the inner rotation).
+    REQUIRE((paper_R(a * b) - paper_R(b) * paper_R(a)).norm() < 1e-14);
+    REQUIRE((paper_R(a.conjugate()) - paper_R(a).transpose()).norm() < 1e-15);
+    REQUIRE((paper_R(negated(a)) - paper_R(a)).norm() < 1e-15);
+    REQUIRE((paper_R(a) * (a * v) - v).norm() < 1e-13 * std::max(1.0, v.norm()));
+    // S(R x) = R S(x) R^T: the skew matrix is a rotation-covariant cross product.
+    REQUIRE((skew(paper_R(a) * v) - paper_R(a) * skew(v) * paper_R(a).transpose()).norm() < 1e-13 * std::max(1.0, v.norm()));
+    // canonical: w >= 0, idempotent, the same rotation, the same for Q and -Q.
+    const Quat c = canonical(a);
+    REQUIRE(c.w() >= 0.0);
+    REQUIRE(canonical(c).coeffs() == c.coeffs());
+    REQUIRE(canonical(negated(a)).coeffs() == c.coeffs());
+    REQUIRE((paper_R(c) - paper_R(a)).norm() < 1e-15);
+    // Relative attitude: Q_ii = I, Q_ji = Q_ij^-1, and Q_ik = Q_k^-1 Q_j Q_j^-1 Q_i = Q_jk (x) Q_ij
+    // (up to the canonical sign).
+    REQUIRE(relative_attitude(a, a).vec().norm() < 1e-15);
+    REQUIRE(relative_attitude(b, a).coeffs().isApprox(canonical(relative_attitude(a, b).conjugate()).coeffs(), 1e-14));
+    REQUIRE(canonical(relative_attitude(b, c3) * relative_attitude(a, b)).coeffs().isApprox(relative_attitude(a, c3).coeffs(), 1e-14));
+    // Rotations about z form a one-parameter group, and the heading frame respects it.
+    const double y1 = r.uniform(-3.0, 3.0), y2 = r.uniform(-3.0, 3.0);
+    REQUIRE((yaw_quat(y1) * yaw_quat(y2)).coeffs().isApprox(yaw_quat(y1 + y2).coeffs(), 1e-14));
+    REQUIRE(canonical(heading_of(heading_of(a))).coeffs().isApprox(canonical(heading_of(a)).coeffs(), 1e-14));
+    REQUIRE(canonical(heading_of(yaw_quat(y1) * a)).coeffs().isApprox(canonical(yaw_quat(y1) * heading_of(a)).coeffs(), 1e-13));
+  }
+}
+
+TEST_CASE("Exp is a one-parameter group, and extrapolate is its flow: x(a + b) = x(a) then b", "[quaternion][dynamics]") {
+  // The core has no quaternion exp/log of its own; dynamics' extrapolate applies q (x) Exp(omega dt),
+  // so the flow property stands in for manif's and Sophus' exp/log round trip.
+  SplitMix64 r(19);
+  for (int k = 0; k < kTrials; ++k) {
+    const Vec3 w = random_vec(r);
+    const double t1 = r.uniform(-2.0, 2.0), t2 = r.uniform(-2.0, 2.0);
+    REQUIRE((exp_quat(w * t1) * exp_quat(w * t2)).coeffs().isApprox(exp_quat(w * (t1 + t2)).coeffs(), 1e-13));
+    RigidBodyState x;
+    x.q_WB = random_quat(r);
+    x.omega_B = w;
+    x.p_W = random_vec(r);
+    x.v_W = random_vec(r);
+    const RigidBodyState ab = extrapolate(extrapolate(x, t1), t2), once = extrapolate(x, t1 + t2);
+    REQUIRE(canonical(ab.q_WB).coeffs().isApprox(canonical(once.q_WB).coeffs(), 1e-13));
+    REQUIRE((ab.p_W - once.p_W).norm() < 1e-13 * std::max(1.0, once.p_W.norm()));
+    REQUIRE((once.p_W - (x.p_W + (t1 + t2) * x.v_W)).norm() < 1e-13 * std::max(1.0, once.p_W.norm()));
+    REQUIRE(canonical(once.q_WB).coeffs().isApprox(canonical(x.q_WB * exp_quat(w * (t1 + t2))).coeffs(), 1e-13));
+    REQUIRE(ab.omega_B == w);
+  }
+}
+
+TEST_CASE("Quaternion rates against central finite differences: Q_dot, R(Q)_dot and the relative kinematics (9)-(10)", "[quaternion]") {
+  // Along Q(t) = Q_0 (x) Exp(omega t), the exact solution of Q_dot = 1/2 Q (x) (omega, 0) for a
+  // constant body rate, at random times. Central differences with h = 1e-5: truncation
+  // h^2/6 |d3Q/dt3| <= h^2/6 (|omega|/2)^3 < 2e-10 for |omega| < 5 (< 3e-9 for R, whose third
+  // derivative carries |omega|^3, and for Q_ij, which carries (|omega_i| + |omega_j|)^3 / 8);
+  // rounding eps / h ~ 2e-11. The tolerance is 1e-8.
+  SplitMix64 r(20);
+  const double h = 1e-5;
+  double worst = 0.0;
+  for (int k = 0; k < kTrials; ++k) {
+    const Quat qi0 = random_quat(r), qj0 = random_quat(r);
+    const Vec3 wi = random_vec(r), wj = random_vec(r);
+    const double t = r.uniform(-3.0, 3.0);
+    const auto qi = [&](double s) { return Quat(qi0 * exp_quat(wi * s)); };
+    const auto qj = [&](double s) { return Quat(qj0 * exp_quat(wj * s)); };
+    // Q_dot = 1/2 T(Q) omega = 1/2 Q (x) (omega, 0), eq. (6)
+    const Eigen::Vector4d fd_q = (qi(t + h).coeffs() - qi(t - h).coeffs()) / (2.0 * h);
+    worst = std::max(worst, (fd_q - quat_derivative_coeffs(qi(t), wi)).norm());
+    REQUIRE((fd_q - quat_derivative_coeffs(qi(t), wi)).norm() < 1e-8);
+    REQUIRE((fd_q - 0.5 * paper_T(qi(t)) * wi).norm() < 1e-8);
+    // R(Q)_dot = -S(omega) R(Q): the world, seen from the body, turns at -omega.
+    const Mat3 fd_R = (paper_R(qi(t + h)) - paper_R(qi(t - h))) / (2.0 * h);
+    worst = std::max(worst, (fd_R + skew(wi) * paper_R(qi(t))).norm());
+    REQUIRE((fd_R + skew(wi) * paper_R(qi(t))).norm() < 1e-8);
+    // (9)-(10): Q_ij = Q_j^-1 (x) Q_i moves at omega_ij = omega_i - R(Q_ij) omega_j.
+    const auto qij = [&](double s) { return Quat(qj(s).conjugate() * qi(s)); };
+    REQUIRE(relative_attitude(qi(t), qj(t)).coeffs().isApprox(canonical(qij(t)).coeffs(), 1e-15));
+    const Vec3 w_ij = wi - paper_R(qij(t)) * wj;
+    const Eigen::Vector4d fd_qij = (qij(t + h).coeffs() - qij(t - h).coeffs()) / (2.0 * h);
+    worst = std::max(worst, (fd_qij - quat_derivative_coeffs(qij(t), w_ij)).norm());
+    REQUIRE((fd_qij - quat_derivative_coeffs(qij(t), w_ij)).norm() < 1e-8);
+    // extrapolate's derivative at dt = 0 is the same rate.
+    RigidBodyState x;
+    x.q_WB = qi(t);
+    x.omega_B = wi;
+    const Eigen::Vector4d fd_x = (extrapolate(x, h).q_WB.coeffs() - extrapolate(x, -h).q_WB.coeffs()) / (2.0 * h);
+    REQUIRE((fd_x - quat_derivative_coeffs(qi(t), wi)).norm() < 1e-8);
+  }
+  INFO("worst |fd - closed form| " << worst);
+  CHECK(worst < 1e-8);
 }

@@ -1,0 +1,195 @@
+// Property tests of the leaders' reference (common/src/reference.cpp) on random schedules: the
+// closed-form derivatives against central finite differences, the shape it describes, and the
+// continuity promised at the start and end of every manoeuvre. In the style of manif's and
+// Sophus' tests: many seeded random cases, tolerances derived from the step.
+#include <catch2/catch.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include "bsw/reference.hpp"
+#include "bsw/rng.hpp"
+
+using namespace bsw;
+
+namespace {
+
+Vec3 random_vec(SplitMix64& r) { return {r.normal(), r.normal(), r.normal()}; }
+
+/// A random schedule within the ranges the tolerances below assume: |base velocity| ~ 0.5 m/s,
+/// scales in [0.5, 2], altitude steps up to 5 m, heading steps up to 2 rad, every manoeuvre at
+/// least 3 s long and finished before the next phase (as the scenario loader requires), and
+/// phases that often carry two or three manoeuvres at once (so the cross terms are exercised).
+Schedule random_schedule(SplitMix64& r) {
+  Schedule s;
+  s.base_velocity_W = 0.5 * random_vec(r);
+  s.origin_W = 3.0 * random_vec(r);
+  s.initial_scale = r.uniform(0.5, 2.0);
+  s.initial_heading = r.uniform(-3.0, 3.0);
+  const int n = 3 + static_cast<int>(r.uniform(0.0, 4.0));
+  double t = 0.0;
+  for (int k = 0; k < n; ++k) {
+    Phase ph;
+    ph.name = "phase" + std::to_string(k);
+    ph.t_start = t;
+    const double gap = r.uniform(5.0, 40.0);
+    ph.t_end = t + gap;
+    const auto duration = [&] { return r.uniform(3.0, std::min(20.0, gap)); };
+    if (r.uniform01() < 0.6) {
+      const double to = r.uniform(0.5, 2.0);
+      ph.scale = Maneuver{to, duration()};
+    }
+    if (r.uniform01() < 0.6) {
+      const double dz = r.uniform(-5.0, 5.0);
+      ph.altitude = Maneuver{dz, duration()};
+    }
+    if (r.uniform01() < 0.6) {
+      const double dpsi = r.uniform(-2.0, 2.0);
+      ph.heading = Maneuver{dpsi, duration()};
+    }
+    s.phases.push_back(ph);
+    t += gap;
+  }
+  return s;
+}
+
+/// Every instant where a manoeuvre starts or ends: there the third derivative of the quintic
+/// smoothstep jumps, so a central difference of a second derivative straddling it is only O(h).
+std::vector<double> boundaries(const Schedule& s) {
+  std::vector<double> b;
+  for (const Phase& ph : s.phases) {
+    for (const auto& m : {ph.scale, ph.altitude, ph.heading}) {
+      if (m) {
+        b.push_back(ph.t_start);
+        b.push_back(ph.t_start + m->duration);
+      }
+    }
+  }
+  return b;
+}
+
+double end_of(const Schedule& s) { return s.phases.back().t_end; }
+
+}  // namespace
+
+TEST_CASE("leader_reference: v, a, omega_d, omega_d_dot are the derivatives of p, v, Q_d, omega_d (finite differences)", "[reference]") {
+  // Central differences with h = 1e-4 s. Truncation error h^2/6 sup|f'''|: with the ranges of
+  // random_schedule, |p'''| < ~100 m/s^3 and |v'''| < ~500 m/s^4 (the smoothstep's third and
+  // fourth derivatives are at most 60 and 360 over duration^3, duration^4, times the steps, and
+  // the heading terms add up to psi_dot^3 |r| s), i.e. < 2e-7 and < 1e-6; rounding eps |f| / h
+  // < 1e-9 for |p| < 300 m. The quaternion and the heading rate are smoother (|psi'''| < 5).
+  // Tolerances: 1e-6 for v and the quaternion rate, 3e-6 for a and omega_d_dot.
+  SplitMix64 r(61);
+  const double h = 1e-4;
+  double worst_v = 0.0, worst_a = 0.0, worst_q = 0.0, worst_w = 0.0, worst_f = 0.0;
+  int samples = 0, turning_and_scaling = 0, skipped = 0;
+  for (int sched = 0; sched < 200; ++sched) {
+    const Schedule s = random_schedule(r);
+    const std::vector<double> b = boundaries(s);
+    for (int k = 0; k < 50; ++k) {
+      const double t = r.uniform(0.0, end_of(s));
+      const Vec3 r_F = random_vec(r);
+      if (std::any_of(b.begin(), b.end(), [&](double tb) { return std::abs(t - tb) < 2.0 * h; })) {
+        ++skipped;
+        continue;
+      }
+      const double tp = t + h, tm = t - h, dt = tp - tm;  // the step actually taken
+      const FormationState f = evaluate(s, t), fp = evaluate(s, tp), fm = evaluate(s, tm);
+      const LeaderReference x = leader_reference(f, r_F), xp = leader_reference(fp, r_F),
+                            xm = leader_reference(fm, r_F);
+      const Vec3 fd_v = (xp.p_W - xm.p_W) / dt;
+      const Vec3 fd_a = (xp.v_W - xm.v_W) / dt;
+      const Eigen::Vector4d fd_q = (xp.q_WD.coeffs() - xm.q_WD.coeffs()) / dt;
+      const Vec3 fd_w = (xp.omega_D - xm.omega_D) / dt;
+      worst_v = std::max(worst_v, (fd_v - x.v_W).norm());
+      worst_a = std::max(worst_a, (fd_a - x.a_W).norm());
+      worst_q = std::max(worst_q, (fd_q - quat_derivative_coeffs(x.q_WD, x.omega_D)).norm());
+      worst_w = std::max(worst_w, (fd_w - x.domega_D).norm());
+      // The formation state's own derivatives, the ingredients of the above.
+      worst_f = std::max({worst_f, std::abs((fp.scale - fm.scale) / dt - f.scale_dot),
+                          std::abs((fp.scale_dot - fm.scale_dot) / dt - f.scale_ddot),
+                          std::abs((fp.heading - fm.heading) / dt - f.heading_dot),
+                          std::abs((fp.heading_dot - fm.heading_dot) / dt - f.heading_ddot),
+                          ((fp.origin - fm.origin) / dt - f.origin_dot).norm(),
+                          ((fp.origin_dot - fm.origin_dot) / dt - f.origin_ddot).norm()});
+      ++samples;
+      if (std::abs(f.heading_dot) > 0.01 && std::abs(f.scale_dot) > 0.01) ++turning_and_scaling;
+    }
+  }
+  INFO("worst |fd - closed form|: v " << worst_v << ", a " << worst_a << ", Q_d rate " << worst_q
+       << ", omega_d_dot " << worst_w << ", formation state " << worst_f << "; " << samples << " samples, "
+       << turning_and_scaling << " while turning and scaling, " << skipped << " skipped near a boundary");
+  CHECK(worst_v < 1e-6);
+  CHECK(worst_a < 3e-6);
+  CHECK(worst_q < 1e-6);
+  CHECK(worst_w < 3e-6);
+  CHECK(worst_f < 3e-6);
+  CHECK(samples > 9900);
+  CHECK(turning_and_scaling > 200);  // the cross terms 2 s_dot R_dot r and s R_ddot r were exercised
+}
+
+TEST_CASE("leader_reference: p = o + s R_d r_F, Q_d = R_d about z, and omega_d along z", "[reference]") {
+  // The shape: any two leaders are s R_z(psi) (r_2 - r_1) apart, with R_z written out here; the
+  // anchor (r_F = 0) is the origin; the reference attitude and its rate are the heading's.
+  SplitMix64 r(62);
+  for (int sched = 0; sched < 100; ++sched) {
+    const Schedule s = random_schedule(r);
+    for (int k = 0; k < 20; ++k) {
+      const double t = r.uniform(0.0, end_of(s));
+      const Vec3 r1 = random_vec(r), r2 = random_vec(r);
+      const FormationState f = evaluate(s, t);
+      const LeaderReference x1 = leader_reference(f, r1), x2 = leader_reference(f, r2);
+      const double c = std::cos(f.heading), sn = std::sin(f.heading);
+      Mat3 Rz;
+      Rz << c, -sn, 0, sn, c, 0, 0, 0, 1;
+      REQUIRE((x2.p_W - x1.p_W - f.scale * Rz * (r2 - r1)).norm() < 1e-12 * std::max(1.0, (r2 - r1).norm()));
+      REQUIRE((leader_reference(f, Vec3::Zero()).p_W - f.origin).norm() < 1e-15 * std::max(1.0, f.origin.norm()));
+      REQUIRE((x1.q_WD.toRotationMatrix() - Rz).norm() < 1e-14);
+      REQUIRE((x1.omega_D - f.heading_dot * Vec3::UnitZ()).norm() == 0.0);
+      REQUIRE((x1.domega_D - f.heading_ddot * Vec3::UnitZ()).norm() == 0.0);
+      // The anchor moves with the base velocity plus the altitude changes only.
+      REQUIRE((f.origin_dot - s.base_velocity_W).head<2>().norm() < 1e-15);
+    }
+    // At the end of the run every manoeuvre is complete: scale, heading and depth are the sums.
+    const FormationState f = evaluate(s, end_of(s));
+    double scale = s.initial_scale, heading = s.initial_heading, dz = 0.0;
+    for (const Phase& ph : s.phases) {
+      if (ph.scale) scale = ph.scale->value;
+      if (ph.heading) heading += ph.heading->value;
+      if (ph.altitude) dz += ph.altitude->value;
+    }
+    CHECK(f.scale == Approx(scale).epsilon(1e-14));
+    CHECK(f.heading == Approx(heading).margin(1e-14));
+    CHECK(f.origin.z() == Approx(s.origin_W.z() + end_of(s) * s.base_velocity_W.z() + dz).margin(1e-12));
+    CHECK(f.scale_dot == 0.0);
+    CHECK(f.heading_dot == 0.0);
+    CHECK(f.heading_ddot == 0.0);
+  }
+}
+
+TEST_CASE("leader_reference: position, velocity, acceleration and the heading rates are continuous at every manoeuvre's start and end", "[reference]") {
+  // The quintic smoothstep makes the acceleration and angular acceleration continuous. Across
+  // tb - d, tb + d with d = 1e-7 s a continuous quantity changes by at most 2 d sup|f'|
+  // (< 2e-7 m/s^2 for a, with |a'| < ~100); a cubic smoothstep would jump a by
+  // 6 delta / duration^2, and omega_d_dot by as much, orders of magnitude above.
+  SplitMix64 r(63);
+  const double d = 1e-7;
+  double worst = 0.0;
+  int boundaries_seen = 0;
+  for (int sched = 0; sched < 200; ++sched) {
+    const Schedule s = random_schedule(r);
+    const Vec3 r_F = random_vec(r);
+    for (const double tb : boundaries(s)) {
+      if (tb - d < 0.0) continue;
+      const LeaderReference lo = leader_reference(evaluate(s, tb - d), r_F);
+      const LeaderReference hi = leader_reference(evaluate(s, tb + d), r_F);
+      worst = std::max({worst, (hi.p_W - lo.p_W).norm(), (hi.v_W - lo.v_W).norm(), (hi.a_W - lo.a_W).norm(),
+                        (hi.omega_D - lo.omega_D).norm(), (hi.domega_D - lo.domega_D).norm()});
+      ++boundaries_seen;
+    }
+  }
+  INFO("worst change across a boundary " << worst << " over " << boundaries_seen << " boundaries");
+  CHECK(worst < 1e-5);
+  CHECK(boundaries_seen > 500);
+}
