@@ -13,6 +13,17 @@ target_link_libraries(bsw_tests PRIVATE bearingswarm::core Catch2::Catch2 bsw_fl
 target_compile_definitions(bsw_tests PRIVATE BSW_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 catch_discover_tests(bsw_tests)
 
+# The core and its Catch2 tests built again with clang (into clang-core/ of this build folder) and
+# run there, the golden initial states included. Not registered when this build is clang already.
+if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+  find_program(BSW_CLANGXX NAMES clang++ clang++-14)
+  add_test(NAME core.clang_build COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/clang_build.sh
+           ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR}/clang-core ${BSW_CLANGXX})
+  # It uses both cores for minutes on a first run: alone, and with room on a loaded machine.
+  set_tests_properties(core.clang_build PROPERTIES TIMEOUT 1800 RUN_SERIAL TRUE
+                       PASS_REGULAR_EXPRESSION "golden initial states pass under clang")
+endif()
+
 # The executables' own behaviour: exit codes, error messages, the generator.
 add_test(NAME cli.executables COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh
          $<TARGET_FILE:bsw_simulate> $<TARGET_FILE:bsw_generate> ${PROJECT_SOURCE_DIR})
