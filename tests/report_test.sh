@@ -35,8 +35,10 @@ check_figures() {
   return $ok
 }
 
+# Cut in the acquisition phase, the run may pass or fail its final threshold (1e-2) depending on
+# the seeded start (bearing error 1.3e-2 at 20 s): exit 0 or 1 both write a complete run folder.
 "$sim" "$src/scenarios/square.yaml" --out "$tmp/run" --duration 20 --log-hz 20 -q > "$tmp/sim.log" 2>&1
-check "bsw_simulate writes a 20 s square at 20 Hz" "[ $? -eq 0 ] && [ -s $tmp/run/agents.csv ]"
+check "bsw_simulate writes a 20 s square at 20 Hz (exit 0 or 1)" "[ $? -le 1 ] && [ -s $tmp/run/agents.csv ] && [ -s $tmp/run/summary.json ]"
 "$py" "$report" "$tmp/run" > "$tmp/out" 2> "$tmp/err"; rc=$?
 check "report.py exits 0 on a good run folder" "[ $rc -eq 0 ]"
 check "the last stdout line is 'report: PATH'" "[ \"\$(tail -1 $tmp/out)\" = 'report: $tmp/run/report.md' ]"
