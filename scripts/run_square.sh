@@ -3,7 +3,8 @@
 # needed, starts the four agents, the leader process and the monitor (one process each, over Fast
 # DDS on loopback), shows the monitor's live status, prints a summary per phase with pass/fail,
 # stops everything cleanly at the end or on Ctrl-C, then draws the paper's figures and a report
-# from the run folder (scripts/report.py). Exits 0 when every phase passed.
+# from the run folder (scripts/report.py). Exits with the run's outcome: 0 every phase passed, 1 a
+# phase failed, 4 an agent was lost, 5 the swarm landed early, 130 interrupted.
 #
 #   scripts/run_square.sh [--out DIR] [--clock sim|real] [--duration SECONDS] [--domain ID]
 #                         [--scenario FILE] [--qos-file FILE] [--rt-priority N] [--start-delay S]
@@ -48,7 +49,8 @@ case $clock in sim|real) ;; *) echo "run_square.sh: --clock must be sim or real"
 
 "$root/scripts/build.sh"
 "$build/sim/bsw_simulate" "$scenario" --check --log-level error || exit 2
-ids=$(sed -n 's/^ *- *{ *id: *\([0-9][0-9]*\).*/\1/p' "$scenario")
+# The agents' ids, as the core reads the scenario (any YAML style).
+ids=$("$build/sim/bsw_simulate" "$scenario" --describe | cut -d' ' -f1)
 mkdir -p "$out/logs"
 common=(--scenario "$scenario" --clock "$clock" --domain "$domain")
 [ -n "$duration" ] && common+=(--duration "$duration")
@@ -137,9 +139,12 @@ stop_all
 if [ $report -eq 1 ] && [ -s "$out/summary.json" ]; then
   "$root/scripts/report.py" "$out" -q || echo "run_square.sh: the report could not be made (see above)" >&2
 fi
+# The monitor's exit status is the run's outcome (README, "Run policy").
 case $rc in
   0) echo "run_square.sh: every phase passed" ;;
   1) echo "run_square.sh: the formation FAILED a threshold (see above)" ;;
+  4) echo "run_square.sh: an agent was LOST (see the losses above and $out/logs)" ;;
+  5) echo "run_square.sh: the swarm LANDED before the end of the run (a LAND command)" ;;
   130) echo "run_square.sh: interrupted" ;;
   *) echo "run_square.sh: the monitor failed (exit $rc); see $out/logs" ;;
 esac

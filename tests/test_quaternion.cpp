@@ -5,7 +5,8 @@
 #include <cmath>
 
 #include "bsw/bearing.hpp"
-#include "bsw/dynamics.hpp"
+#include "bsw/airframe.hpp"
+#include "bsw/sensor.hpp"
 #include "bsw/quaternion.hpp"
 #include "bsw/rng.hpp"
 

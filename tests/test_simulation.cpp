@@ -1,5 +1,5 @@
-// The in-process simulator on the shipped scenarios: the paper's thresholds, the attitude
-// synchronization rate, determinism and the run folder format.
+// The in-process simulator on the shipped scenarios: the scenarios' thresholds, the attitude
+// synchronization rate and the run folder format (determinism: across processes, tests/py).
 #include <catch2/catch.hpp>
 
 #include <unistd.h>
@@ -10,6 +10,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "bsw/run_policy.hpp"
 #include "bsw/simulator.hpp"
 
 using namespace bsw;
@@ -27,7 +28,7 @@ std::vector<std::string> split(const std::string& line) {
 }
 }  // namespace
 
-TEST_CASE("square.yaml: every phase ends within the paper's thresholds, and the square really turns", "[simulation][square]") {
+TEST_CASE("square.yaml: every phase ends within the scenario's thresholds, and the square really turns", "[simulation][square]") {
   const Scenario s = load_scenario(kDir + "square.yaml");
   Simulation sim(s);
   double leader_gap_scaled = 0.0;
@@ -47,7 +48,8 @@ TEST_CASE("square.yaml: every phase ends within the paper's thresholds, and the 
   CHECK(r.final.max_attitude_error_end < 1e-2);
   CHECK(r.final.max_bearing_error_end > 1e-4);  // the turn's lag is real: not trivially zero
   CHECK(r.pass());
-  // Case 2 halves the leaders' distance; Case 4 turns the leaders' bearing from +x to +y.
+  // square.yaml's Case 2 halves the leaders' distance; its Case 4 turns the leaders' bearing from +x
+  // to +y (both sizes are the scenario's choice, not the paper's).
   CHECK(leader_gap_scaled == Approx(0.5).epsilon(1e-4));
 }
 
@@ -86,20 +88,7 @@ TEST_CASE("square_attitude.yaml: relative attitudes decay at about k_q / (2 k_w)
   CHECK(s.checks.sync_slow_rate == Approx(expected).epsilon(0.02));
 }
 
-TEST_CASE("The simulator is deterministic, bit for bit", "[simulation]") {
-  const Scenario s = load_scenario(kDir + "square_attitude.yaml");
-  Simulation a(s), b(s);
-  for (int k = 0; k < 5000; ++k) {
-    a.step();
-    b.step();
-  }
-  for (size_t i = 0; i < s.agents.size(); ++i) {
-    CHECK(a.states()[i].p_W == b.states()[i].p_W);
-    CHECK(a.states()[i].v_W == b.states()[i].v_W);
-    CHECK(a.states()[i].q_WB.coeffs() == b.states()[i].q_WB.coeffs());
-    CHECK(a.states()[i].omega_B == b.states()[i].omega_B);
-  }
-}
+// Determinism is tested across two processes, not two simulators in one: tests/py/test_determinism.py.
 
 TEST_CASE("Run folder: columns, sample counts, full-precision numbers, summary", "[simulation][runfolder]") {
   const Scenario s = load_scenario(kDir + "square.yaml");
@@ -162,7 +151,7 @@ TEST_CASE("Run folder: columns, sample counts, full-precision numbers, summary",
   std::stringstream summary;
   summary << std::ifstream(dir / "summary.json").rdbuf();
   const std::string j = summary.str();
-  for (const char* key : {"\"format_version\": 2", "\"scenario\": \"square\"", "\"phases\"", "\"max_bearing_error_end\"",
+  for (const char* key : {"\"format_version\": 3", "\"scenario\": \"square\"", "\"phases\"", "\"max_bearing_error_end\"",
                           "\"max_attitude_error_end\"", "\"final\"", "\"infinitesimally_rigid\": true", "\"unique\": true",
                           "\"threshold_bearing_error\"", "\"pass\"",
                           "\"leaders\": [1, 2]", "\"duration\": 2,", "\"log_hz\": 50}", "{\"i\": 3, \"j\": 4, \"weight\": 1, \"g_F\": [1, 0, 0]}"}) {
@@ -182,11 +171,16 @@ TEST_CASE("A diverged (NaN) error fails its phase instead of reading as zero", "
   CHECK(std::isnan(max_keep_nan(std::nan(""), 1.0)));
   CHECK(max_keep_nan(0.5, 0.25) == 0.5);
   CHECK(max_keep_nan(0.25, 0.5) == 0.5);
+  // GIVEN a square whose agent 4 has a NaN position at the run's last tick
   const Scenario s = load_scenario(kDir + "square.yaml");
-  RunSummary r = make_summary(s, "test", s.duration_s, s.rates.log_hz);
-  std::vector<EdgeError> e(6);
-  e[3].bearing = std::nan("");
-  record_phase_ends(r, s.duration_s, e, 1e-9);
+  const TickSchedule ticks(s, 1.0, s.rates.log_hz);
+  RunRecorder rec(s, ticks, "test", nullptr);
+  std::vector<RigidBodyState> x = initial_states(s);
+  x[3].p_W.x() = std::nan("");
+  // WHEN the run policy records it as the last sample
+  rec.record(ticks.end(), x, Quat::Identity(), nullptr, true);
+  const RunSummary& r = rec.finish(Outcome::completed, 0.0);
+  // THEN the final entry holds the NaN and fails
   REQUIRE(r.final.measured);
   CHECK(std::isnan(r.final.max_bearing_error_end));
   CHECK_FALSE(r.final.pass());
