@@ -2,9 +2,11 @@
 // naming the file, the field and the reason.
 #include <catch2/catch.hpp>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <vector>
 
 #include "bsw/scenario.hpp"
 
@@ -97,6 +99,56 @@ TEST_CASE("square.yaml has Table 1's parameters and the times of Section 4", "[s
     CHECK(x[i].q_WB.coeffs() == Quat::Identity().coeffs());
     CHECK((x[i].p_W - s.shape_W0[i]).cwiseAbs().maxCoeff() <= 2.0);
     CHECK(x[i].p_W == x2[i].p_W);
+  }
+}
+
+TEST_CASE("square.yaml: the attitude synchronization check uses its graph (K4, leaders 1 and 2)", "[scenario][theorem2]") {
+  // L + D of K4 grounded at the two leaders with weight k_q(leaders) / k_q = 1: its smallest
+  // eigenvalue is (5 - sqrt 17) / 2 (mode (a, a, b, b)); the slow root of s^2 + 10 mu s + mu / 2
+  // is 0.050583581977586640538 1/s (mpmath), not the graph-free k_q / (2 k_w) = 0.05.
+  const Scenario s = load_scenario(kDir + "square.yaml");
+  CHECK(s.checks.sync_mu_min == Approx((5.0 - std::sqrt(17.0)) / 2.0).epsilon(1e-10));
+  CHECK(s.checks.sync_slow_rate == Approx(0.050583581977586640538).epsilon(1e-9));
+  // The fastest mode: (5 + sqrt 17) / 2 against 5 for (1, -1, 0, 0): lambda_max = 5.
+  CHECK(s.checks.sync_lambda_max == Approx(5.0).epsilon(1e-8));
+}
+
+TEST_CASE("Golden initial states: the seeded draws are the same on every compiler", "[scenario][golden]") {
+  // scenarios/README.md promises the same initial states on every machine. The values were printed
+  // with %.17g from this build (gcc 12) and from clang 14 after the draws were sequenced one per
+  // statement; before that, gcc evaluated Vec3(draw, draw, draw) right to left and clang left to
+  // right, which swapped x and z. The tests/clang_build.sh CTest runs this case under clang.
+  // Positions are bit-exact (IEEE + and * of SplitMix64's exact uniforms); attitudes go through
+  // libm's log, cos and sin (Box-Muller, AngleAxis), so they get 1e-15 for a libm that rounds a
+  // last bit differently. An order change moves values by tenths, not ulps.
+  const std::vector<Vec3> p_golden{{1.5654596772847209, -1.568316992515153, 0.12659659325051775},
+                                   {2.2243657539748547, 0.32354416599731595, -1.1362171705670798},
+                                   {-1.0656538115993206, 1.1797111390040556, 0.40948221704061738},
+                                   {1.3711674504749309, 1.1398096179262445, -0.19990769837491551}};
+  // (w, x, y, z) of square_attitude.yaml's q_WB: 30 degrees of spread about a random axis.
+  const std::vector<Quat> q_golden{
+      {0.98798751634412452, -0.065407528668367715, -0.077629859312101077, 0.11651664123569823},
+      {0.99343942288842257, -0.089207256399480836, -0.071510930435514083, -0.002522951652800599},
+      {0.98548082499484912, -0.092802105092607431, -0.050244858414213139, 0.13300664291977318},
+      {0.99200160833737172, 0.033968146847009953, 0.12146805350807771, 0.0049483363675608353}};
+  const auto x = initial_states(load_scenario(kDir + "square.yaml"));
+  REQUIRE(x.size() == 4);
+  for (size_t i = 0; i < 4; ++i) {
+    INFO("agent index " << i);
+    CHECK(x[i].p_W.x() == p_golden[i].x());
+    CHECK(x[i].p_W.y() == p_golden[i].y());
+    CHECK(x[i].p_W.z() == p_golden[i].z());
+    CHECK(x[i].q_WB.coeffs() == Quat::Identity().coeffs());
+    CHECK(x[i].v_W == Vec3::Zero());
+    CHECK(x[i].omega_B == Vec3::Zero());
+  }
+  // The same seed and ids: square_attitude.yaml draws the same positions, then the attitudes.
+  const auto y = initial_states(load_scenario(kDir + "square_attitude.yaml"));
+  REQUIRE(y.size() == 4);
+  for (size_t i = 0; i < 4; ++i) {
+    INFO("agent index " << i);
+    CHECK(y[i].p_W == x[i].p_W);
+    CHECK((y[i].q_WB.coeffs() - q_golden[i].coeffs()).cwiseAbs().maxCoeff() < 1e-15);
   }
 }
 

@@ -99,7 +99,11 @@ def square(launcher, sim, source_dir, workdir):
 
 def test_simulate_writes_a_20_s_square_at_20_hz(square):
     simulated, _, run = square
-    assert simulated.returncode == 0, simulated.tail()
+    # 20 s is half the acquisition phase: from square.yaml's seeded start the bearing error is
+    # still 1.3e-2 at 20 s, above the 1e-2 final threshold, so the run completes and fails (exit 1,
+    # deterministic); the report is drawn all the same.
+    assert simulated.returncode == 1, simulated.tail()
+    assert read_summary(run)["outcome"] == "completed"
     assert (run / "agents.csv").stat().st_size > 0
 
 
