@@ -321,6 +321,7 @@ class AgentNode {
       }
       const auto now = Clock::now();
       if (discovered || shutdown_requested() || (common_start ? now >= t_start : now - t_wait > std::chrono::seconds(30))) break;
+      maybe_status();
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
     }
     const double waited_s = std::chrono::duration<double>(Clock::now() - t_wait).count();
@@ -339,6 +340,12 @@ class AgentNode {
     }
     auto next = Clock::now();
     if (common_start) {
+      // Alive while the common start is ahead (the run policy's status every kStatusPeriod_s):
+      // the monitor judges liveness at the start, and neighbours found early leave seconds to wait.
+      while (!shutdown_requested() && Clock::now() + std::chrono::milliseconds(25) < t_start) {
+        maybe_status();
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      }
       const GridStart g = join_common_start("agent " + std::to_string(opt_.id), t_start, period);
       k_ = g.k;
       next = g.at;

@@ -8,7 +8,8 @@
 // Definitions (README, "Run policy"):
 //   alive    an agent is alive while something of it (truth or status) was heard within the last
 //            kLivenessTimeout_s of wall time; agents publish their status at least every
-//            kStatusPeriod_s, also while a lockstep waits. Never heard: not yet alive.
+//            kStatusPeriod_s, also while a lockstep waits and while a real-time run waits for its
+//            common start. Never heard: not yet alive.
 //   present  an agent is present in the sample of tick k when its newest truth at or before k is
 //            usable at k by the link's stale rule (link.hpp), and it has not finished before k.
 //            Lockstep samples need the exact truth of tick k. An absent agent leaves a gap in
