@@ -1,8 +1,9 @@
 """Helpers of the Python test harness: processes with their own process group, a log file and a
-deadline; polling for conditions; Fast DDS's leftovers; the run-folder reader (scripts/
-bsw_runfolder.py, the one shared with report.py)."""
+deadline; polling for conditions; the main job (scripts/run_square.sh) and Fast DDS's leftovers;
+the run-folder reader (scripts/bsw_runfolder.py, the one shared with report.py)."""
 import os
 import re
+import shutil
 import signal
 import subprocess
 import sys
@@ -17,6 +18,8 @@ sys.path.insert(0, str(SOURCE_DIR / "scripts"))      # bsw_runfolder and report
 import bsw_runfolder  # noqa: E402  (the shared reader of the run-folder format)
 
 PYTHON = "/usr/bin/python3"                          # Debian's: matplotlib, numpy, PyYAML
+SQUARE = SOURCE_DIR / "scenarios" / "square.yaml"
+RUN_SQUARE = SOURCE_DIR / "scripts" / "run_square.sh"
 
 
 # ---------------------------------------------------------------------------------- processes
@@ -171,6 +174,22 @@ def shared_memory_files(domain):
     return sorted(found)
 
 
+def remove_shared_memory(domain):
+    """Removes the domain's Fast DDS shared-memory files (a crashed or killed participant cannot
+    remove its own), then lets Fast DDS clean the zombie segments it recognises. Call it after
+    shared_memory_files() has recorded what was left. Returns the names removed."""
+    left = shared_memory_files(domain)
+    for name in left:
+        try:
+            os.unlink(f"/dev/shm/{name}")
+        except FileNotFoundError:
+            pass
+    if left and shutil.which("fastdds"):
+        subprocess.run(["fastdds", "shm", "clean"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                       timeout=60, check=False)
+    return left
+
+
 def processes_on_domain(domain):
     """The processes whose command line has `--domain DOMAIN` (pid, command line), but for this
     test process (its own options may say --domain DOMAIN)."""
@@ -201,6 +220,37 @@ def udp_port_bound(pid, port):
             if len(fields) > 9 and int(fields[1].rsplit(":", 1)[1], 16) == port and fields[9] in inodes:
                 return True
     return False
+
+
+# ---------------------------------------------------------------------------- the main job
+
+def square_200hz(path):
+    """Writes the square at 200 Hz to path: the real-time runs' scenario (six processes at 1 kHz
+    need most of both cores, and a loop that cannot keep its rate falls behind the leader
+    process's wall-clock references for good; BENCHMARKS.md). Returns path."""
+    text, n = re.subn(r"^rates: .*", "rates: {control_hz: 200, integration_hz: 200, log_hz: 100}",
+                      SQUARE.read_text(), flags=re.M)
+    assert n == 1, f"{SQUARE}: no 'rates:' line"
+    Path(path).write_text(text)
+    return path
+
+
+def run_square(launcher, name, build_dir, domain, *options, env=None):
+    """Starts scripts/run_square.sh (the README's main job) in a process group of its own."""
+    return launcher.start(name, [RUN_SQUARE, "--domain", domain, *options],
+                          env={"BUILD_DIR": str(build_dir), **(env or {})})
+
+
+def stop_and_check_shared_memory(launcher, domain):
+    """Stops whatever is left; the shared-memory files left on the domain (none is the pass)."""
+    killed = launcher.stop_all()
+    return killed, shared_memory_files(domain)
+
+
+def assert_no_leftovers(result):
+    killed, shm = result
+    assert killed == [], f"had to be killed after the grace period: {killed}"
+    assert shm == [], f"shared-memory files left on the domain: {shm}"
 
 
 # ------------------------------------------------------------------------------- run folders

@@ -12,30 +12,10 @@ import numpy as np
 import pytest
 import yaml
 
-from harness import (SOURCE_DIR, processes_on_domain, read_run, read_summary, shared_memory_files,
-                     text_of, udp_port_bound, wait_until)
+from harness import (SQUARE, assert_no_leftovers, processes_on_domain, read_run, read_summary, run_square,
+                     square_200hz, stop_and_check_shared_memory, text_of, udp_port_bound, wait_until)
 
 import bsw_runfolder
-
-SQUARE = SOURCE_DIR / "scenarios" / "square.yaml"
-RUN_SQUARE = SOURCE_DIR / "scripts" / "run_square.sh"
-
-
-def run_square(launcher, name, build_dir, domain, *options):
-    """Starts scripts/run_square.sh (the README's main job) in a process group of its own."""
-    return launcher.start(name, [RUN_SQUARE, "--domain", domain, *options], env={"BUILD_DIR": str(build_dir)})
-
-
-def stop_and_check_shared_memory(launcher, domain):
-    """Stops whatever is left; the shared-memory files left on the domain (none is the pass)."""
-    killed = launcher.stop_all()
-    return killed, shared_memory_files(domain)
-
-
-def assert_no_leftovers(result):
-    killed, shm = result
-    assert killed == [], f"had to be killed after the grace period: {killed}"
-    assert shm == [], f"shared-memory files left on the domain: {shm}"
 
 
 # ------------------------------------------------------------------------------------------
@@ -100,11 +80,7 @@ class TestRealtimeConverges:
     def rt(self, launcher, build_dir, domain, workdir):
         d = workdir / "realtime"
         d.mkdir()
-        text, n = re.subn(r"^rates: .*", "rates: {control_hz: 200, integration_hz: 200, log_hz: 100}",
-                          SQUARE.read_text(), flags=re.M)
-        assert n == 1
-        (d / "square200.yaml").write_text(text)
-        p = run_square(launcher, "realtime", build_dir, domain, "--scenario", d / "square200.yaml",
+        p = run_square(launcher, "realtime", build_dir, domain, "--scenario", square_200hz(d / "square200.yaml"),
                        "--clock", "real", "--duration", 45, "--out", d / "rt", "--no-report")
         rc = p.wait(timeout=400)
         print("\n".join(p.output().rstrip("\n").split("\n")[-9:]))
