@@ -62,10 +62,13 @@ if(BSW_WITH_DDS)
     math(EXPR bsw_dds_domain "${bsw_dds_domain} + 1")
   endforeach()
   # Third-party Fast DDS participants beside the swarm: a plain participant that joins it, and a
-  # Discovery Server that serves it (tests/typeobject_test.sh).
-  foreach(case third_party_participant discovery_server)
-    add_test(NAME dds.${case} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/typeobject_test.sh ${case}
-             ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR} ${bsw_dds_domain})
+  # Discovery Server that serves it (tests/py/test_typeobject.py; the server's port is
+  # 11811 + the case's domain).
+  set(bsw_cases third_party_participant discovery_server)
+  set(bsw_classes TestThirdPartyParticipant TestDiscoveryServer)
+  foreach(case class IN ZIP_LISTS bsw_cases bsw_classes)
+    add_test(NAME dds.${case} COMMAND ${bsw_pytest} ${bsw_py}/test_typeobject.py::${class}
+             --build-dir ${PROJECT_BINARY_DIR} --domain ${bsw_dds_domain})
     set_tests_properties(dds.${case} PROPERTIES TIMEOUT 900 RUN_SERIAL TRUE)
     math(EXPR bsw_dds_domain "${bsw_dds_domain} + 1")
   endforeach()
