@@ -525,3 +525,26 @@ TEST_CASE("A frozen reference keeps the pose and is at rest", "[reference]") {
   CHECK(z.omega_D == Vec3::Zero());
   CHECK(z.domega_D == Vec3::Zero());
 }
+
+TEST_CASE("A leader with missing neighbours says degraded, and still tracks its reference", "[control]") {
+  // GIVEN a leader with two neighbours and a reference 1 m ahead
+  const ControllerParams p = make_params(Role::leader, Mat3::Identity(), {0.5, 2.0, 1.0}, {1.0, 10.0}, {1.0, 10.0},
+                                         {Vec3(1, 0, 0), Vec3(0, 1, 0)}, {1, 1});
+  std::vector<NeighborInput> in(2);
+  LeaderReference ref;
+  ref.p_W = Vec3(1, 0, 0);
+  LeaderNavigation nav;
+  ControllerInputs ci;
+  ci.neighbors = &in;
+  ci.reference = &ref;
+  ci.navigation = &nav;
+  CHECK(step(p, ci).status == StepStatus::ok);
+  // WHEN one, then both, are missing
+  for (const int missing : {1, 2}) {
+    for (int k = 0; k < 2; ++k) in[static_cast<size_t>(k)].valid = k >= missing;
+    const ControllerOutput out = step(p, ci);
+    // THEN the status is degraded and the translational command is still k_p (p_ref - p)
+    CHECK(out.status == StepStatus::degraded);
+    CHECK((out.accel_torque().accel_F - Vec3(0.5, 0, 0)).norm() < 1e-15);
+  }
+}

@@ -119,6 +119,11 @@ ControllerOutput step(const ControllerParams& p, const ControllerInputs& in) {
     if (in.reference == nullptr || in.navigation == nullptr) {
       throw std::invalid_argument("step: a leader needs its reference and navigation");
     }
+    // A leader tracks its reference whatever its neighbours do; a missing one only leaves (34)
+    // over the rest, and the status says so.
+    for (const NeighborInput& nb : nbrs) {
+      if (!nb.valid) out.status = StepStatus::degraded;
+    }
     const Vec3 u_W = leader_accel_W(p.formation, *in.navigation, *in.reference);
     cmd.accel_F = heading_of(in.own.q_WB).conjugate() * u_W;
     omega_dot += tracking_angular_accel(p.tracking, in.own, *in.reference);

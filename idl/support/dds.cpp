@@ -140,6 +140,5 @@ void install_shutdown_handlers() {
   std::signal(SIGPIPE, SIG_IGN);
 }
 bool shutdown_requested() { return g_shutdown.load(); }
-void request_shutdown() { g_shutdown.store(true); }
 
 }  // namespace bsw::dds

@@ -141,11 +141,6 @@ template <class T> class Reader {
     r_->get_subscription_matched_status(st);
     return st.current_count;
   }
-  std::uint32_t deadlines_missed() const {
-    eprosima::fastdds::dds::RequestedDeadlineMissedStatus st;
-    r_->get_requested_deadline_missed_status(st);
-    return static_cast<std::uint32_t>(st.total_count);
-  }
   explicit operator bool() const { return r_ != nullptr; }
 
  private:
@@ -182,6 +177,5 @@ Reader<T> Participant::reader(const std::string& name, const std::string& profil
 /// SIGINT and SIGTERM set a flag that every loop polls (no work in the signal handler).
 void install_shutdown_handlers();
 bool shutdown_requested();
-void request_shutdown();
 
 }  // namespace bsw::dds

@@ -101,7 +101,8 @@ struct ControllerInputs {
 
 enum class StepStatus {
   ok,        ///< every input was used
-  degraded,  ///< some neighbours were missing; xi_i was recomputed over the rest
+  degraded,  ///< some neighbours were missing: a follower's xi_i was recomputed over the rest, a
+             ///< leader's (34) ran over the rest
   hold,      ///< not enough data for (22): zero translational command this step
 };
 

@@ -44,7 +44,6 @@ struct Rates {
   double integration_hz = 1000.0;
   double log_hz = 100.0;
   int substeps() const { return static_cast<int>(std::lround(integration_hz / control_hz)); }
-  int control_steps_per_log() const { return static_cast<int>(std::lround(control_hz / log_hz)); }
 };
 
 /// Results of the structural checks, reported in summary.json.
