@@ -65,22 +65,16 @@ if(BSW_WITH_DDS)
   add_subdirectory(probe)
   set(BSW_TEST_DOMAIN_BASE 101 CACHE STRING "DDS domain of the first DDS test case (the others follow it)")
   set(bsw_dds_domain ${BSW_TEST_DOMAIN_BASE})
-  set(bsw_cases lockstep_equals_inprocess realtime_converges signals neighbours_only commands cyclone_subscriber)
-  set(bsw_classes TestLockstepEqualsInprocess TestRealtimeConverges TestSignals TestNeighboursOnly TestCommands
-      TestCycloneSubscriber)
+  # Each case: its CTest name and the pytest class that flies it (test_dds.py, or, for third-party
+  # Fast DDS participants beside the swarm, test_typeobject.py: a plain participant that joins it
+  # and a Discovery Server that serves it, on port 11811 + the case's domain).
+  set(bsw_cases lockstep_equals_inprocess realtime_converges signals neighbours_only commands cyclone_subscriber
+      third_party_participant discovery_server)
+  set(bsw_classes test_dds.py::TestLockstepEqualsInprocess test_dds.py::TestRealtimeConverges test_dds.py::TestSignals
+      test_dds.py::TestNeighboursOnly test_dds.py::TestCommands test_dds.py::TestCycloneSubscriber
+      test_typeobject.py::TestThirdPartyParticipant test_typeobject.py::TestDiscoveryServer)
   foreach(case class IN ZIP_LISTS bsw_cases bsw_classes)
-    add_test(NAME dds.${case} COMMAND ${bsw_pytest} ${bsw_py}/test_dds.py::${class}
-             --build-dir ${PROJECT_BINARY_DIR} --domain ${bsw_dds_domain})
-    set_tests_properties(dds.${case} PROPERTIES TIMEOUT 900 RUN_SERIAL TRUE)
-    math(EXPR bsw_dds_domain "${bsw_dds_domain} + 1")
-  endforeach()
-  # Third-party Fast DDS participants beside the swarm: a plain participant that joins it, and a
-  # Discovery Server that serves it (tests/py/test_typeobject.py; the server's port is
-  # 11811 + the case's domain).
-  set(bsw_cases third_party_participant discovery_server)
-  set(bsw_classes TestThirdPartyParticipant TestDiscoveryServer)
-  foreach(case class IN ZIP_LISTS bsw_cases bsw_classes)
-    add_test(NAME dds.${case} COMMAND ${bsw_pytest} ${bsw_py}/test_typeobject.py::${class}
+    add_test(NAME dds.${case} COMMAND ${bsw_pytest} ${bsw_py}/${class}
              --build-dir ${PROJECT_BINARY_DIR} --domain ${bsw_dds_domain})
     set_tests_properties(dds.${case} PROPERTIES TIMEOUT 900 RUN_SERIAL TRUE)
     math(EXPR bsw_dds_domain "${bsw_dds_domain} + 1")

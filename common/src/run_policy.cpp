@@ -85,7 +85,6 @@ void RunRecorder::record(std::int64_t k, const std::vector<RigidBodyState>& x, c
     summary_.final.t_end = t;
     judge(summary_.final);
   }
-  last_recorded_ = last;
   last_k_ = k;
   summary_.t_end = t;
   summary_.control_steps = k;
@@ -230,7 +229,6 @@ void SwarmTracker::take(std::int64_t k, bool last, double now, std::vector<Sampl
   } else {
     smp.q_WD = evaluate(s_.schedule, ticks_.time(k)).orientation();
   }
-  last_taken_ = k;
   next_ = k + 1;
   last_progress_ = now;
 }

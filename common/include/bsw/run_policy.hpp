@@ -95,7 +95,6 @@ class RunRecorder {
   RunSummary summary_;
   std::vector<EdgeError> errors_;
   std::int64_t last_k_ = -1;
-  bool last_recorded_ = false;
   double max_bearing_ = 0.0, max_attitude_ = 0.0;
 };
 
@@ -156,7 +155,6 @@ class SwarmTracker {
   std::int64_t newest_ref_ = -1;
   std::int64_t q_extra_ = -1;
   std::int64_t next_ = 0;            // the next tick to sample
-  std::int64_t last_taken_ = -1;
   double last_progress_ = -1.0;
   double first_heard_ = -1.0;
   bool any_absent_ = false;
