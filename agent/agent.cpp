@@ -20,9 +20,9 @@
 #include "bsw/reference.hpp"
 #include "bsw/rng.hpp"
 #include "bsw/run_policy.hpp"
-#include "convert.hpp"
-#include "dds.hpp"
-#include "process.hpp"
+#include "bsw/realtime.hpp"
+#include "dds/convert.hpp"
+#include "dds/node.hpp"
 
 namespace {
 
@@ -30,7 +30,7 @@ using namespace bsw;
 using namespace bsw::dds;
 using Clock = std::chrono::steady_clock;
 
-struct Options : ProcessOptions {
+struct Options : NodeOptions {
   int id = 0;
   double land_settle_s = kLandSettle_s;
   double sync_wait = 0.5;
@@ -61,19 +61,18 @@ class AgentNode {
  public:
   AgentNode(const Options& opt, const Scenario& s, int index)
       : opt_(opt), s_(s), rt_(s, index, initial_states(s)[static_cast<size_t>(index)]),
-        lockstep_(opt.clock == "sim"), dds_(ParticipantOptions{opt.domain, opt.qos_file, "bsw_agent_" + std::to_string(opt.id)}) {
-    const std::string prof = lockstep_ ? "bsw.lockstep" : "bsw.realtime";
-    state_w_ = dds_.writer<v1::AgentState>(state_topic(opt.id), prof);
-    truth_w_ = dds_.writer<v1::SimTruth>(truth_topic(opt.id), prof);
-    meas_w_ = dds_.writer<v1::Measurements>(measurements_topic(opt.id), prof);
-    status_w_ = dds_.writer<v1::AgentStatus>(status_topic(opt.id), "bsw.status");
+        lockstep_(opt.timing() == Timing::lockstep), dds_(opt.participant("bsw_agent_" + std::to_string(opt.id))) {
+    state_w_ = dds_.writer<Topic::state>(opt.id);
+    truth_w_ = dds_.writer<Topic::truth>(opt.id);
+    meas_w_ = dds_.writer<Topic::measurements>(opt.id);
+    status_w_ = dds_.writer<Topic::status>(opt.id);
     inbox_.slots.resize(rt_.neighbors().size());
     received_.assign(rt_.neighbors().size(), 0);
     last_used_stamp_.assign(rt_.neighbors().size(), 0.0);
     // Agent i subscribes only to its neighbours' topics: traffic follows the graph's edges.
     for (size_t k = 0; k < rt_.neighbors().size(); ++k) {
       const int jid = s.agents[static_cast<size_t>(rt_.neighbors()[k])].id;
-      truth_r_.push_back(dds_.reader<v1::SimTruth>(truth_topic(jid), prof, [this, k](const Reader<v1::SimTruth>& r) {
+      truth_r_.push_back(dds_.reader<Topic::truth>(jid, [this, k](const Reader<v1::SimTruth>& r) {
         std::lock_guard<std::mutex> lock(inbox_.m);
         r.take_each([&](const v1::SimTruth& t) {
           count_received(k, t.agent_id());
@@ -83,7 +82,7 @@ class AgentNode {
         });
         wake_if_ready();
       }));
-      state_r_.push_back(dds_.reader<v1::AgentState>(state_topic(jid), prof, [this, k](const Reader<v1::AgentState>& r) {
+      state_r_.push_back(dds_.reader<Topic::state>(jid, [this, k](const Reader<v1::AgentState>& r) {
         std::lock_guard<std::mutex> lock(inbox_.m);
         r.take_each([&](const v1::AgentState& st) {
           count_received(k, st.agent_id());
@@ -95,7 +94,7 @@ class AgentNode {
       }));
     }
     if (rt_.role() == Role::leader) {
-      ref_r_ = dds_.reader<v1::LeaderReference>(reference_topic(opt.id), lockstep_ ? "bsw.lockstep" : "bsw.reference", [this](const Reader<v1::LeaderReference>& r) {
+      ref_r_ = dds_.reader<Topic::reference>(opt.id, [this](const Reader<v1::LeaderReference>& r) {
         std::lock_guard<std::mutex> lock(inbox_.m);
         r.take_each([&](const v1::LeaderReference& ref) {
           inbox_.ref[ref.step()] = from_reference(ref);
@@ -104,7 +103,7 @@ class AgentNode {
         wake_if_ready();
       });
     }
-    cmd_r_ = dds_.reader<v1::SwarmCommand>(command_topic(), "bsw.command", [this](const Reader<v1::SwarmCommand>& r) {
+    cmd_r_ = dds_.reader<Topic::command>(kSwarmWide, [this](const Reader<v1::SwarmCommand>& r) {
       std::lock_guard<std::mutex> lock(inbox_.m);
       r.take_each([&](const v1::SwarmCommand& c) {
         if (!inbox_.command || c.sequence_number() > inbox_.command->sequence_number()) inbox_.command = c;
@@ -488,20 +487,20 @@ int main(int argc, char** argv) {
   Options opt;
   CLI::App app{"One UAV of the swarm: its simulated airframe and sensor and the core's controller, talking to its neighbours over DDS."};
   app.add_option("--id", opt.id, "This agent's id in the scenario")->required();
-  add_process_options(app, opt, "sim: lockstep on a simulated clock (deterministic); real: fixed-rate loop on the wall clock",
+  add_node_options(app, opt, "sim: lockstep on a simulated clock (deterministic); real: fixed-rate loop on the wall clock",
                       "Run for this long [s of simulated time] instead of the scenario's duration");
-  add_rt_priority_option(app, opt);
+  add_rt_priority_option(app, opt.rt_priority);
   app.add_option("--land-settle", opt.land_settle_s, "After LAND, keep controlling this long [s] before stopping")->check(CLI::NonNegativeNumber);
   app.add_option("--sync-wait", opt.sync_wait,
                  "Real time: wait up to this fraction of a period for the neighbours' data of the same step (0: use what is there)")
       ->check(CLI::Range(0.0, 0.9));
   CLI11_PARSE(app, argc, argv);
   bsw::Scenario s;
-  if (!start_process(opt, &s)) return 2;
+  if (!start_node(opt, &s)) return kExitRefused;
   const int index = s.index_of(opt.id);
   if (index < 0) {
     std::fprintf(stderr, "error: %s: agents: no agent with id %d\n", opt.scenario.c_str(), opt.id);
-    return 2;
+    return kExitRefused;
   }
   const std::string who = "agent " + std::to_string(opt.id);
   return run_guarded(who.c_str(), [&] { return AgentNode(opt, s, index).run(); });

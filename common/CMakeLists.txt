@@ -21,6 +21,13 @@ target_include_directories(bsw_core PUBLIC
 find_package(Threads REQUIRED)
 target_link_libraries(bsw_core PUBLIC Eigen3::Eigen Threads::Threads PRIVATE yaml-cpp $<BUILD_INTERFACE:bsw_flags>)
 
+# The process skeleton shared by every executable (logging, scenario loading, signals, real-time
+# scheduling): host plumbing, not part of the installed core.
+add_library(bsw_process STATIC process/process.cpp)
+add_library(bearingswarm::process ALIAS bsw_process)
+target_include_directories(bsw_process PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/process/include)
+target_link_libraries(bsw_process PUBLIC bsw_core spdlog::spdlog CLI11::CLI11 PRIVATE bsw_flags)
+
 install(TARGETS bsw_core EXPORT bearingswarmTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
         LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})

@@ -27,8 +27,20 @@ target_compile_features(bsw_idl PUBLIC cxx_std_17)
 target_link_libraries(bsw_idl PUBLIC fastrtps fastcdr)
 set_target_properties(bsw_idl PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
-add_library(bsw_dds STATIC support/dds.cpp support/convert.cpp)
+# The DDS layer (idl/dds, included as "dds/..."): participant, topic registry, IDL <-> core
+# conversions, the options of a DDS process.
+add_library(bsw_dds STATIC dds/participant.cpp dds/topics.cpp dds/convert.cpp dds/node.cpp)
 add_library(bearingswarm::dds ALIAS bsw_dds)
-target_include_directories(bsw_dds PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support)
-target_link_libraries(bsw_dds PUBLIC bsw_idl bearingswarm::core spdlog::spdlog CLI11::CLI11 PRIVATE bsw_flags)
-target_compile_definitions(bsw_dds PUBLIC BSW_DEFAULT_QOS_FILE="${CMAKE_CURRENT_SOURCE_DIR}/bearingswarm_qos.xml")
+target_include_directories(bsw_dds PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(bsw_dds PUBLIC bsw_idl bearingswarm::core bearingswarm::process spdlog::spdlog CLI11::CLI11
+                      PRIVATE bsw_flags)
+
+# The QoS profiles, found by every executable in share/bearingswarm beside its bin folder
+# (dds/node.hpp, default_qos_file): installed there, and copied to the same place in the build
+# tree (build/share/bearingswarm, beside build/agent ...), again whenever the file changes.
+set(BSW_QOS_FILE ${CMAKE_CURRENT_SOURCE_DIR}/bearingswarm_qos.xml)
+set(BSW_BUILD_QOS_FILE ${PROJECT_BINARY_DIR}/share/bearingswarm/bearingswarm_qos.xml CACHE INTERNAL
+    "The build tree's copy of the QoS profiles")
+configure_file(${BSW_QOS_FILE} ${BSW_BUILD_QOS_FILE} COPYONLY)
+# Not CMAKE_INSTALL_DATADIR: the executables look exactly in ../share/bearingswarm.
+install(FILES ${BSW_QOS_FILE} DESTINATION share/bearingswarm)

@@ -1,9 +1,11 @@
 <?xml version="1.0" encoding="UTF-8" ?>
 <!--
   QoS profiles of the bearingswarm topics (Fast DDS 2.9 XML). Every process loads this file
-  (option qos-file, default: this file in the source tree) before creating any entity, and
-  creates each DataWriter and DataReader with one of these profiles by name. README, "Topics",
-  says which topic uses which.
+  (option qos-file; default: the copy installed in share/bearingswarm beside the executables'
+  bin folder) before creating any entity, and creates each DataWriter and DataReader with one of
+  these profiles by name. Which topic uses which is the topic registry, idl/dds/topics.cpp
+  (README, "Topics"); the test dds.registry checks that every profile it names is here and every
+  profile here is used.
 
   bsw.lockstep   simulated clock: nothing may be lost, or the lockstep would stall. Reliable,
                  transient-local (a late joiner gets the last samples). Readers keep 16:
@@ -14,14 +16,15 @@
                  No DEADLINE policy: Fast DDS re-arms a deadline timer on every write, through its
                  event thread; with 32 agents at 50 Hz on 2 cores that made write() stall for more
                  than 10 ms about 8 times as often (117 against 15 stalls in 20 s). Each agent
-                 judges a neighbour's data stale on its own clock instead (bsw_agent
-                 stale-periods option).
+                 judges a neighbour's data stale by its step instead (the core's link: scenario
+                 key link.max_age_periods).
   bsw.reference  the leaders' references in real time: reliable, transient-local, keep-last 1,
                  so that a leader agent that joins late gets the latest reference at once (no
                  deadline, for the same reason).
-  bsw.command    operator commands and the monitor's summary: reliable, transient-local,
-                 keep-last 1 (the newest command stands).
-  bsw.status     1 Hz agent status: best-effort, keep-last 1.
+  bsw.command    operator commands: reliable, transient-local, keep-last 1 (the newest command
+                 stands).
+  bsw.summary    the monitor's summary: the same, so that a late subscriber gets the newest.
+  bsw.status     agent status, every 0.5 s: best-effort, keep-last 1.
   bsw.monitor    the monitor's readers of every agent's truth: deep histories (it must not miss
                  a logged sample, and it never slows the swarm down).
 
@@ -113,6 +116,23 @@
     </data_writer>
     <data_reader profile_name="bsw.command">
       <topic><historyQos><kind>KEEP_LAST</kind><depth>8</depth></historyQos></topic>
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
+        <data_sharing><kind>OFF</kind></data_sharing>
+      </qos>
+    </data_reader>
+
+    <data_writer profile_name="bsw.summary">
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos></topic>
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
+        <data_sharing><kind>OFF</kind></data_sharing>
+      </qos>
+    </data_writer>
+    <data_reader profile_name="bsw.summary">
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos></topic>
       <qos>
         <reliability><kind>RELIABLE</kind></reliability>
         <durability><kind>TRANSIENT_LOCAL</kind></durability>

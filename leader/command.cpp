@@ -5,7 +5,7 @@
 
 #include <CLI/CLI.hpp>
 
-#include "dds.hpp"
+#include "dds/node.hpp"
 
 int main(int argc, char** argv) {
   std::string kind;
@@ -14,7 +14,7 @@ int main(int argc, char** argv) {
   std::uint32_t seq = 0;
   double wait_s = 5.0;
   int readers = 1;
-  std::string qos_file = BSW_DEFAULT_QOS_FILE;
+  std::string qos_file = bsw::dds::default_qos_file();
   CLI::App app{"Sends an operator command to the swarm: hold (keep formation, stop translating), resume (continue the schedule) or land (come to rest and stop)."};
   app.add_option("command", kind, "hold, resume or land")->required()->check(CLI::IsMember({"hold", "resume", "land"}));
   app.add_option("--domain", domain, "DDS domain id")->check(CLI::Range(0, 232));
@@ -22,12 +22,13 @@ int main(int argc, char** argv) {
   app.add_option("--seq", seq, "Sequence number (default: milliseconds since the epoch, so that a newer command wins)");
   app.add_option("--wait", wait_s, "How long to wait for the swarm's readers to match and acknowledge [s]")->check(CLI::PositiveNumber);
   app.add_option("--readers", readers, "Wait until this many readers (agents and the leader process) have matched")->check(CLI::PositiveNumber);
-  app.add_option("--qos-file", qos_file, "QoS profile file (Fast DDS XML)")->check(CLI::ExistingFile);
+  bsw::dds::add_qos_option(app, qos_file);
   CLI11_PARSE(app, argc, argv);
+  if (!bsw::dds::check_qos_file(qos_file)) return bsw::kExitRefused;
   namespace v1 = bearingswarm::v1;
   try {
     bsw::dds::Participant p(bsw::dds::ParticipantOptions{domain, qos_file, "bsw_command"});
-    auto w = p.writer<v1::SwarmCommand>(bsw::dds::command_topic(), "bsw.command");
+    auto w = p.writer<bsw::dds::Topic::command>(bsw::dds::kSwarmWide);
     v1::SwarmCommand c;
     if (seq == 0) {
       seq = static_cast<std::uint32_t>(std::chrono::duration_cast<std::chrono::milliseconds>(
@@ -53,6 +54,6 @@ int main(int argc, char** argv) {
     return w.matched() >= readers ? 0 : 1;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "error: %s\n", e.what());
-    return 3;
+    return bsw::kExitRuntimeError;
   }
 }

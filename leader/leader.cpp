@@ -17,9 +17,9 @@
 #include "bsw/agent_runtime.hpp"
 #include "bsw/reference.hpp"
 #include "bsw/run_policy.hpp"
-#include "convert.hpp"
-#include "dds.hpp"
-#include "process.hpp"
+#include "bsw/realtime.hpp"
+#include "dds/convert.hpp"
+#include "dds/node.hpp"
 
 namespace {
 
@@ -27,24 +27,24 @@ using namespace bsw;
 using namespace bsw::dds;
 using Clock = std::chrono::steady_clock;
 
-struct Options : ProcessOptions {
+struct Options : NodeOptions {
   int window = 4;
 };
 
 class LeaderNode {
  public:
   LeaderNode(const Options& opt, const Scenario& s)
-      : opt_(opt), s_(s), lockstep_(opt.clock == "sim"), dds_(ParticipantOptions{opt.domain, opt.qos_file, "bsw_leader"}) {
+      : opt_(opt), s_(s), lockstep_(opt.timing() == Timing::lockstep), dds_(opt.participant("bsw_leader")) {
     for (size_t i = 0; i < s.agents.size(); ++i) {
       if (s.agents[i].role != Role::leader) continue;
       const int id = s.agents[i].id;
       leaders_.push_back({id, leader_offset_F(s, static_cast<int>(i)),
-                          dds_.writer<v1::LeaderReference>(reference_topic(id), lockstep_ ? "bsw.lockstep" : "bsw.reference")});
+                          dds_.writer<Topic::reference>(id)});
       progress_.push_back(-1);
     }
     // The leader agents' own states tell how far they got (sim clock) and when they stop.
     for (size_t k = 0; k < leaders_.size(); ++k) {
-      state_r_.push_back(dds_.reader<v1::AgentState>(state_topic(leaders_[k].id), lockstep_ ? "bsw.lockstep" : "bsw.realtime",
+      state_r_.push_back(dds_.reader<Topic::state>(leaders_[k].id,
                                                      [this, k](const Reader<v1::AgentState>& r) {
                                                        std::lock_guard<std::mutex> lock(m_);
                                                        r.take_each([&](const v1::AgentState& st) {
@@ -54,7 +54,7 @@ class LeaderNode {
                                                        cv_.notify_all();
                                                      }));
     }
-    cmd_r_ = dds_.reader<v1::SwarmCommand>(command_topic(), "bsw.command", [this](const Reader<v1::SwarmCommand>& r) {
+    cmd_r_ = dds_.reader<Topic::command>(kSwarmWide, [this](const Reader<v1::SwarmCommand>& r) {
       std::lock_guard<std::mutex> lock(m_);
       r.take_each([&](const v1::SwarmCommand& c) { pending_.push_back(c); });
     });
@@ -177,12 +177,12 @@ class LeaderNode {
 int main(int argc, char** argv) {
   Options opt;
   CLI::App app{"The leader process: publishes each leader agent's time-varying reference (position, velocity, acceleration, orientation, angular velocity, scale) from the scenario's schedule, and applies HOLD / RESUME / LAND."};
-  add_process_options(app, opt, "sim: paced by the leader agents (lockstep); real: the wall clock",
+  add_node_options(app, opt, "sim: paced by the leader agents (lockstep); real: the wall clock",
                       "Run for this long [s] instead of the scenario's duration");
-  add_rt_priority_option(app, opt);
+  add_rt_priority_option(app, opt.rt_priority);
   app.add_option("--window", opt.window, "Simulated clock: how many steps ahead of the slowest leader agent to publish")->check(CLI::Range(1, 8));
   CLI11_PARSE(app, argc, argv);
   bsw::Scenario s;
-  if (!start_process(opt, &s)) return 2;
+  if (!start_node(opt, &s)) return kExitRefused;
   return run_guarded("leader", [&] { return LeaderNode(opt, s).run(); });
 }

@@ -20,9 +20,9 @@
 #include "bsw/reference.hpp"
 #include "bsw/run_folder.hpp"
 #include "bsw/run_policy.hpp"
-#include "convert.hpp"
-#include "dds.hpp"
-#include "process.hpp"
+#include "bsw/realtime.hpp"
+#include "dds/convert.hpp"
+#include "dds/node.hpp"
 
 namespace {
 
@@ -30,7 +30,7 @@ using namespace bsw;
 using namespace bsw::dds;
 using Clock = std::chrono::steady_clock;
 
-struct Options : ProcessOptions {
+struct Options : NodeOptions {
   std::string out;
   double log_hz = 0.0;
   double timeout = 60.0;
@@ -48,21 +48,20 @@ SwarmTracker::Report to_report(v1::LoopHealth h) {
 class MonitorNode {
  public:
   MonitorNode(const Options& opt, const Scenario& s)
-      : opt_(opt), s_(s), n_(s.agents.size()), lockstep_(opt.clock == "sim"),
+      : opt_(opt), s_(s), n_(s.agents.size()), lockstep_(opt.timing() == Timing::lockstep),
         ticks_(s, opt.duration > 0 ? opt.duration : s.duration_s, opt.log_hz > 0 ? opt.log_hz : s.rates.log_hz),
         tracker_(s, ticks_, lockstep_), loop_rate_(n_, -1.0),
-        dds_(ParticipantOptions{opt.domain, opt.qos_file, "bsw_monitor"}) {
+        dds_(opt.participant("bsw_monitor")) {
     if (!opt.out.empty()) writer_.emplace(opt.out, s);
     recorder_.emplace(s, ticks_, "dds", writer_ ? &*writer_ : nullptr);
-    const std::string prof = lockstep_ ? "bsw.monitor.lockstep" : "bsw.monitor.realtime";
     for (size_t i = 0; i < n_; ++i) {
       const int id = s.agents[i].id;
-      truth_r_.push_back(dds_.reader<v1::SimTruth>(truth_topic(id), prof, [this, i](const Reader<v1::SimTruth>& r) {
+      truth_r_.push_back(dds_.reader<Topic::truth>(id, [this, i](const Reader<v1::SimTruth>& r) {
         const double now = now_s();
         std::lock_guard<std::mutex> lock(m_);
         r.take_each([&](const v1::SimTruth& t) { tracker_.on_truth(i, static_cast<std::int64_t>(t.step()), from_truth(t), now); });
-      }));
-      status_r_.push_back(dds_.reader<v1::AgentStatus>(status_topic(id), "bsw.status", [this, i](const Reader<v1::AgentStatus>& r) {
+      }, Endpoint::monitor));
+      status_r_.push_back(dds_.reader<Topic::status>(id, [this, i](const Reader<v1::AgentStatus>& r) {
         const double now = now_s();
         std::lock_guard<std::mutex> lock(m_);
         r.take_each([&](const v1::AgentStatus& st) {
@@ -72,15 +71,14 @@ class MonitorNode {
       }));
     }
     const int anchor_id = s.agents[static_cast<size_t>(s.anchor)].id;
-    ref_r_ = dds_.reader<v1::LeaderReference>(reference_topic(anchor_id), lockstep_ ? "bsw.monitor.lockstep" : "bsw.reference",
-                                              [this](const Reader<v1::LeaderReference>& r) {
-                                                std::lock_guard<std::mutex> lock(m_);
-                                                r.take_each([&](const v1::LeaderReference& ref) {
-                                                  tracker_.on_reference(static_cast<std::int64_t>(ref.step()), from_idl(ref.attitude_WD()));
-                                                  phase_ = ref.phase_index();
-                                                });
-                                              });
-    summary_w_ = dds_.writer<v1::MonitorSummary>(summary_topic(), "bsw.command");
+    ref_r_ = dds_.reader<Topic::reference>(anchor_id, [this](const Reader<v1::LeaderReference>& r) {
+      std::lock_guard<std::mutex> lock(m_);
+      r.take_each([&](const v1::LeaderReference& ref) {
+        tracker_.on_reference(static_cast<std::int64_t>(ref.step()), from_idl(ref.attitude_WD()));
+        phase_ = ref.phase_index();
+      });
+    }, Endpoint::monitor);
+    summary_w_ = dds_.writer<Topic::summary>(kSwarmWide);
   }
 
   int run() {
@@ -211,7 +209,7 @@ class MonitorNode {
 int main(int argc, char** argv) {
   Options opt;
   CLI::App app{"The monitor: subscribes to the swarm, shows a live status, publishes a summary topic and writes the run folder (agents.csv, edges.csv, summary.json, scenario.yaml). It never influences the control."};
-  add_process_options(app, opt, "sim: log every agent at exactly the logged steps; real: log each logged step once every live agent has reached it",
+  add_node_options(app, opt, "sim: log every agent at exactly the logged steps; real: log each logged step once every live agent has reached it",
                       "Expected run length [s] instead of the scenario's duration");
   app.add_option("--out", opt.out, "Run folder to write (created if missing); none when omitted");
   app.add_option("--log-hz", opt.log_hz, "Logging rate [Hz] (default: the scenario's)")->check(CLI::PositiveNumber);
@@ -219,13 +217,13 @@ int main(int argc, char** argv) {
   app.add_flag("--quiet,-q", opt.quiet, "No live status line");
   CLI11_PARSE(app, argc, argv);
   bsw::Scenario s;
-  if (!start_process(opt, &s)) return 2;
+  if (!start_node(opt, &s)) return kExitRefused;
   if (opt.log_hz > 0) {
     try {
       bsw::check_log_rate(s.rates.control_hz, opt.log_hz);
     } catch (const std::invalid_argument& e) {
       std::fprintf(stderr, "error: --log-hz: %s\n", e.what());
-      return 2;
+      return kExitRefused;
     }
   }
   return run_guarded("monitor", [&] { return MonitorNode(opt, s).run(); });

@@ -17,7 +17,8 @@
 #   --duration S     simulated seconds (default: the scenario's, 210 s)
 #   --domain ID      DDS domain (default: derived from this shell's PID, so runs do not meet)
 #   --scenario FILE  another scenario (default scenarios/square.yaml)
-#   --qos-file FILE  another QoS profile file for every process (default idl/bearingswarm_qos.xml)
+#   --qos-file FILE  another QoS profile file for every process (default: the build's copy of
+#                    idl/bearingswarm_qos.xml, build/share/bearingswarm)
 #   --rt-priority N  real time: agents' and leader's loops under SCHED_FIFO priority N (needs root
 #                    or CAP_SYS_NICE; default 0, normal scheduling)
 #   --start-delay S  real time: every process starts its loop S seconds after launch, at one

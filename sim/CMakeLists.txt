@@ -1,5 +1,5 @@
 add_executable(bsw_simulate simulate.cpp)
-target_link_libraries(bsw_simulate PRIVATE bearingswarm::core spdlog::spdlog CLI11::CLI11 bsw_flags)
+target_link_libraries(bsw_simulate PRIVATE bearingswarm::core bearingswarm::process spdlog::spdlog CLI11::CLI11 bsw_flags)
 install(TARGETS bsw_simulate RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 add_executable(bsw_generate generate.cpp)
 target_link_libraries(bsw_generate PRIVATE bearingswarm::core spdlog::spdlog CLI11::CLI11 bsw_flags)

@@ -2,14 +2,13 @@
 #include <unistd.h>
 
 #include <cmath>
-#include <atomic>
-#include <csignal>
 #include <cstdio>
 #include <string>
 
 #include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
 
+#include "bsw/process.hpp"
 #include "bsw/run_policy.hpp"
 #include "bsw/simulator.hpp"
 
@@ -35,17 +34,13 @@ int main(int argc, char** argv) {
   app.add_option("--command", commands,
                  "An operator command at a simulated time, as bsw_command gives it to a DDS swarm: hold@SECONDS, "
                  "resume@SECONDS or land@SECONDS (repeatable; applied in order)");
-  app.add_option("--log-level", log_level, "trace, debug, info, warn, error")->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}));
+  bsw::add_log_level_option(app, log_level);
   CLI11_PARSE(app, argc, argv);
-  spdlog::set_level(spdlog::level::from_str(log_level));
+  bsw::set_up_logging(log_level);
 
-  bsw::Scenario s;
-  try {
-    s = bsw::load_scenario(scenario_path);
-  } catch (const bsw::ScenarioError& e) {
-    std::fprintf(stderr, "error: %s\n", e.what());
-    return 2;
-  }
+  const std::optional<bsw::Scenario> loaded = bsw::load_scenario_or_report(scenario_path);
+  if (!loaded) return bsw::kExitRefused;
+  const bsw::Scenario& s = *loaded;
   if (describe) {
     for (const auto& a : s.agents) std::printf("%d %s\n", a.id, a.role == bsw::Role::leader ? "leader" : "follower");
     return 0;
@@ -65,13 +60,11 @@ int main(int argc, char** argv) {
     for (const auto& c : commands) opt.commands.push_back(bsw::parse_timed_command(c, s.rates.control_hz));
   } catch (const std::invalid_argument& e) {
     std::fprintf(stderr, "error: %s\n", e.what());
-    return 2;
+    return bsw::kExitRefused;
   }
   // Ctrl-C or SIGTERM ends the run cleanly: the run folder gets what was simulated and a summary.
-  static std::atomic<bool> stop{false};
-  std::signal(SIGINT, [](int) { stop.store(true); });
-  std::signal(SIGTERM, [](int) { stop.store(true); });
-  opt.stop = &stop;
+  bsw::install_shutdown_handlers();
+  opt.stop = bsw::shutdown_flag();
   const double total = opt.duration_s.value_or(s.duration_s);
   const bool tty = isatty(fileno(stderr)) != 0;
   opt.progress = [&](double t, double mb, double ma) {
@@ -83,14 +76,11 @@ int main(int argc, char** argv) {
                    t, total, mb, ma, tty && t < total ? "" : "\n");
     }
   };
-  try {
+  return bsw::run_guarded("bsw_simulate", [&] {
     const bsw::RunSummary r = bsw::simulate(s, opt);
     if (r.outcome == bsw::Outcome::interrupted) std::fprintf(stderr, "\ninterrupted at t = %.3f s\n", r.t_end);
     print_summary(r);
     if (!out_dir.empty()) std::printf("run folder: %s\n", out_dir.c_str());
     return bsw::exit_status(r);
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "\nerror: %s\n", e.what());
-    return 3;
-  }
+  });
 }

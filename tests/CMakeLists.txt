@@ -63,6 +63,10 @@ if(BSW_WITH_DDS)
   add_subdirectory(cyclone)
   add_subdirectory(bench)
   add_subdirectory(probe)
+  add_subdirectory(registry)
+  # The topic registry against the QoS file, the IDL and README's table (no participant).
+  add_test(NAME dds.registry COMMAND ${bsw_pytest} ${bsw_py}/test_registry.py --build-dir ${PROJECT_BINARY_DIR})
+  set_tests_properties(dds.registry PROPERTIES TIMEOUT 120)
   set(BSW_TEST_DOMAIN_BASE 101 CACHE STRING "DDS domain of the first DDS test case (the others follow it)")
   set(bsw_dds_domain ${BSW_TEST_DOMAIN_BASE})
   # Each case: its CTest name and the pytest class that flies it (test_dds.py, or, for third-party

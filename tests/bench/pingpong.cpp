@@ -12,7 +12,8 @@
 
 #include <CLI/CLI.hpp>
 
-#include "dds.hpp"
+#include "bsw/process.hpp"
+#include "dds/participant.hpp"
 
 namespace v1 = bearingswarm::v1;
 using Clock = std::chrono::steady_clock;
@@ -21,28 +22,31 @@ int main(int argc, char** argv) {
   bool ping = false, pong = false;
   int domain = 0, count = 20000;
   double period_us = 1000.0, timeout_s = 60.0;
-  std::string profile = "bsw.realtime";
+  using bsw::dds::Topic;
+  std::string profile = bsw::dds::profile(Topic::state, bsw::dds::Timing::realtime, bsw::dds::Endpoint::writer);
+  std::string qos_file = BSW_BUILD_QOS_FILE;
   CLI::App app{"Raw Fast DDS ping-pong on the swarm's type and QoS: one-way latency p50/p99."};
   app.add_flag("--ping", ping, "Send pings and measure");
   app.add_flag("--pong", pong, "Echo pings");
   app.add_option("--domain", domain, "DDS domain id");
   app.add_option("--count", count, "Pings to send");
   app.add_option("--period-us", period_us, "Time between pings [us]");
-  app.add_option("--profile", profile, "QoS profile of both topics");
+  app.add_option("--profile", profile, "QoS profile of both topics")->capture_default_str();
+  app.add_option("--qos-file", qos_file, "QoS profile file")->check(CLI::ExistingFile)->capture_default_str();
   app.add_option("--timeout", timeout_s, "Give up after [s]");
   CLI11_PARSE(app, argc, argv);
   if (ping == pong) {
     std::fprintf(stderr, "give exactly one of --ping or --pong\n");
     return 2;
   }
-  bsw::dds::install_shutdown_handlers();
-  bsw::dds::Participant p(bsw::dds::ParticipantOptions{domain, BSW_DEFAULT_QOS_FILE, ping ? "bsw_ping" : "bsw_pong"});
+  bsw::install_shutdown_handlers();
+  bsw::dds::Participant p(bsw::dds::ParticipantOptions{domain, qos_file, ping ? "bsw_ping" : "bsw_pong"});
   std::mutex m;
   std::condition_variable cv;
   std::uint64_t echoed = 0;
-  auto out = p.writer<v1::AgentState>(ping ? "bsw/bench/ping" : "bsw/bench/pong", profile);
+  auto out = p.writer_named<Topic::state>(ping ? "bsw/bench/ping" : "bsw/bench/pong", profile.c_str());
   v1::AgentState echo;
-  auto in = p.reader<v1::AgentState>(ping ? "bsw/bench/pong" : "bsw/bench/ping", profile,
+  auto in = p.reader_named<Topic::state>(ping ? "bsw/bench/pong" : "bsw/bench/ping", profile.c_str(),
                                      [&](const bsw::dds::Reader<v1::AgentState>& r) {
                                        r.take_each([&](const v1::AgentState& s) {
                                          if (pong) {
@@ -56,12 +60,12 @@ int main(int argc, char** argv) {
                                        });
                                      });
   const auto t0 = Clock::now();
-  while (!bsw::dds::shutdown_requested() && (in.matched() == 0 || out.matched() == 0)) {
+  while (!bsw::shutdown_requested() && (in.matched() == 0 || out.matched() == 0)) {
     if (Clock::now() - t0 > std::chrono::duration<double>(timeout_s)) return 1;
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
   if (pong) {
-    while (!bsw::dds::shutdown_requested() && Clock::now() - t0 < std::chrono::duration<double>(timeout_s)) {
+    while (!bsw::shutdown_requested() && Clock::now() - t0 < std::chrono::duration<double>(timeout_s)) {
       std::this_thread::sleep_for(std::chrono::milliseconds(50));
     }
     return 0;
@@ -70,7 +74,7 @@ int main(int argc, char** argv) {
   std::vector<double> one_way_us;
   v1::AgentState s;
   int lost = 0;
-  for (int k = 1; k <= count && !bsw::dds::shutdown_requested(); ++k) {
+  for (int k = 1; k <= count && !bsw::shutdown_requested(); ++k) {
     s.step(static_cast<std::uint64_t>(k));
     const auto sent = Clock::now();
     out.write(s);

@@ -365,13 +365,19 @@ class TestCycloneSubscriber:
         wait_until(lambda: (d / "run" / "logs").is_dir(), timeout=300, what="run_square.sh to start the swarm",
                    process=p)
         # A command the listener must see on its topic (at a step never reached: it changes nothing).
+        # It waits for all 6 of its readers, the Cyclone one included: bsw_command's transient-local
+        # sample reaches a reader that matches late only while bsw_command still lives.
         command = launcher.run("command", [build_dir / "leader" / "bsw_command", "hold", "--at-step", 999999999,
-                                           "--domain", domain, "--readers", 5, "--wait", 30], timeout=90)
+                                           "--domain", domain, "--readers", 6, "--wait", 30], timeout=90)
         p.wait(timeout=300)
         rc = listener.wait(timeout=150)
         print(listener.output())
         return dict(rc=rc, log=listener.output(), run=d / "run", command=command,
                     leftovers=stop_and_check_shared_memory(launcher, domain))
+
+    def test_the_command_reached_its_6_readers(self, seen):
+        assert seen["command"].returncode == 0, seen["command"].tail()
+        assert "to 6 readers" in seen["command"].output()
 
     def test_the_cyclone_subscriber_saw_every_topic_no_wrong_sample(self, seen):
         assert seen["rc"] == 0

@@ -40,3 +40,25 @@ def test_an_installed_core_builds_and_runs_a_consumer(launcher, build_dir, workd
     print(ran.output())
     assert ran.output() == "rank 8 of 8\n"
     assert ran.returncode == 0
+
+
+def test_installed_executables_find_the_installed_qos_file_wherever_the_prefix_moves(launcher, build_dir, workdir):
+    prefix = workdir / "prefix_dds"
+    installed = launcher.run("install_dds", ["cmake", "--install", build_dir, "--prefix", prefix], timeout=120)
+    assert installed.returncode == 0, installed.tail()
+    qos = prefix / "share" / "bearingswarm" / "bearingswarm_qos.xml"
+    assert qos.read_bytes() == (build_dir / "share" / "bearingswarm" / "bearingswarm_qos.xml").read_bytes()
+    # The prefix is relocatable: the executables look beside their own bin folder.
+    moved = workdir / "elsewhere"
+    prefix.rename(moved)
+    qos = moved / "share" / "bearingswarm" / "bearingswarm_qos.xml"
+    for exe in ("bsw_agent", "bsw_leader", "bsw_monitor", "bsw_command"):
+        shown = launcher.run(f"{exe}_help", [moved / "bin" / exe, "--help"], timeout=30)
+        assert shown.returncode == 0, shown.tail()
+        assert f"--qos-file TEXT:FILE={qos}" in shown.output(), shown.tail()
+    # Without it, and without --qos-file, a process refuses to start (exit 2) and says why,
+    # before it creates a participant.
+    qos.unlink()
+    refused = launcher.run("command_no_qos", [moved / "bin" / "bsw_command", "hold"], timeout=30)
+    assert refused.returncode == 2, refused.tail()
+    assert "no QoS file" in refused.output() and "--qos-file" in refused.output(), refused.tail()

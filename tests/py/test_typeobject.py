@@ -3,7 +3,7 @@ dds.third_party_participant and dds.discovery_server, one class per case, each o
 domain given by --domain).
 
 Fast DDS 2.9 crashes a participant that receives the TypeObject of a struct holding a sequence of
-structs (eProsima/Fast-DDS#3296); the swarm must announce no such TypeObject (idl/support/dds.cpp,
+structs (eProsima/Fast-DDS#3296); the swarm must announce no such TypeObject (idl/dds/participant.cpp,
 announces_type_object). The third party is tests/probe (bsw_probe_participant): a plain Fast DDS
 participant with default QoS that prints what discovery told it,
     probe: participants P writers W readers R typeobjects T types_discovered D

@@ -1,6 +1,6 @@
 // Thin RAII layer over Fast DDS shared by the agent, leader and monitor processes: one
-// participant with a publisher and a subscriber, QoS from the project's XML profiles, the topic
-// names of the wire format, and typed writers and readers. Nothing here does control math.
+// participant with a publisher and a subscriber, QoS from the project's XML profiles, and typed
+// writers and readers of the registry's topics (topics.hpp). Nothing here does control math.
 #pragma once
 
 #include <atomic>
@@ -20,31 +20,9 @@
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
 
-#include "bearingswarm.h"
-#include "bearingswarmPubSubTypes.h"
+#include "dds/topics.hpp"
 
 namespace bsw::dds {
-
-namespace v1 = bearingswarm::v1;
-
-/// Topic names of wire format v1 (README, "Topics").
-std::string state_topic(int agent_id);
-std::string measurements_topic(int agent_id);
-std::string status_topic(int agent_id);
-std::string truth_topic(int agent_id);
-std::string reference_topic(int leader_id);
-std::string command_topic();
-std::string summary_topic();
-
-/// Traits: the generated PubSubType of each wire type.
-template <class T> struct PubSub;
-template <> struct PubSub<v1::AgentState> { using type = v1::AgentStatePubSubType; };
-template <> struct PubSub<v1::Measurements> { using type = v1::MeasurementsPubSubType; };
-template <> struct PubSub<v1::SimTruth> { using type = v1::SimTruthPubSubType; };
-template <> struct PubSub<v1::AgentStatus> { using type = v1::AgentStatusPubSubType; };
-template <> struct PubSub<v1::LeaderReference> { using type = v1::LeaderReferencePubSubType; };
-template <> struct PubSub<v1::SwarmCommand> { using type = v1::SwarmCommandPubSubType; };
-template <> struct PubSub<v1::MonitorSummary> { using type = v1::MonitorSummaryPubSubType; };
 
 /// Whether discovery announces the TypeObject of the registered type type_name. Not when the type
 /// holds a sequence, array or map of a constructed type (a struct, an enum), at any depth, as
@@ -58,8 +36,9 @@ bool announces_type_object(const std::string& type_name);
 
 struct ParticipantOptions {
   int domain = 0;
-  std::string qos_file = BSW_DEFAULT_QOS_FILE;
+  std::string qos_file;   ///< the QoS profiles to load (node.hpp: default_qos_file())
   std::string name = "bearingswarm";
+  Timing timing = Timing::realtime;  ///< picks each endpoint's profile from the registry
 };
 
 template <class T> class Writer;
@@ -74,13 +53,26 @@ class Participant {
   Participant(const Participant&) = delete;
   Participant& operator=(const Participant&) = delete;
 
-  template <class T> Writer<T> writer(const std::string& topic, const std::string& profile);
-  /// on_data(reader) is called from the middleware's thread whenever samples are available.
-  template <class T>
-  Reader<T> reader(const std::string& topic, const std::string& profile,
-                   std::function<void(const Reader<T>&)> on_data = {});
+  /// The writer of topic K for agent `id` (kSwarmWide for command and summary), with the
+  /// registry's profile for this participant's clock.
+  template <Topic K> Writer<WireType<K>> writer(int id) {
+    return writer_named<K>(topic_name(K, id), profile(K, timing_, Endpoint::writer));
+  }
+  /// A reader of topic K for agent `id`; on_data(reader) is called from the middleware's thread
+  /// whenever samples are available. `e`: Endpoint::monitor for the monitor's deep histories.
+  template <Topic K>
+  Reader<WireType<K>> reader(int id, std::function<void(const Reader<WireType<K>>&)> on_data = {},
+                             Endpoint e = Endpoint::reader) {
+    return reader_named<K>(topic_name(K, id), profile(K, timing_, e), std::move(on_data));
+  }
+  /// Endpoints of K's wire type on a topic outside the registry (benchmarks, tests).
+  template <Topic K> Writer<WireType<K>> writer_named(const std::string& topic, const char* profile);
+  template <Topic K>
+  Reader<WireType<K>> reader_named(const std::string& topic, const char* profile,
+                                   std::function<void(const Reader<WireType<K>>&)> on_data = {});
 
   eprosima::fastdds::dds::DomainParticipant* get() const { return participant_; }
+  Timing timing() const { return timing_; }
 
  private:
   eprosima::fastdds::dds::Topic* topic(const std::string& name, eprosima::fastdds::dds::TypeSupport type);
@@ -89,6 +81,7 @@ class Participant {
                                                   eprosima::fastdds::dds::DataReaderListener* listener);
 
   class Listener;
+  Timing timing_;
   eprosima::fastdds::dds::DomainParticipant* participant_ = nullptr;
   eprosima::fastdds::dds::Publisher* publisher_ = nullptr;
   eprosima::fastdds::dds::Subscriber* subscriber_ = nullptr;
@@ -156,15 +149,16 @@ class Participant::Listener : public eprosima::fastdds::dds::DataReaderListener 
   std::function<void(eprosima::fastdds::dds::DataReader*)> f_;
 };
 
-template <class T> Writer<T> Participant::writer(const std::string& name, const std::string& profile) {
-  using P = typename PubSub<T>::type;
-  return Writer<T>(make_writer(topic(name, eprosima::fastdds::dds::TypeSupport(new P())), profile));
+template <Topic K> Writer<WireType<K>> Participant::writer_named(const std::string& name, const char* profile) {
+  using P = typename Wire<K>::pubsub;
+  return Writer<WireType<K>>(make_writer(topic(name, eprosima::fastdds::dds::TypeSupport(new P())), profile));
 }
 
-template <class T>
-Reader<T> Participant::reader(const std::string& name, const std::string& profile,
-                              std::function<void(const Reader<T>&)> on_data) {
-  using P = typename PubSub<T>::type;
+template <Topic K>
+Reader<WireType<K>> Participant::reader_named(const std::string& name, const char* profile,
+                                              std::function<void(const Reader<WireType<K>>&)> on_data) {
+  using T = WireType<K>;
+  using P = typename Wire<K>::pubsub;
   Listener* l = nullptr;
   if (on_data) {
     listeners_.push_back(std::make_unique<Listener>(
@@ -173,9 +167,5 @@ Reader<T> Participant::reader(const std::string& name, const std::string& profil
   }
   return Reader<T>(make_reader(topic(name, eprosima::fastdds::dds::TypeSupport(new P())), profile, l));
 }
-
-/// SIGINT and SIGTERM set a flag that every loop polls (no work in the signal handler).
-void install_shutdown_handlers();
-bool shutdown_requested();
 
 }  // namespace bsw::dds

@@ -1,6 +1,4 @@
-#include "dds.hpp"
-
-#include <csignal>
+#include "dds/participant.hpp"
 
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastrtps/types/TypeObjectFactory.h>
@@ -9,14 +7,7 @@
 namespace bsw::dds {
 
 using namespace eprosima::fastdds::dds;
-
-std::string state_topic(int id) { return "bsw/v1/agent/" + std::to_string(id) + "/state"; }
-std::string measurements_topic(int id) { return "bsw/v1/agent/" + std::to_string(id) + "/measurements"; }
-std::string status_topic(int id) { return "bsw/v1/agent/" + std::to_string(id) + "/status"; }
-std::string truth_topic(int id) { return "bsw/v1/sim/agent/" + std::to_string(id) + "/truth"; }
-std::string reference_topic(int id) { return "bsw/v1/leader/" + std::to_string(id) + "/reference"; }
-std::string command_topic() { return "bsw/v1/swarm/command"; }
-std::string summary_topic() { return "bsw/v1/monitor/summary"; }
+using DdsTopic = eprosima::fastdds::dds::Topic;  // bsw::dds::Topic is the registry's enum
 
 namespace {
 
@@ -68,7 +59,7 @@ bool announces_type_object(const std::string& type_name) {
   return id != nullptr && !contains_container_of_constructed(id, 0);
 }
 
-Participant::Participant(const ParticipantOptions& opt) {
+Participant::Participant(const ParticipantOptions& opt) : timing_(opt.timing) {
   auto* factory = DomainParticipantFactory::get_instance();
   // Profiles must be loaded before any QoS is read: Fast DDS 2.9 loads XML profiles lazily, and
   // a QoS read before that holds the built-in defaults.
@@ -93,7 +84,7 @@ Participant::~Participant() {
   DomainParticipantFactory::get_instance()->delete_participant(participant_);
 }
 
-Topic* Participant::topic(const std::string& name, TypeSupport type) {
+DdsTopic* Participant::topic(const std::string& name, TypeSupport type) {
   const auto it = topics_.find(name);
   if (it != topics_.end()) return it->second;
   if (participant_->find_type(type.get_type_name()).empty()) {
@@ -108,37 +99,23 @@ Topic* Participant::topic(const std::string& name, TypeSupport type) {
     type->auto_fill_type_information(false);
     if (type.register_type(participant_) != ReturnCode_t::RETCODE_OK) throw std::runtime_error("cannot register type " + type.get_type_name());
   }
-  Topic* t = participant_->create_topic(name, type.get_type_name(), TOPIC_QOS_DEFAULT);
+  DdsTopic* t = participant_->create_topic(name, type.get_type_name(), TOPIC_QOS_DEFAULT);
   if (t == nullptr) throw std::runtime_error("cannot create topic " + name);
   topics_[name] = t;
   return t;
 }
 
-DataWriter* Participant::make_writer(Topic* t, const std::string& profile) {
+DataWriter* Participant::make_writer(DdsTopic* t, const std::string& profile) {
   DataWriter* w = publisher_->create_datawriter_with_profile(t, profile);
   if (w == nullptr) throw std::runtime_error("cannot create a writer on " + t->get_name() + " with profile " + profile);
   return w;
 }
 
-DataReader* Participant::make_reader(Topic* t, const std::string& profile, DataReaderListener* listener) {
+DataReader* Participant::make_reader(DdsTopic* t, const std::string& profile, DataReaderListener* listener) {
   DataReader* r = subscriber_->create_datareader_with_profile(t, profile, listener,
                                                               listener ? StatusMask::data_available() : StatusMask::none());
   if (r == nullptr) throw std::runtime_error("cannot create a reader on " + t->get_name() + " with profile " + profile);
   return r;
 }
-
-namespace {
-std::atomic<bool> g_shutdown{false};
-extern "C" void on_signal(int) { g_shutdown.store(true); }
-}  // namespace
-
-void install_shutdown_handlers() {
-  std::signal(SIGINT, on_signal);
-  std::signal(SIGTERM, on_signal);
-  // A closed stdout or stderr (a pipe whose reader died, e.g. on Ctrl-C) must fail a write, not
-  // kill the process before it has written its results.
-  std::signal(SIGPIPE, SIG_IGN);
-}
-bool shutdown_requested() { return g_shutdown.load(); }
 
 }  // namespace bsw::dds

@@ -1,0 +1,60 @@
+// The skeleton every executable shares, with or without DDS: logging, loading the scenario,
+// Ctrl-C and SIGTERM, and the mapping of failures to exit statuses. Host plumbing, not control
+// math: the library bearingswarm::process, beside the core (which it uses) and not installed.
+#pragma once
+
+#include <atomic>
+#include <cstdio>
+#include <exception>
+#include <optional>
+#include <string>
+
+#include <CLI/CLI.hpp>
+
+#include "bsw/scenario.hpp"
+
+namespace bsw {
+
+/// Exit statuses shared by every executable (a run's own outcomes are in run_policy.hpp).
+inline constexpr int kExitRefused = 2;       ///< bad input: a scenario, an option, a file
+inline constexpr int kExitRuntimeError = 3;  ///< the run could not be carried out
+
+/// The options of a process that runs a scenario's loop.
+struct ProcessOptions {
+  std::string scenario;
+  std::string log_level = "info";
+  double duration = 0.0;  ///< [s] of simulated time; 0 = the scenario's
+  int rt_priority = 0;    ///< SCHED_FIFO priority of the real-time loop, 0 = normal scheduling
+};
+
+/// --log-level (trace, debug, info, warn, error).
+void add_log_level_option(CLI::App& app, std::string& level);
+/// --rt-priority, for the processes that run a fixed-rate loop in real time.
+void add_rt_priority_option(CLI::App& app, int& priority);
+
+/// The level and the one log line format of every process.
+void set_up_logging(const std::string& level);
+
+/// The scenario at `path`, or nothing, with the loader's error printed as "error: FILE: FIELD:
+/// REASON" (the caller exits with kExitRefused).
+std::optional<Scenario> load_scenario_or_report(const std::string& path);
+
+/// SIGINT and SIGTERM set a flag that every loop polls (no work in the signal handler); SIGPIPE is
+/// ignored, so that a closed stdout fails a write instead of killing a process before it has
+/// written its results.
+void install_shutdown_handlers();
+bool shutdown_requested();
+/// The flag itself, for loops in the core that take one (SimOptions::stop).
+const std::atomic<bool>* shutdown_flag();
+
+/// Runs f() and maps an exception to kExitRuntimeError, with its message on stderr.
+template <class F> int run_guarded(const char* who, F&& f) {
+  try {
+    return f();
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "error: %s: %s\n", who, e.what());
+    return kExitRuntimeError;
+  }
+}
+
+}  // namespace bsw

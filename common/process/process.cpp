@@ -1,0 +1,48 @@
+#include "bsw/process.hpp"
+
+#include <csignal>
+
+#include <spdlog/spdlog.h>
+
+namespace bsw {
+
+void add_log_level_option(CLI::App& app, std::string& level) {
+  app.add_option("--log-level", level, "trace, debug, info, warn, error")
+      ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}));
+}
+
+void add_rt_priority_option(CLI::App& app, int& priority) {
+  app.add_option("--rt-priority", priority,
+                 "Real time: run the loop thread under SCHED_FIFO at this priority (1-99); "
+                 "needs root or CAP_SYS_NICE. 0: normal scheduling")
+      ->check(CLI::Range(0, 99));
+}
+
+void set_up_logging(const std::string& level) {
+  spdlog::set_level(spdlog::level::from_str(level));
+  spdlog::set_pattern("[%H:%M:%S.%e] [%^%l%$] %v");
+}
+
+std::optional<Scenario> load_scenario_or_report(const std::string& path) {
+  try {
+    return load_scenario(path);
+  } catch (const ScenarioError& e) {
+    std::fprintf(stderr, "error: %s\n", e.what());
+    return std::nullopt;
+  }
+}
+
+namespace {
+std::atomic<bool> g_shutdown{false};
+extern "C" void on_signal(int) { g_shutdown.store(true); }
+}  // namespace
+
+void install_shutdown_handlers() {
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
+  std::signal(SIGPIPE, SIG_IGN);
+}
+bool shutdown_requested() { return g_shutdown.load(); }
+const std::atomic<bool>* shutdown_flag() { return &g_shutdown; }
+
+}  // namespace bsw

@@ -1,0 +1,57 @@
+#include "dds/node.hpp"
+
+#include <cstdio>
+#include <filesystem>
+#include <system_error>
+
+namespace bsw::dds {
+
+std::string default_qos_file() {
+  std::error_code ec;
+  const std::filesystem::path exe = std::filesystem::read_symlink("/proc/self/exe", ec);
+  if (ec) return {};
+  const std::filesystem::path qos = exe.parent_path().parent_path() / "share" / "bearingswarm" / "bearingswarm_qos.xml";
+  return std::filesystem::is_regular_file(qos, ec) ? qos.string() : std::string();
+}
+
+void add_qos_option(CLI::App& app, std::string& qos_file) {
+  app.add_option("--qos-file", qos_file,
+                 "QoS profile file (Fast DDS XML); default: share/bearingswarm/bearingswarm_qos.xml beside this "
+                 "executable's folder, installed with it")
+      ->check(CLI::ExistingFile)
+      ->capture_default_str();
+}
+
+bool check_qos_file(const std::string& qos_file) {
+  if (!qos_file.empty()) return true;
+  std::fprintf(stderr,
+               "error: no QoS file: none installed in share/bearingswarm beside this executable's folder; "
+               "give one with --qos-file (the project's is idl/bearingswarm_qos.xml)\n");
+  return false;
+}
+
+void add_node_options(CLI::App& app, NodeOptions& o, const std::string& clock_help, const std::string& duration_help) {
+  app.add_option("--scenario", o.scenario, "Scenario file (YAML)")->required()->check(CLI::ExistingFile);
+  app.add_option("--domain", o.domain, "DDS domain id")->check(CLI::Range(0, 232));
+  add_qos_option(app, o.qos_file);
+  app.add_option("--clock", o.clock, clock_help)->check(CLI::IsMember({"sim", "real"}));
+  app.add_option("--duration", o.duration, duration_help)->check(CLI::PositiveNumber);
+  add_log_level_option(app, o.log_level);
+  app.add_option("--start-at", o.start_at,
+                 "Real time: the run's common start, in seconds since the Unix epoch on the system clock (date +%s.%N); "
+                 "give every process of a run the same value (hosts need synchronized clocks). Default: each starts "
+                 "when its peers are discovered")
+      ->check(CLI::NonNegativeNumber);
+}
+
+bool start_node(const NodeOptions& o, Scenario* s) {
+  set_up_logging(o.log_level);
+  if (!check_qos_file(o.qos_file)) return false;
+  std::optional<Scenario> loaded = load_scenario_or_report(o.scenario);
+  if (!loaded) return false;
+  *s = std::move(*loaded);
+  install_shutdown_handlers();
+  return true;
+}
+
+}  // namespace bsw::dds

@@ -1,0 +1,43 @@
+// What every DDS process of the swarm (agent, leader, monitor, operator) adds to the process
+// skeleton (bsw/process.hpp): the domain, the QoS file, the clock and the common start.
+#pragma once
+
+#include <string>
+
+#include <CLI/CLI.hpp>
+
+#include "bsw/process.hpp"
+#include "bsw/scenario.hpp"
+#include "dds/participant.hpp"
+
+namespace bsw::dds {
+
+/// The QoS file used when none is given: bearingswarm_qos.xml in share/bearingswarm beside the
+/// executable's bin folder, where `cmake --install` puts it (and where the build tree has a copy:
+/// build/share/bearingswarm, beside build/agent/, build/leader/ ...). Empty when there is none.
+std::string default_qos_file();
+
+/// --qos-file, defaulting to default_qos_file().
+void add_qos_option(CLI::App& app, std::string& qos_file);
+/// Refuses (false, with the reason on stderr) a QoS file that is empty or missing: the one
+/// message a user sees when neither --qos-file nor an installed file is there.
+bool check_qos_file(const std::string& qos_file);
+
+struct NodeOptions : ProcessOptions {
+  int domain = 0;
+  std::string qos_file = default_qos_file();
+  std::string clock = "real";
+  double start_at = 0.0;  ///< real time: the run's common start [s since the Unix epoch], 0 = none
+
+  Timing timing() const { return clock == "sim" ? Timing::lockstep : Timing::realtime; }
+  ParticipantOptions participant(const std::string& name) const { return {domain, qos_file, name, timing()}; }
+};
+
+/// --scenario, --domain, --qos-file, --clock, --duration, --log-level, --start-at.
+void add_node_options(CLI::App& app, NodeOptions& o, const std::string& clock_help, const std::string& duration_help);
+
+/// After parsing: sets up logging, checks the QoS file, loads the scenario (false, with the error
+/// printed, when either is refused: exit kExitRefused) and installs the shutdown handlers.
+bool start_node(const NodeOptions& o, Scenario* s);
+
+}  // namespace bsw::dds
