@@ -2,21 +2,48 @@
 # Benchmark of the in-process simulator: prints wall times of the bsw_simulate executable itself
 # (not of this script), the median of several runs, and checks that every run converged.
 #   scripts/bench_sim.sh [--runs N] [--n AGENTS]
-# Figures are quoted in BENCHMARKS.md.
+#   scripts/bench_sim.sh --against OTHER_BSW_SIMULATE [--runs N]
+# The second form compares this build with another binary (an older commit's, say) on the
+# square: both in turn, ABAB..., N times each, so that a shared machine's load falls on both
+# alike; it prints each one's median and minimum CPU time (user + system, from wait4) and the
+# ratio. Figures are quoted in BENCHMARKS.md.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 build=${BUILD_DIR:-$root/build}
-runs=5 n=1000
+runs=5 n=1000 against=""
 while [ $# -gt 0 ]; do
   case $1 in
     --runs) runs=$2; shift 2 ;;
     --n) n=$2; shift 2 ;;
-    -h|--help) sed -n '2,6p' "$0"; exit 0 ;;
+    --against) against=$2; shift 2 ;;
+    -h|--help) sed -n '2,10p' "$0"; exit 0 ;;
     *) echo "unknown option $1" >&2; exit 2 ;;
   esac
 done
 "$root/scripts/build.sh"
 sim=$build/sim/bsw_simulate
+
+if [ -n "$against" ]; then
+  [ -x "$against" ] || { echo "--against $against: not an executable" >&2; exit 2; }
+  echo "square.yaml, 210 s simulated, no run folder: $runs runs each, interleaved"
+  /usr/bin/python3 - "$sim" "$against" "$runs" "$root/scenarios/square.yaml" <<'PY'
+import os, statistics, subprocess, sys
+this, other, runs, scenario = sys.argv[1], sys.argv[2], int(sys.argv[3]), sys.argv[4]
+cpu = {this: [], other: []}
+for i in range(runs):
+    for exe in ((this, other) if i % 2 == 0 else (other, this)):
+        p = subprocess.Popen([exe, scenario, "-q", "--log-level", "warn"], stdout=subprocess.DEVNULL)
+        _, status, usage = os.wait4(p.pid, 0)
+        if status != 0:
+            sys.exit(f"{exe}: exit status {status >> 8} (the square must pass)")
+        cpu[exe].append(usage.ru_utime + usage.ru_stime)
+for name, exe in (("this build", this), ("against", other)):
+    print(f"  {name:10} {statistics.median(cpu[exe]):.4f} s CPU median, {min(cpu[exe]):.4f} s minimum  ({exe})")
+print(f"  this / against: {statistics.median(cpu[this]) / statistics.median(cpu[other]):.3f} median, "
+      f"{min(cpu[this]) / min(cpu[other]):.3f} minimum")
+PY
+  exit 0
+fi
 out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT
 

@@ -64,16 +64,6 @@ if [ "$clock" = real ]; then
 fi
 
 pids=()
-# Fast DDS's shared-memory ports of this run's domain: 7400 + 250 * domain + [0, 250).
-domain_shm() {
-  local f n lo=$((7400 + 250 * domain))
-  for f in /dev/shm/fastrtps_port* /dev/shm/sem.fastrtps_port*; do
-    [ -e "$f" ] || continue
-    n=${f##*port}; n=${n%%_*}
-    [ "$n" -ge "$lo" ] && [ "$n" -lt $((lo + 250)) ] && echo "$f"
-  done
-  return 0
-}
 stop_all() {
   # Terminate, give every process 20 s to stop cleanly (it flushes and removes its DDS
   # resources), then kill what is left and remove the shared memory it leaves behind.
@@ -97,7 +87,7 @@ stop_all() {
   # A killed process cannot remove its shared memory: remove this domain's (no other run uses
   # the domain), and let Fast DDS clean any other zombie segment it recognises as such.
   if [ "${killed:-0}" -eq 1 ]; then
-    domain_shm | xargs -r rm -f
+    "$root/scripts/domain_shm.sh" "$domain" --remove > /dev/null
     command -v fastdds > /dev/null && fastdds shm clean > /dev/null 2>&1 || true
   fi
 }

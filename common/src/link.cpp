@@ -1,64 +1,50 @@
 #include "bsw/link.hpp"
 
+#include <algorithm>
+
 namespace bsw {
 
-template <class T> void StampedRing<T>::put(std::int64_t step, const T& v) {
-  if (count_ == 0 || at(count_ - 1).step < step) {  // the usual case: steps arrive in order
-    if (count_ == kCapacity) head_ = (head_ + 1) & (kCapacity - 1), --count_;
-    slot(count_) = {step, v};
-    ++count_;
-    return;
-  }
-  size_t i = count_;
-  while (i > 0 && at(i - 1).step > step) --i;
-  if (i > 0 && at(i - 1).step == step) {
-    slot(i - 1).value = v;
-    return;
-  }
-  if (i == 0 && count_ == kCapacity) return;  // older than everything kept, and no room
-  if (count_ == kCapacity) head_ = (head_ + 1) & (kCapacity - 1), --count_, --i;
-  for (size_t j = count_; j > i; --j) slot(j) = slot(j - 1);
-  slot(i) = {step, v};
-  ++count_;
+namespace {
+constexpr std::int64_t kEmpty = std::numeric_limits<std::int64_t>::min();
+
+std::uint64_t slot_count(int max_age_periods) {
+  std::uint64_t n = 1;
+  while (n < static_cast<std::uint64_t>(std::max(0, max_age_periods)) + 1 + StepSlots<int>::kAheadPeriods) n <<= 1;
+  return n;
+}
+}  // namespace
+
+template <class T>
+StepSlots<T>::StepSlots(int max_age_periods)
+    : slots_(slot_count(max_age_periods), Stamped<T>{kEmpty, T{}}),
+      mask_(slots_.size() - 1),
+      max_age_(max_age_periods) {}
+
+template <class T> void StepSlots<T>::put(std::int64_t step, const T& v) {
+  Stamped<T>& s = slots_[static_cast<std::uint64_t>(step) & mask_];
+  if (s.step > step) return;  // a newer sample holds the slot
+  s.step = step;
+  s.value = v;
 }
 
-template <class T> bool StampedRing<T>::contains(std::int64_t step) const {
-  for (size_t i = count_; i > 0; --i) {
-    if (at(i - 1).step == step) return true;
-    if (at(i - 1).step < step) return false;
+template <class T> const Stamped<T>* StepSlots<T>::newest_usable(std::int64_t k) const {
+  for (std::int64_t sent = k; usable_at(sent, k, max_age_); --sent) {
+    const Stamped<T>& s = slot(sent);
+    if (s.step == sent) return &s;
   }
-  return false;
+  return nullptr;
 }
 
-template <class T> const Stamped<T>* StampedRing<T>::newest_until(std::int64_t k) {
-  size_t i = count_;
-  while (i > 0 && at(i - 1).step > k) --i;
-  if (i == 0) return nullptr;
-  head_ = (head_ + i - 1) & (kCapacity - 1);  // everything older can never be used again
-  count_ -= i - 1;
-  return &at(0);
-}
-
-template class StampedRing<RigidBodyState>;
-template class StampedRing<NeighborBroadcast>;
+template class StepSlots<RigidBodyState>;
+template class StepSlots<NeighborBroadcast>;
 
 void Link::deliver_truth(std::int64_t step, const RigidBodyState& x) { truth_.put(step, x); }
 void Link::deliver_broadcast(std::int64_t step, const NeighborBroadcast& m) { msg_.put(step, m); }
-bool Link::complete(std::int64_t k) const { return truth_.contains(k) && msg_.contains(k); }
 
-std::int64_t Link::newest() const {
-  for (size_t i = truth_.size(); i > 0; --i) {
-    if (msg_.contains(truth_.at(i - 1).step)) return truth_.at(i - 1).step;
-  }
-  return -1;
-}
-
-std::optional<Link::Use> Link::use(std::int64_t k) {
-  const Stamped<RigidBodyState>* t = truth_.newest_until(k);
-  const Stamped<NeighborBroadcast>* m = msg_.newest_until(k);
-  if (t == nullptr || m == nullptr || !usable_at(t->step, k, p_.max_age_periods) || !usable_at(m->step, k, p_.max_age_periods)) {
-    return std::nullopt;
-  }
+std::optional<Link::Use> Link::use(std::int64_t k) const {
+  const Stamped<RigidBodyState>* t = truth_.newest_usable(k);
+  const Stamped<NeighborBroadcast>* m = msg_.newest_usable(k);
+  if (t == nullptr || m == nullptr) return std::nullopt;
   return Use{t, m};
 }
 

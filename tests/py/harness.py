@@ -162,16 +162,20 @@ def text_of(path):
 
 # --------------------------------------------------------------------------------- DDS facts
 
+DOMAIN_SHM = SOURCE_DIR / "scripts" / "domain_shm.sh"   # the one rule for a domain's ports and files
+
+
 def shared_memory_files(domain):
-    """Fast DDS's shared-memory files of a domain in /dev/shm: fastrtps_port<N>* and
-    sem.fastrtps_port<N>*, N in the domain's ports 7400 + 250 * domain + [0, 250)."""
-    lo = 7400 + 250 * domain
-    found = []
-    for name in os.listdir("/dev/shm"):
-        m = re.match(r"(?:sem\.)?fastrtps_port(\d+)", name)
-        if m and lo <= int(m.group(1)) < lo + 250:
-            found.append(name)
-    return sorted(found)
+    """Fast DDS's shared-memory files of a domain in /dev/shm (names), as scripts/domain_shm.sh
+    finds them."""
+    listed = subprocess.run([DOMAIN_SHM, str(domain)], capture_output=True, text=True, timeout=30, check=True)
+    return sorted(Path(line).name for line in listed.stdout.splitlines())
+
+
+def discovery_port(domain):
+    """The domain's first RTPS port, where every participant listens for discovery."""
+    return int(subprocess.run([DOMAIN_SHM, "--port-base", str(domain)], capture_output=True, text=True,
+                              timeout=30, check=True).stdout)
 
 
 def remove_shared_memory(domain):
@@ -207,8 +211,7 @@ def processes_on_domain(domain):
 
 
 def udp_port_bound(pid, port):
-    """Whether process pid has a UDP socket bound to `port` (a DDS participant's discovery port
-    is 7400 + 250 * domain)."""
+    """Whether process pid has a UDP socket bound to `port` (a DDS participant's: discovery_port)."""
     try:
         inodes = {os.readlink(f"/proc/{pid}/fd/{fd}")[8:-1] for fd in os.listdir(f"/proc/{pid}/fd")
                   if os.readlink(f"/proc/{pid}/fd/{fd}").startswith("socket:[")}

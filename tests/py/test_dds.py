@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 import yaml
 
-from harness import (SQUARE, first_difference, assert_no_leftovers, processes_on_domain, read_run, read_summary, run_square,
+from harness import (SQUARE, discovery_port, first_difference, assert_no_leftovers, processes_on_domain, read_run, read_summary, run_square,
                      square_200hz, stop_and_check_shared_memory, text_of, udp_port_bound, wait_until)
 
 import bsw_runfolder
@@ -358,7 +358,7 @@ class TestCycloneSubscriber:
         listener = launcher.start("cyclone", [build_dir / "tests" / "cyclone" / "bsw_cyclone_listener", domain, 120,
                                               5000, 3, 4000, "1:leader", "2:leader", 3, 4])
         # Its participant is up once it has bound the domain's discovery port.
-        wait_until(lambda: udp_port_bound(listener.pid, 7400 + 250 * domain), timeout=30,
+        wait_until(lambda: udp_port_bound(listener.pid, discovery_port(domain)), timeout=30,
                    what="the Cyclone participant", process=listener)
         p = run_square(launcher, "run", build_dir, domain, "--clock", "sim", "--duration", 5, "--out", d / "run",
                        "--no-report")

@@ -23,8 +23,8 @@ def test_two_processes_write_identical_run_folders(launcher, build_dir, workdir)
     summary_a, summary_b = ((workdir / d / "summary.json").read_text() for d in "ab")
     assert len(WALL.findall(summary_a)) == 1
     assert WALL.sub("", summary_a) == WALL.sub("", summary_b)
-    # The printed per-phase tables too (without the timestamped log lines, the wall time and the
-    # folder's name).
+    # The printed per-phase tables too (without the log lines, stamped [HH:MM:SS.mmm] as every
+    # process logs (bsw/process.hpp), the wall time and the folder's name).
     def table(p):
-        return re.sub(r"(?m)^\[20\d\d-.*\n|in [0-9.]+ s of wall time|run folder: .*", "", p.output())
+        return re.sub(r"(?m)^\[\d\d:\d\d:\d\d\.\d{3}\] .*\n|in [0-9.]+ s of wall time|run folder: .*", "", p.output())
     assert table(a) == table(b) and "\nPASS: " in table(a)

@@ -12,8 +12,8 @@
 // belong here.
 #pragma once
 
-#include <array>
 #include <cstdint>
+#include <limits>
 #include <optional>
 #include <vector>
 
@@ -41,52 +41,49 @@ template <class T> struct Stamped {
   T value{};
 };
 
-/// A small ring of samples in ascending steps: what a link holds of one stream. In order, as a
-/// perfect link delivers, a delivery is one copy and a use moves an index.
-template <class T> class StampedRing {
+/// The samples of one stream that a link holds, each in the slot of its step modulo the number
+/// of slots. There are enough for every step that can still be usable (max_age_periods + 1) and
+/// for kAheadPeriods steps that a sender may run ahead of its receiver; a sample further ahead
+/// takes the slot of an older one. A delivery is one copy, in any order; finding the newest
+/// usable sample looks at max_age_periods + 1 slots at most, and at one when data come in time.
+template <class T> class StepSlots {
  public:
-  static constexpr size_t kCapacity = 16;  // more than max_age + the steps a sender can run ahead
-  size_t size() const { return count_; }
-  const Stamped<T>& at(size_t i) const { return buf_[(head_ + i) & (kCapacity - 1)]; }
-  /// Adds a sample (a repeated step replaces; out of order is sorted in; when full the oldest goes).
+  static constexpr int kAheadPeriods = 2;
+  explicit StepSlots(int max_age_periods);
+  /// Adds a sample; a repeated step replaces, a sample older than its slot's holder is dropped.
   void put(std::int64_t step, const T& v);
-  bool contains(std::int64_t step) const;
-  /// The newest sample at or before k; drops everything older. Null when there is none.
-  const Stamped<T>* newest_until(std::int64_t k);
+  /// The newest sample sent at or before k that is usable_at k, or null.
+  const Stamped<T>* newest_usable(std::int64_t k) const;
 
  private:
-  Stamped<T>& slot(size_t i) { return buf_[(head_ + i) & (kCapacity - 1)]; }
-  std::array<Stamped<T>, kCapacity> buf_{};
-  size_t head_ = 0, count_ = 0;
+  const Stamped<T>& slot(std::int64_t step) const { return slots_[static_cast<std::uint64_t>(step) & mask_]; }
+  std::vector<Stamped<T>> slots_;
+  std::uint64_t mask_;
+  int max_age_;
 };
 
 class Link {
  public:
-  explicit Link(const LinkParams& p = {}) : p_(p) {}
+  explicit Link(const LinkParams& p = {}) : p_(p), truth_(p.max_age_periods), msg_(p.max_age_periods) {}
   const LinkParams& params() const { return p_; }
 
   /// The neighbour's truth and broadcast of step `step` arrive (any order; a repeat replaces).
   void deliver_truth(std::int64_t step, const RigidBodyState& x);
   void deliver_broadcast(std::int64_t step, const NeighborBroadcast& m);
 
-  /// Both samples of step k have arrived (what a lockstep agent waits for).
-  bool complete(std::int64_t k) const;
-  /// The newest step of which both samples have arrived, or -1.
-  std::int64_t newest() const;
-
   struct Use {
     const Stamped<RigidBodyState>* truth;
     const Stamped<NeighborBroadcast>* msg;
   };
   /// What step k may use: the newest truth and the newest broadcast sent at or before k, each
-  /// usable_at k; nothing when either is missing or too old. Forgets what no step >= k can use.
-  /// The pointers stay valid until the next delivery.
-  std::optional<Use> use(std::int64_t k);
+  /// usable_at k; nothing when either is missing or too old. The pointers stay valid until the
+  /// next delivery.
+  std::optional<Use> use(std::int64_t k) const;
 
  private:
   LinkParams p_;
-  StampedRing<RigidBodyState> truth_;
-  StampedRing<NeighborBroadcast> msg_;
+  StepSlots<RigidBodyState> truth_;
+  StepSlots<NeighborBroadcast> msg_;
 };
 
 }  // namespace bsw
