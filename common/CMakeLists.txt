@@ -1,6 +1,7 @@
 # The core: laws, geometry, dynamics, scenarios, simulator. Pure C++17 + Eigen; no DDS header.
 add_library(bsw_core
   src/agent_runtime.cpp
+  src/analysis.cpp
   src/airframe.cpp
   src/bearing.cpp
   src/control.cpp

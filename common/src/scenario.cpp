@@ -18,7 +18,6 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 constexpr double kUnitTolerance = 1e-6;     // |g| = 1 and g_ji = -g_ij, as written in a file
-constexpr double kRealizeTolerance = 1e-6;  // bearing of the solved target vs the desired one
 
 /// Strict reading of YAML with errors that name the file, the field and the reason.
 class Reader {
@@ -168,45 +167,12 @@ std::optional<Maneuver> parse_maneuver(const Reader& rd, const YAML::Node& n, co
   return m;
 }
 
-}  // namespace
+// ----------------------------------------------------------------------------------------------
+// The loader, one function per section of the file. Each only parses and validates what its
+// section says (and what it refers to from earlier sections: agent ids, the graph); the
+// structural analysis is analysis.cpp's.
 
-int Scenario::index_of(int id) const {
-  for (size_t i = 0; i < agents.size(); ++i) {
-    if (agents[i].id == id) return static_cast<int>(i);
-  }
-  return -1;
-}
-
-std::vector<bool> Scenario::leader_mask() const {
-  std::vector<bool> m;
-  for (const auto& a : agents) m.push_back(a.role == Role::leader);
-  return m;
-}
-
-Scenario load_scenario(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw ScenarioError(path + ": cannot open the file");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  Scenario s = parse_scenario(ss.str(), path);
-  s.source_path = path;
-  return s;
-}
-
-Scenario parse_scenario(const std::string& text, const std::string& file) {
-  const Reader rd(file);
-  YAML::Node root;
-  try {
-    root = YAML::Load(text);
-  } catch (const YAML::Exception& e) {
-    rd.fail("(document)", std::string("invalid YAML: ") + e.what());
-  }
-  if (!root || !root.IsMap()) rd.fail("(document)", "expected a mapping at the top level");
-  rd.keys(root, "", {"format_version", "name", "description", "seed", "duration", "dynamics", "link", "rates", "gains",
-                     "defaults", "agents", "adjacency", "bearings", "schedule", "thresholds"});
-  Scenario s;
-  s.source_text = text;
-  s.source_path = file;
+void read_header(const Reader& rd, const YAML::Node& root, Scenario& s) {
   if (rd.integer(root["format_version"], "format_version") != 1) rd.fail("format_version", "unsupported (this build reads 1)");
   s.name = rd.string(root["name"], "name");
   if (root["description"]) s.description = rd.string(root["description"], "description");
@@ -222,16 +188,19 @@ Scenario parse_scenario(const std::string& text, const std::string& file) {
     if (!kind) rd.fail("dynamics", "unknown model '" + d + "' (this build has: double_integrator)");
     s.dynamics = *kind;
   }
-  if (root["link"]) {
-    const YAML::Node l = root["link"];
-    rd.keys(l, "link", {"max_age_periods"});
-    if (l["max_age_periods"]) {
-      s.link.max_age_periods = rd.integer(l["max_age_periods"], "link.max_age_periods");
-      if (s.link.max_age_periods < 0) rd.fail("link.max_age_periods", "must be 0 or more");
-    }
-  }
+}
 
-  // Rates.
+void read_link(const Reader& rd, const YAML::Node& root, Scenario& s) {
+  if (!root["link"]) return;
+  const YAML::Node l = root["link"];
+  rd.keys(l, "link", {"max_age_periods"});
+  if (l["max_age_periods"]) {
+    s.link.max_age_periods = rd.integer(l["max_age_periods"], "link.max_age_periods");
+    if (s.link.max_age_periods < 0) rd.fail("link.max_age_periods", "must be 0 or more");
+  }
+}
+
+void read_rates(const Reader& rd, const YAML::Node& root, Scenario& s) {
   if (root["rates"]) {
     const YAML::Node r = root["rates"];
     rd.keys(r, "rates", {"control_hz", "integration_hz", "log_hz"});
@@ -246,8 +215,12 @@ Scenario parse_scenario(const std::string& text, const std::string& file) {
   };
   if (!is_multiple(s.rates.integration_hz, s.rates.control_hz)) rd.fail("rates.integration_hz", "must be an integer multiple of control_hz");
   if (!is_multiple(s.rates.control_hz, s.rates.log_hz)) rd.fail("rates.log_hz", "control_hz must be an integer multiple of it");
+}
 
-  // Gains.
+/// Leaders track their reference with the followers' k_p, k_v and the full acceleration
+/// feed-forward, and Q_d with the attitude gains, unless the file says otherwise (a project
+/// choice: the paper gives no tracking law for the leaders).
+void read_gains(const Reader& rd, const YAML::Node& root, Scenario& s) {
   if (root["gains"]) {
     const YAML::Node g = root["gains"];
     rd.keys(g, "gains", {"formation", "attitude", "leader_position", "leader_attitude"});
@@ -262,8 +235,10 @@ Scenario parse_scenario(const std::string& text, const std::string& file) {
     s.leader_position = s.formation;
     s.leader_attitude = s.sync;
   }
+}
 
-  // Agents, with defaults.
+/// The agents, with the defaults applied; the anchor is the first leader.
+void read_agents(const Reader& rd, const YAML::Node& root, Scenario& s) {
   AirframeParams default_airframe;
   InitialSpec default_initial;
   if (root["defaults"]) {
@@ -274,7 +249,6 @@ Scenario parse_scenario(const std::string& text, const std::string& file) {
   }
   const YAML::Node agents = root["agents"];
   if (!agents || !agents.IsSequence() || agents.size() < 2) rd.fail("agents", "expected a list of at least 2 agents");
-  std::vector<std::optional<Vec3>> targets;
   std::set<int> ids;
   for (size_t k = 0; k < agents.size(); ++k) {
     const std::string path = "agents[" + std::to_string(k) + "]";
@@ -288,24 +262,28 @@ Scenario parse_scenario(const std::string& text, const std::string& file) {
     parse_airframe(rd, a, path, &spec.airframe, &s.warnings);
     spec.initial = default_initial;
     if (a["initial"]) parse_initial(rd, a["initial"], path + ".initial", &spec.initial);
-    targets.push_back(a["target"] ? std::optional<Vec3>(rd.vec3(a["target"], path + ".target")) : std::nullopt);
-    if (spec.role == Role::leader && !targets.back()) rd.fail(path + ".target", "a leader needs a target position (its reference starts there)");
+    if (a["target"]) spec.target_F = rd.vec3(a["target"], path + ".target");
+    if (spec.role == Role::leader && !spec.target_F) rd.fail(path + ".target", "a leader needs a target position (its reference starts there)");
     s.agents.push_back(spec);
   }
-  const int n = static_cast<int>(s.agents.size());
-  const auto index = [&](const YAML::Node& node, const std::string& path) {
-    const int id = rd.integer(node, path);
-    const int i = s.index_of(id);
-    if (i < 0) rd.fail(path, "unknown agent id " + std::to_string(id));
-    return i;
-  };
   s.anchor = -1;
-  for (int i = 0; i < n && s.anchor < 0; ++i) {
-    if (s.agents[static_cast<size_t>(i)].role == Role::leader) s.anchor = i;
+  for (size_t i = 0; i < s.agents.size() && s.anchor < 0; ++i) {
+    if (s.agents[i].role == Role::leader) s.anchor = static_cast<int>(i);
   }
   if (s.anchor < 0) rd.fail("agents", "no leader: the formation needs leaders to be unique");
+}
 
-  // Adjacency: a symmetric non-negative matrix, an edge list, or a complete graph.
+/// An agent id in the file, as its index.
+int agent_index(const Reader& rd, const Scenario& s, const YAML::Node& node, const std::string& path) {
+  const int id = rd.integer(node, path);
+  const int i = s.index_of(id);
+  if (i < 0) rd.fail(path, "unknown agent id " + std::to_string(id));
+  return i;
+}
+
+/// Adjacency: a symmetric non-negative matrix, an edge list, or a complete graph.
+void read_adjacency(const Reader& rd, const YAML::Node& root, Scenario& s) {
+  const int n = static_cast<int>(s.agents.size());
   const YAML::Node adj = root["adjacency"];
   if (!adj) rd.fail("adjacency", "missing");
   rd.keys(adj, "adjacency", {"complete", "edges", "matrix"});
@@ -349,8 +327,8 @@ Scenario parse_scenario(const std::string& text, const std::string& file) {
     for (size_t k = 0; k < e.size(); ++k) {
       const std::string f = "adjacency.edges[" + std::to_string(k) + "]";
       if (!e[k].IsSequence() || (e[k].size() != 2 && e[k].size() != 3)) rd.fail(f, "expected [id_i, id_j] or [id_i, id_j, weight]");
-      const int i = index(e[k][0], f + "[0]");
-      const int j = index(e[k][1], f + "[1]");
+      const int i = agent_index(rd, s, e[k][0], f + "[0]");
+      const int j = agent_index(rd, s, e[k][1], f + "[1]");
       if (i == j) rd.fail(f, "self-loop");
       const double a = e[k].size() == 3 ? rd.number(e[k][2], f + "[2]") : 1.0;
       if (a < 0.0) rd.fail(f + "[2]", "negative weight");
@@ -365,135 +343,100 @@ Scenario parse_scenario(const std::string& text, const std::string& file) {
   for (const auto& [key, a] : w) edges.push_back({key.first, key.second, a});
   s.graph = Graph(n, edges);
   if (!s.graph.connected()) rd.fail("adjacency", "the graph is disconnected");
+}
 
-  // Desired bearings: given per pair, or derived from every agent's target.
-  s.edge_bearings_F.assign(s.graph.edges().size(), Vec3::Zero());
-  std::vector<bool> have(s.graph.edges().size(), false);
+/// Desired bearings: given per pair, or derived from every agent's target.
+void read_bearings(const Reader& rd, const YAML::Node& root, Scenario& s) {
+  const size_t m = s.graph.edges().size();
+  s.edge_bearings_F.assign(m, Vec3::Zero());
+  const auto id = [&](int i) { return std::to_string(s.agents[static_cast<size_t>(i)].id); };
+  if (!root["bearings"]) {
+    for (size_t i = 0; i < s.agents.size(); ++i) {
+      if (!s.agents[i].target_F) rd.fail("agents[" + std::to_string(i) + "].target", "without a bearings list, every agent needs a target");
+    }
+    for (size_t e = 0; e < m; ++e) {
+      const Edge& ed = s.graph.edges()[e];
+      const Vec3 d = *s.agents[static_cast<size_t>(ed.j)].target_F - *s.agents[static_cast<size_t>(ed.i)].target_F;
+      if (d.norm() < 1e-9) rd.fail("agents[" + std::to_string(ed.j) + "].target", "coincides with the target of a neighbour");
+      s.edge_bearings_F[e] = d.normalized();
+    }
+    return;
+  }
+  std::vector<bool> have(m, false);
   const auto edge_of = [&](int i, int j) -> int {
     for (const auto& nb : s.graph.neighbors(i)) {
       if (nb.index == j) return nb.edge;
     }
     return -1;
   };
-  if (root["bearings"]) {
-    const YAML::Node b = root["bearings"];
-    if (!b.IsSequence()) rd.fail("bearings", "expected a list of {from, to, g}");
-    for (size_t k = 0; k < b.size(); ++k) {
-      const std::string f = "bearings[" + std::to_string(k) + "]";
-      rd.keys(b[k], f, {"from", "to", "g"});
-      const int i = index(b[k]["from"], f + ".from");
-      const int j = index(b[k]["to"], f + ".to");
-      const Vec3 g = rd.vec3(b[k]["g"], f + ".g");
-      if (std::abs(g.norm() - 1.0) > kUnitTolerance) rd.fail(f + ".g", "not a unit vector (norm " + std::to_string(g.norm()) + ")");
-      const int e = edge_of(i, j);
-      if (e < 0) rd.fail(f, "agents " + std::to_string(s.agents[static_cast<size_t>(i)].id) + " and " + std::to_string(s.agents[static_cast<size_t>(j)].id) + " are not neighbours in the adjacency");
-      const Vec3 g_edge = (s.graph.edges()[static_cast<size_t>(e)].i == i ? g : Vec3(-g)).normalized();
-      if (have[static_cast<size_t>(e)] && (g_edge - s.edge_bearings_F[static_cast<size_t>(e)]).norm() > kUnitTolerance) {
-        rd.fail(f + ".g", "inconsistent with the bearing of the reverse pair (g*_ji must be -g*_ij)");
-      }
-      s.edge_bearings_F[static_cast<size_t>(e)] = g_edge;
-      have[static_cast<size_t>(e)] = true;
+  const YAML::Node b = root["bearings"];
+  if (!b.IsSequence()) rd.fail("bearings", "expected a list of {from, to, g}");
+  for (size_t k = 0; k < b.size(); ++k) {
+    const std::string f = "bearings[" + std::to_string(k) + "]";
+    rd.keys(b[k], f, {"from", "to", "g"});
+    const int i = agent_index(rd, s, b[k]["from"], f + ".from");
+    const int j = agent_index(rd, s, b[k]["to"], f + ".to");
+    const Vec3 g = rd.vec3(b[k]["g"], f + ".g");
+    if (std::abs(g.norm() - 1.0) > kUnitTolerance) rd.fail(f + ".g", "not a unit vector (norm " + std::to_string(g.norm()) + ")");
+    const int e = edge_of(i, j);
+    if (e < 0) rd.fail(f, "agents " + id(i) + " and " + id(j) + " are not neighbours in the adjacency");
+    const Vec3 g_edge = (s.graph.edges()[static_cast<size_t>(e)].i == i ? g : Vec3(-g)).normalized();
+    if (have[static_cast<size_t>(e)] && (g_edge - s.edge_bearings_F[static_cast<size_t>(e)]).norm() > kUnitTolerance) {
+      rd.fail(f + ".g", "inconsistent with the bearing of the reverse pair (g*_ji must be -g*_ij)");
     }
-    for (size_t e = 0; e < have.size(); ++e) {
-      if (!have[e]) {
-        const Edge& ed = s.graph.edges()[e];
-        rd.fail("bearings", "no desired bearing for the edge " + std::to_string(s.agents[static_cast<size_t>(ed.i)].id) + "-" + std::to_string(s.agents[static_cast<size_t>(ed.j)].id));
-      }
-    }
-  } else {
-    for (int i = 0; i < n; ++i) {
-      if (!targets[static_cast<size_t>(i)]) rd.fail("agents[" + std::to_string(i) + "].target", "without a bearings list, every agent needs a target");
-    }
-    for (size_t e = 0; e < s.graph.edges().size(); ++e) {
+    s.edge_bearings_F[static_cast<size_t>(e)] = g_edge;
+    have[static_cast<size_t>(e)] = true;
+  }
+  for (size_t e = 0; e < m; ++e) {
+    if (!have[e]) {
       const Edge& ed = s.graph.edges()[e];
-      const Vec3 d = *targets[static_cast<size_t>(ed.j)] - *targets[static_cast<size_t>(ed.i)];
-      if (d.norm() < 1e-9) rd.fail("agents[" + std::to_string(ed.j) + "].target", "coincides with the target of a neighbour");
-      s.edge_bearings_F[e] = d.normalized();
+      rd.fail("bearings", "no desired bearing for the edge " + id(ed.i) + "-" + id(ed.j));
     }
   }
+}
 
-  // Lemma 1, then uniqueness (B_FF nonsingular), then realisability of the bearings.
-  for (int i = 0; i < n; ++i) {
-    if (s.agents[static_cast<size_t>(i)].role == Role::follower && xi_min_eigenvalue(s.graph, s.edge_bearings_F, i) < 1e-9) {
-      rd.fail("agents[" + std::to_string(i) + "]", "follower " + std::to_string(s.agents[static_cast<size_t>(i)].id) + " has a singular xi_i: all its desired bearings are collinear (Lemma 1)");
-    }
-  }
-  const TargetSolver solver(s.graph, s.edge_bearings_F, s.leader_mask());
-  s.checks.unique = solver.unique();
-  s.checks.b_ff_min_pivot_ratio = solver.min_pivot_ratio();
-  if (!solver.unique()) rd.fail("agents", "the target formation is not unique given the leaders (B_FF is singular): add leaders or edges");
-  s.shape_W0.assign(static_cast<size_t>(n), Vec3::Zero());
-  for (int i = 0; i < n; ++i) {
-    if (s.agents[static_cast<size_t>(i)].role == Role::leader) s.shape_W0[static_cast<size_t>(i)] = *targets[static_cast<size_t>(i)];
-  }
-  solver.solve(s.shape_W0);
-  for (size_t e = 0; e < s.graph.edges().size(); ++e) {
-    const Edge& ed = s.graph.edges()[e];
-    const Vec3 d = s.shape_W0[static_cast<size_t>(ed.j)] - s.shape_W0[static_cast<size_t>(ed.i)];
-    if (d.norm() < 1e-9 || (d.normalized() - s.edge_bearings_F[e]).norm() > kRealizeTolerance) {
-      rd.fail("bearings", "no configuration realises them with the leaders' targets: edge " + std::to_string(s.agents[static_cast<size_t>(ed.i)].id) + "-" + std::to_string(s.agents[static_cast<size_t>(ed.j)].id) + " comes out " + (d.norm() < 1e-9 ? std::string("degenerate") : "off by " + std::to_string((d.normalized() - s.edge_bearings_F[e]).norm())));
-    }
-  }
-  for (int i = 0; i < n; ++i) {
-    const auto& t = targets[static_cast<size_t>(i)];
-    if (t && (*t - s.shape_W0[static_cast<size_t>(i)]).norm() > kRealizeTolerance * std::max(1.0, t->norm())) {
-      rd.fail("agents[" + std::to_string(i) + "].target", "inconsistent with the bearings and the leaders' targets");
-    }
-  }
-  s.checks.rigidity = bearing_rigidity(s.graph, s.edge_bearings_F);
-  if (!s.checks.rigidity.rigid) s.warnings.push_back("the framework is not infinitesimally bearing rigid (the leaders still fix a unique target)");
+/// The phases' default thresholds (the thresholds: section's, else 1e-3 and 1e-2) and the run's
+/// final ones (thresholds.final, else those defaults).
+struct PhaseDefaults {
+  double max_bearing_error = 1e-3;
+  double max_attitude_error = 1e-2;
+};
 
-  // The lag of the feed-forward loop in (22) (see README, "The loop hidden in law (22)").
-  s.checks.ff_nu_min = solver.feedforward_nu_min();
-  const double h = 1.0 / s.rates.control_hz;
-  s.checks.ff_lag_s = h / (1.0 - s.formation.accel_feedforward * (1.0 - s.checks.ff_nu_min));
-  s.checks.ff_lag_limit_s = s.formation.kv / s.formation.kp;
-  if (s.checks.ff_lag_s >= s.checks.ff_lag_limit_s) {
-    rd.fail("rates.control_hz", "the acceleration feed-forward of law (22) lags " + std::to_string(s.checks.ff_lag_s) + " s on this graph, beyond k_v/k_p = " + std::to_string(s.checks.ff_lag_limit_s) + " s: the formation would diverge. Add leaders, raise the control rate or lower gains.formation.accel_feedforward");
-  }
-
-  // Attitude synchronization with the leaders tracking Q_d: the slowest linearised mode.
-  s.checks.sync_mu_min = grounded_laplacian_min_eigenvalue(s.graph, s.leader_mask(), s.leader_attitude.kq / s.sync.kq);
-  s.checks.sync_slow_rate = attitude_sync_slow_rate(s.sync.kq, s.sync.kw, s.checks.sync_mu_min);
-  // The fastest attitude mode under the zero-order hold: omega_{k+1} = (1 - h k_w lambda) omega_k.
-  s.checks.sync_lambda_max = grounded_laplacian_max_eigenvalue(s.graph, s.leader_mask(), s.leader_attitude.kq / s.sync.kq);
-  s.checks.sync_zoh = h * s.sync.kw * s.checks.sync_lambda_max;
-  if (s.checks.sync_zoh >= 2.0) {
-    rd.fail("rates.control_hz", "attitude synchronization (34) diverges at this rate: h k_omega lambda_max = " +
-            std::to_string(s.checks.sync_zoh) + " >= 2 (lambda_max " + std::to_string(s.checks.sync_lambda_max) +
-            " of the grounded Laplacian); raise the control rate above " +
-            std::to_string(0.5 * s.sync.kw * s.checks.sync_lambda_max) + " Hz (twice that to avoid oscillation) or lower gains.attitude.kw");
-  }
-  if (s.checks.sync_zoh >= 1.0) s.warnings.push_back("attitude synchronization oscillates at this control rate (h k_omega lambda_max = " + std::to_string(s.checks.sync_zoh) + ")");
-
-  // Schedule.
-  const YAML::Node sch = root["schedule"];
-  if (!sch) rd.fail("schedule", "missing");
-  rd.keys(sch, "schedule", {"base_velocity", "initial_scale", "initial_heading_deg", "phases"});
-  if (sch["base_velocity"]) s.schedule.base_velocity_W = rd.vec3(sch["base_velocity"], "schedule.base_velocity");
-  if (sch["initial_scale"]) s.schedule.initial_scale = rd.positive(sch["initial_scale"], "schedule.initial_scale");
-  if (sch["initial_heading_deg"]) s.schedule.initial_heading = rd.number(sch["initial_heading_deg"], "schedule.initial_heading_deg") * kPi / 180.0;
-  s.schedule.origin_W = s.shape_W0[static_cast<size_t>(s.anchor)];
-  const YAML::Node phases = sch["phases"];
-  if (!phases || !phases.IsSequence() || phases.size() == 0) rd.fail("schedule.phases", "expected a non-empty list");
-  // Thresholds: defaults, per phase overrides, and the run's end.
-  double def_bearing = 1e-3, def_attitude = 1e-2;
+PhaseDefaults read_thresholds(const Reader& rd, const YAML::Node& root, Scenario& s) {
+  PhaseDefaults d;
   if (root["thresholds"]) {
     const YAML::Node t = root["thresholds"];
     rd.keys(t, "thresholds", {"max_bearing_error", "max_attitude_error", "final"});
-    if (t["max_bearing_error"]) def_bearing = rd.positive(t["max_bearing_error"], "thresholds.max_bearing_error");
-    if (t["max_attitude_error"]) def_attitude = rd.positive(t["max_attitude_error"], "thresholds.max_attitude_error");
-    s.final_max_bearing_error = def_bearing;
-    s.final_max_attitude_error = def_attitude;
+    if (t["max_bearing_error"]) d.max_bearing_error = rd.positive(t["max_bearing_error"], "thresholds.max_bearing_error");
+    if (t["max_attitude_error"]) d.max_attitude_error = rd.positive(t["max_attitude_error"], "thresholds.max_attitude_error");
+    s.final_max_bearing_error = d.max_bearing_error;
+    s.final_max_attitude_error = d.max_attitude_error;
     if (t["final"]) {
       rd.keys(t["final"], "thresholds.final", {"max_bearing_error", "max_attitude_error"});
       if (t["final"]["max_bearing_error"]) s.final_max_bearing_error = rd.positive(t["final"]["max_bearing_error"], "thresholds.final.max_bearing_error");
       if (t["final"]["max_attitude_error"]) s.final_max_attitude_error = rd.positive(t["final"]["max_attitude_error"], "thresholds.final.max_attitude_error");
     }
   } else {
-    s.final_max_bearing_error = def_bearing;
-    s.final_max_attitude_error = def_attitude;
+    s.final_max_bearing_error = d.max_bearing_error;
+    s.final_max_attitude_error = d.max_attitude_error;
   }
+  return d;
+}
+
+/// The schedule: its motion, then its phases in order, each ending where the next starts (the
+/// last at the run's duration), every manoeuvre within its phase. Thresholds are read between
+/// the two, where the phases need their defaults.
+void read_schedule(const Reader& rd, const YAML::Node& root, Scenario& s) {
+  const YAML::Node sch = root["schedule"];
+  if (!sch) rd.fail("schedule", "missing");
+  rd.keys(sch, "schedule", {"base_velocity", "initial_scale", "initial_heading_deg", "phases"});
+  if (sch["base_velocity"]) s.schedule.base_velocity_W = rd.vec3(sch["base_velocity"], "schedule.base_velocity");
+  if (sch["initial_scale"]) s.schedule.initial_scale = rd.positive(sch["initial_scale"], "schedule.initial_scale");
+  if (sch["initial_heading_deg"]) s.schedule.initial_heading = rd.number(sch["initial_heading_deg"], "schedule.initial_heading_deg") * kPi / 180.0;
+  s.schedule.origin_W = *s.agents[static_cast<size_t>(s.anchor)].target_F;  // a leader: it has one
+  const YAML::Node phases = sch["phases"];
+  if (!phases || !phases.IsSequence() || phases.size() == 0) rd.fail("schedule.phases", "expected a non-empty list");
+  const PhaseDefaults def = read_thresholds(rd, root, s);
   std::set<std::string> names;
   for (size_t k = 0; k < phases.size(); ++k) {
     const std::string f = "schedule.phases[" + std::to_string(k) + "]";
@@ -510,8 +453,8 @@ Scenario parse_scenario(const std::string& text, const std::string& file) {
     if (ph.scale && !(ph.scale->value > 0.0)) rd.fail(f + ".scale.to", "must be positive");
     ph.altitude = parse_maneuver(rd, p["altitude"], f + ".altitude", "delta", 1.0);
     ph.heading = parse_maneuver(rd, p["heading"], f + ".heading", "delta_deg", kPi / 180.0);
-    ph.max_bearing_error = p["max_bearing_error"] ? rd.positive(p["max_bearing_error"], f + ".max_bearing_error") : def_bearing;
-    ph.max_attitude_error = p["max_attitude_error"] ? rd.positive(p["max_attitude_error"], f + ".max_attitude_error") : def_attitude;
+    ph.max_bearing_error = p["max_bearing_error"] ? rd.positive(p["max_bearing_error"], f + ".max_bearing_error") : def.max_bearing_error;
+    ph.max_attitude_error = p["max_attitude_error"] ? rd.positive(p["max_attitude_error"], f + ".max_attitude_error") : def.max_attitude_error;
     s.schedule.phases.push_back(ph);
   }
   for (size_t k = 0; k < s.schedule.phases.size(); ++k) {
@@ -524,6 +467,65 @@ Scenario parse_scenario(const std::string& text, const std::string& file) {
       }
     }
   }
+}
+
+}  // namespace
+
+int Scenario::index_of(int id) const {
+  for (size_t i = 0; i < agents.size(); ++i) {
+    if (agents[i].id == id) return static_cast<int>(i);
+  }
+  return -1;
+}
+
+std::vector<bool> Scenario::leader_mask() const {
+  std::vector<bool> m;
+  for (const auto& a : agents) m.push_back(a.role == Role::leader);
+  return m;
+}
+
+Scenario load_scenario(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw ScenarioError(path + ": cannot open the file");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  Scenario s = parse_scenario(ss.str(), path);
+  s.source_path = path;
+  return s;
+}
+
+Scenario read_scenario(const std::string& text, const std::string& file) {
+  const Reader rd(file);
+  YAML::Node root;
+  try {
+    root = YAML::Load(text);
+  } catch (const YAML::Exception& e) {
+    rd.fail("(document)", std::string("invalid YAML: ") + e.what());
+  }
+  if (!root || !root.IsMap()) rd.fail("(document)", "expected a mapping at the top level");
+  rd.keys(root, "", {"format_version", "name", "description", "seed", "duration", "dynamics", "link", "rates", "gains",
+                     "defaults", "agents", "adjacency", "bearings", "schedule", "thresholds"});
+  Scenario s;
+  s.source_text = text;
+  s.source_path = file;
+  read_header(rd, root, s);
+  read_link(rd, root, s);
+  read_rates(rd, root, s);
+  read_gains(rd, root, s);
+  read_agents(rd, root, s);
+  read_adjacency(rd, root, s);
+  read_bearings(rd, root, s);
+  read_schedule(rd, root, s);
+  return s;
+}
+
+Scenario parse_scenario(const std::string& text, const std::string& file) {
+  Scenario s = read_scenario(text, file);
+  Analysis a = analyse(s);
+  if (!a.ok()) throw ScenarioError(file + ": " + a.errors.front().field + ": " + a.errors.front().reason);
+  s.checks = a.checks;
+  s.shape_W0 = std::move(a.shape_F);
+  s.warnings.insert(s.warnings.end(), a.warnings.begin(), a.warnings.end());
   return s;
 }
 

@@ -1,14 +1,17 @@
 // Scenario files (YAML): agents, graph, desired bearings, gains, rates and the leaders' schedule.
-// The format is documented in scenarios/README.md. Loading validates everything and throws
-// ScenarioError("<file>: <field>: <reason>") on the first inconsistency.
+// The format is documented in scenarios/README.md. Loading is two steps: read_scenario parses and
+// validates the file section by section, then analyse (analysis.hpp) runs the structural checks;
+// either throws ScenarioError("<file>: <field>: <reason>") on the first inconsistency.
 #pragma once
 
 #include <cmath>
 #include <cstdint>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
+#include "bsw/analysis.hpp"
 #include "bsw/bearing.hpp"
 #include "bsw/control.hpp"
 #include "bsw/airframe.hpp"
@@ -37,6 +40,7 @@ struct AgentSpec {
   Role role = Role::follower;
   AirframeParams airframe;
   InitialSpec initial;
+  std::optional<Vec3> target_F;  ///< the target the file gives (formation frame = W at t = 0); leaders always have one
 };
 
 struct Rates {
@@ -44,20 +48,6 @@ struct Rates {
   double integration_hz = 1000.0;
   double log_hz = 100.0;
   int substeps() const { return static_cast<int>(std::lround(integration_hz / control_hz)); }
-};
-
-/// Results of the structural checks, reported in summary.json.
-struct ScenarioChecks {
-  RigidityResult rigidity;
-  bool unique = false;
-  double b_ff_min_pivot_ratio = 0.0;
-  double ff_nu_min = 1.0;      ///< see TargetSolver::feedforward_nu_min
-  double ff_lag_s = 0.0;       ///< time constant of the lagged feed-forward loop
-  double ff_lag_limit_s = 0.0; ///< k_v / k_p: the linearised loop diverges beyond it
-  double sync_mu_min = 0.0;    ///< see grounded_laplacian_min_eigenvalue
-  double sync_slow_rate = 0.0; ///< slowest attitude synchronization decay rate [1/s]
-  double sync_lambda_max = 0.0; ///< see grounded_laplacian_max_eigenvalue
-  double sync_zoh = 0.0;        ///< h k_w lambda_max: the held torque diverges from 2
 };
 
 struct Scenario {
@@ -77,22 +67,27 @@ struct Scenario {
   std::vector<AgentSpec> agents;   ///< index = position in the file
   Graph graph;                     ///< over agent indices
   std::vector<Vec3> edge_bearings_F;  ///< g*_{e.i e.j} per graph edge, formation frame
-  std::vector<Vec3> shape_W0;      ///< every agent's target at t = 0 (formation frame = W at t = 0)
+  std::vector<Vec3> shape_W0;      ///< every agent's target at t = 0 (formation frame = W at t = 0), from the analysis
   int anchor = 0;                  ///< index of the first leader: the schedule's origin
   Schedule schedule;
   double final_max_bearing_error = 1e-2;
   double final_max_attitude_error = 1e-2;
-  ScenarioChecks checks;
-  std::vector<std::string> warnings;
+  ScenarioChecks checks;           ///< the analysis' (analysis.hpp)
+  std::vector<std::string> warnings;  ///< the loader's, then the analysis'
 
   int index_of(int id) const;
   std::vector<bool> leader_mask() const;
 };
 
-/// Reads, parses and validates a scenario file.
+/// Reads a scenario file and parse_scenario()s it.
 Scenario load_scenario(const std::string& path);
-/// Parses and validates scenario text; `file` names it in errors.
+/// Loads scenario text (`file` names it in errors): read_scenario, then analyse; refuses the
+/// analysis' first error; fills in the checks, the solved shape_W0 and the analysis' warnings.
 Scenario parse_scenario(const std::string& text, const std::string& file);
+/// The loader alone: parses and validates every section of the text (format, rates, gains,
+/// agents, adjacency, bearings, thresholds, schedule), no structural analysis: checks and
+/// shape_W0 are left empty.
+Scenario read_scenario(const std::string& text, const std::string& file);
 
 /// The seeded initial states of every agent (deterministic for a given scenario).
 std::vector<RigidBodyState> initial_states(const Scenario& s);
