@@ -14,6 +14,7 @@
 #include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
 
+#include "bsw/analysis.hpp"
 #include "bsw/bearing.hpp"
 #include "bsw/rng.hpp"
 #include "bsw/run_folder.hpp"
@@ -136,8 +137,8 @@ int main(int argc, char** argv) {
     }
   }
   std::vector<bool> leader;
-  double lag = 0.0, mu = 0.0;
-  const double limit = gains.kv / gains.kp;
+  bsw::FeedforwardCheck ff;
+  double mu = 0.0;
   // Attitude synchronization decays at k_q / (2 k_w) only if every mode of the grounded Laplacian
   // is overdamped, mu >= 2 k_q / k_w^2 (see README); below that the slow modes oscillate.
   // Attitude gains: Table 1's, unless the held torque would make the fastest mode ring
@@ -152,14 +153,18 @@ int main(int argc, char** argv) {
     spdlog::info("attitude gains lowered to k_q = {:.3g}, k_w = {:.3g} for {} Hz (lambda_max <= {:.3g})", att.kq, att.kw, c.control_hz, lambda_bound);
   }
   const double mu_wanted = 2.0 * att.kq / (att.kw * att.kw);
+  // The lag and mu_min of each candidate are the loader's analysis (bsw/analysis.hpp) of the file
+  // written below: the same gains (Table 1's formation gains, written out; accel_feedforward and
+  // the leaders' gains left at their defaults), the same control rate and graph.
   for (int count = c.leaders > 0 ? c.leaders : 2;; count *= 2) {
     leader = spread_leaders(p, std::min(count, c.n - 1));
     const bsw::TargetSolver solver(graph, g, leader);
-    lag = solver.unique() ? 1.0 / (c.control_hz * solver.feedforward_nu_min()) : INFINITY;
-    mu = bsw::grounded_laplacian_min_eigenvalue(graph, leader, 1.0);
+    ff = bsw::feedforward_check(solver.feedforward_nu_min(), gains, c.control_hz);
+    if (!solver.unique()) ff.lag_s = INFINITY;  // no unique target: no formation to hold
+    mu = bsw::attitude_sync_check(graph, leader, att, att, c.control_hz).mu_min;
     spdlog::info("{} leaders: unique {}, feed-forward lag {:.3g} s (limit {:.3g} s), attitude mu_min {:.3g} (want >= {:.3g})",
-                 count, solver.unique(), lag, limit, mu, mu_wanted);
-    if (c.leaders > 0 || (lag <= c.margin * limit && mu >= mu_wanted) || count >= c.n - 1) break;
+                 count, solver.unique(), ff.lag_s, ff.limit_s, mu, mu_wanted);
+    if (c.leaders > 0 || (ff.lag_s <= c.margin * ff.limit_s && mu >= mu_wanted) || count >= c.n - 1) break;
   }
 
   std::ostringstream y;
@@ -168,7 +173,7 @@ int main(int argc, char** argv) {
   for (int a = 1; a < argc; ++a) y << ' ' << argv[a];
   y << "\n# A jittered " << c.n << "-agent lattice, k-nearest-neighbour graph (k = " << c.k << ", "
     << graph.edges().size() << " edges), " << n_leaders << " leaders spread through the volume.\n"
-    << "# Feed-forward lag of law (22) at " << num(c.control_hz) << " Hz: " << num(lag) << " s (limit k_v/k_p = " << num(limit) << " s);\n"
+    << "# Feed-forward lag of law (22) at " << num(c.control_hz) << " Hz: " << num(ff.lag_s) << " s (limit k_v/k_p = " << num(ff.limit_s) << " s);\n"
     << "# slowest mode of attitude synchronization mu_min = " << num(mu) << " (overdamped from " << num(mu_wanted) << ").\n"
     << "format_version: 1\nname: " << c.name << "\n"
     << "description: >\n  Generated lattice of " << c.n << " agents: acquisition from +-0.3 m, scale down, a climb and a 30 degree turn.\n"
