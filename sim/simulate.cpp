@@ -17,6 +17,26 @@ namespace {
 
 void print_summary(const bsw::RunSummary& r) { std::fputs(bsw::summary_table(r).c_str(), stdout); }
 
+std::string num(double v) {
+  std::string out;
+  bsw::append_number(out, v);
+  return out;
+}
+
+/// --check: the scenario's analysis (bsw/analysis.hpp), one line per check, named and written as
+/// in summary.json's "checks" (shortest round-trip numbers).
+void print_checks(const bsw::Scenario& s) {
+  const bsw::ScenarioChecks& c = s.checks;
+  std::printf("%s: %zu agents, %zu edges\n", s.name.c_str(), s.agents.size(), s.graph.edges().size());
+  std::printf("rigidity: infinitesimally_rigid %s, rank %d, expected_rank %d, method %s\n", c.rigidity.rigid ? "true" : "false",
+              c.rigidity.rank, c.rigidity.expected_rank, c.rigidity.method.c_str());
+  std::printf("uniqueness: unique %s, b_ff_min_pivot_ratio %s\n", c.unique ? "true" : "false", num(c.b_ff_min_pivot_ratio).c_str());
+  std::printf("feedforward: nu_min %s, lag_s %s, limit_s %s\n", num(c.ff_nu_min).c_str(), num(c.ff_lag_s).c_str(),
+              num(c.ff_lag_limit_s).c_str());
+  std::printf("attitude_sync: mu_min %s, slow_rate %s, lambda_max %s, zoh %s\n", num(c.sync_mu_min).c_str(),
+              num(c.sync_slow_rate).c_str(), num(c.sync_lambda_max).c_str(), num(c.sync_zoh).c_str());
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -30,7 +50,7 @@ int main(int argc, char** argv) {
   app.add_option("--log-hz", log_hz, "Logging rate [Hz] (default: the scenario's rates.log_hz); must divide the control rate")->check(CLI::PositiveNumber);
   app.add_option("--duration", duration, "Simulated time [s] (default: the scenario's duration)")->check(CLI::PositiveNumber);
   app.add_flag("--quiet,-q", quiet, "No progress line");
-  app.add_flag("--check", check_only, "Only load and validate the scenario, print its checks and exit");
+  app.add_flag("--check", check_only, "Only load and validate the scenario, print its structural checks (as in summary.json) and exit");
   app.add_flag("--describe", describe, "Only load the scenario and print one line per agent, 'ID ROLE' (for scripts), and exit");
   app.add_option("--command", commands,
                  "An operator command at a simulated time, as bsw_command gives it to a DDS swarm: hold@SECONDS, "
@@ -54,7 +74,10 @@ int main(int argc, char** argv) {
   spdlog::info("{}: {} agents, {} edges; rigid: {} (rank {} of {}), unique: {}, feed-forward lag {:.3g} s (limit {:.3g} s), attitude sync rate {:.3g} 1/s",
                s.name, s.agents.size(), s.graph.edges().size(), s.checks.rigidity.rigid, s.checks.rigidity.rank,
                s.checks.rigidity.expected_rank, s.checks.unique, s.checks.ff_lag_s, s.checks.ff_lag_limit_s, s.checks.sync_slow_rate);
-  if (check_only) return 0;
+  if (check_only) {
+    print_checks(s);
+    return 0;
+  }
 
   bsw::SimOptions opt;
   if (!out_dir.empty()) opt.out_dir = out_dir;
