@@ -3,6 +3,7 @@ include(Catch)
 
 add_executable(bsw_tests
   main.cpp
+  test_analysis.cpp
   test_quaternion.cpp
   test_bearing.cpp
   test_control.cpp
