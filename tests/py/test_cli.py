@@ -1,6 +1,7 @@
 """The executables' own behaviour (CTest cli.executables): --help, refusal with exit status 2 and a
 message naming the file, the field and the reason, the generator writing a large formation that
-converges, and a clean end on SIGINT and SIGTERM."""
+converges with the leader count and lag that loading its file finds, and a clean end on SIGINT and
+SIGTERM."""
 import re
 import signal
 
@@ -52,6 +53,79 @@ def test_a_missing_file_is_refused(launcher, sim):
 def test_check_accepts_square(launcher, sim, source_dir):
     p = launcher.run("check", [sim, source_dir / "scenarios" / "square.yaml", "--check"], timeout=30)
     assert p.returncode == 0, p.tail()
+
+
+# bsw_generate picks the leader count with the analysis' functions (bsw/analysis.hpp) and writes the
+# lag and mu_min it found into the file's header; bsw_simulate --check prints the analysis that
+# loading the file computes. Both at round-trip precision: they must be the same numbers.
+HEADER = re.compile(r"^# A jittered (\d+)-agent lattice, .*, (\d+) leaders spread through the volume\.\n"
+                    r"# Feed-forward lag of law \(22\) at (\S+) Hz: (\S+) s \(limit k_v/k_p = (\S+) s\);\n"
+                    r"# slowest mode of attitude synchronization mu_min = (\S+) \(overdamped from (\S+)\)\.$", re.M)
+
+
+def generated_header(path):
+    m = HEADER.search(path.read_text())
+    assert m, f"{path}: no header with the lag and mu_min"
+    n, leaders, hz, lag, limit, mu, mu_wanted = m.groups()
+    return dict(n=int(n), leaders=int(leaders), control_hz=float(hz), lag_s=float(lag), limit_s=float(limit),
+                mu_min=float(mu), mu_wanted=float(mu_wanted))
+
+
+def analysis_of(launcher, sim, path, name):
+    """bsw_simulate --check's lines 'feedforward: nu_min X, lag_s X, limit_s X' and
+    'attitude_sync: ...' as {check: {key: number}}."""
+    p = launcher.run(name, [sim, path, "--check"], timeout=60, separate_stderr=True)
+    assert p.returncode == 0, p.tail()
+    found = {}
+    for check in ("feedforward", "attitude_sync"):
+        m = re.search(rf"^{check}: (.*)$", p.output(), re.M)
+        assert m, f"--check printed no {check} line:\n{p.output()}"
+        found[check] = {k: float(v) for k, v in (item.split(" ") for item in m.group(1).split(", "))}
+    return found
+
+
+@pytest.fixture(scope="module")
+def generated_216(launcher, gen, sim, workdir):
+    """A 216-agent lattice with the automatic leader count (2 and 4 leaders fall short of the
+    attitude criterion, 8 meet both), and the same lattice with half that many leaders."""
+    auto = workdir / "lattice_216.yaml"
+    p = launcher.run("gen_216", [gen, "--n", 216, "--out", auto], timeout=60)
+    assert p.returncode == 0, p.tail()
+    header = generated_header(auto)
+    half = workdir / "lattice_216_half.yaml"
+    p = launcher.run("gen_216_half", [gen, "--n", 216, "--leaders", header["leaders"] // 2, "--out", half], timeout=60)
+    assert p.returncode == 0, p.tail()
+    return dict(file=auto, header=header, analysis=analysis_of(launcher, sim, auto, "check_216"),
+                half_header=generated_header(half), half_analysis=analysis_of(launcher, sim, half, "check_216_half"))
+
+
+def test_the_generators_lag_is_the_analysis_of_the_file_it_wrote(generated_216):
+    h, a = generated_216["header"], generated_216["analysis"]["feedforward"]
+    print(f"header lag {h['lag_s']!r} limit {h['limit_s']!r}; analysis {a}")
+    assert h["control_hz"] == 1000.0
+    assert (h["lag_s"], h["limit_s"]) == (a["lag_s"], a["limit_s"])
+    assert a["lag_s"] == pytest.approx(1.0 / (h["control_hz"] * a["nu_min"]), rel=1e-12)   # accel_feedforward 1
+    assert a["limit_s"] == 2.0 / 0.5                                                       # Table 1's k_v / k_p
+
+
+def test_the_generators_mu_min_is_the_analysis_of_the_file_it_wrote(generated_216):
+    assert generated_216["header"]["mu_min"] == generated_216["analysis"]["attitude_sync"]["mu_min"]
+
+
+def test_the_leader_count_in_the_header_is_the_files(generated_216):
+    text = generated_216["file"].read_text()
+    assert generated_216["header"]["leaders"] == len(re.findall(r"role: leader", text)) == 8
+    assert generated_216["header"]["n"] == len(re.findall(r"^  - \{id: ", text, re.M)) == 216
+
+
+def test_the_chosen_count_meets_the_criterion_and_half_of_it_does_not(generated_216):
+    # Default --margin 0.25: lag <= 0.25 k_v/k_p, and every attitude mode overdamped.
+    def meets(header, analysis):
+        ff, sync = analysis["feedforward"], analysis["attitude_sync"]
+        return ff["lag_s"] <= 0.25 * ff["limit_s"] and sync["mu_min"] >= header["mu_wanted"]
+    assert meets(generated_216["header"], generated_216["analysis"])
+    assert not meets(generated_216["half_header"], generated_216["half_analysis"])
+    assert generated_216["half_header"]["leaders"] == 4
 
 
 @pytest.fixture(scope="module")
