@@ -4,26 +4,27 @@ and the tests (tests/py/).
 A run folder is written by bsw_simulate and bsw_monitor (common/src/run_folder.cpp):
   agents.csv     header AGENT_COLUMNS, one row per agent per logged sample
   edges.csv      header EDGE_COLUMNS, one row per edge per logged sample
-  summary.json   FORMAT_VERSION: phases, final, checks, graph, run (SUMMARY_LAYOUT: what is read)
-  scenario.yaml  the scenario that ran
+  summary.json   FORMAT_VERSION: the resolved scenario, phases, final, checks, graph, run
+                 (SUMMARY_LAYOUT: what is read)
+  scenario.yaml  the scenario that ran, as text: kept for people, never parsed here (every number
+                 a tool needs is in summary.json's resolved_scenario)
 
 The column lists and the format version live here, once, for every Python tool. The C++ writer
 spells the same headers in common/src/run_folder.cpp and its version in kRunFolderFormatVersion
 (common/include/bsw/run_folder.hpp); tests/py/test_runfolder.py checks that a folder the writer
 actually wrote has exactly these headers and this version, and that README.md documents them.
 
-Run(folder) validates every row of both CSV files and the layout of summary.json and
-scenario.yaml; a malformed folder raises RunError, whose text is `FILE: PROBLEM`. Needs numpy
-and PyYAML (Debian's python3-numpy, python3-yaml; run with /usr/bin/python3).
+Run(folder) validates every row of both CSV files and the layout of summary.json, and reads
+scenario.yaml as UTF-8 text; a malformed folder raises RunError, whose text is `FILE: PROBLEM`.
+Needs numpy (Debian's python3-numpy; run with /usr/bin/python3), not PyYAML.
 """
 import json
 import math
 import os
 
 import numpy as np
-import yaml
 
-FORMAT_VERSION = 3              # summary.json's format_version this reader reads
+FORMAT_VERSION = 4              # summary.json's format_version this reader reads
 FILES = ("agents.csv", "edges.csv", "summary.json", "scenario.yaml")   # what a run folder holds
 
 AGENT_COLUMNS = ("t", "agent", "role", "px", "py", "pz", "vx", "vy", "vz", "qw", "qx", "qy", "qz",
@@ -34,8 +35,28 @@ NUMBER = "number"                   # a summary.json leaf that must be a number 
 PHASE_LAYOUT = {"t_start": NUMBER, "t_end": NUMBER, "max_bearing_error_end": NUMBER,
                 "max_attitude_error_end": NUMBER, "edges_unjudged": None, "threshold_bearing_error": NUMBER,
                 "threshold_attitude_error": NUMBER, "pass": None}
+VECTOR = [NUMBER]                   # x, y, z
+FORMATION_GAINS = {"kp": NUMBER, "kv": NUMBER, "accel_feedforward": NUMBER}
+ATTITUDE_GAINS = {"kq": NUMBER, "kw": NUMBER}
+RESOLVED_LAYOUT = {   # the scenario as loaded, defaults applied; angles in radians
+    "name": None, "description": None, "seed": None, "duration": NUMBER, "dynamics": None,
+    "rates": {"control_hz": NUMBER, "integration_hz": NUMBER, "log_hz": NUMBER},
+    "link": {"max_age_periods": None},
+    "gains": {"formation": FORMATION_GAINS, "attitude": ATTITUDE_GAINS,
+              "leader_position": FORMATION_GAINS, "leader_attitude": ATTITUDE_GAINS},
+    "thresholds": {"final": {"max_bearing_error": NUMBER, "max_attitude_error": NUMBER}},
+    "schedule": {"base_velocity": VECTOR, "origin": VECTOR, "initial_scale": NUMBER, "initial_heading_rad": NUMBER,
+                 "phases": [{"name": None, "t_start": NUMBER, "t_end": NUMBER, "max_bearing_error": NUMBER,
+                             "max_attitude_error": NUMBER,
+                             "manoeuvres": [{"kind": None, "t_start": NUMBER, "duration": NUMBER}]}]},
+    "agents": [{"id": None, "role": None, "mass": NUMBER, "inertia": [VECTOR], "target": None, "target_given": None,
+                "initial": {"random_position": None, "position_spread": NUMBER, "position": VECTOR,
+                            "velocity": VECTOR, "attitude": {"qw": NUMBER, "qx": NUMBER, "qy": NUMBER, "qz": NUMBER},
+                            "attitude_spread_rad": NUMBER, "omega": VECTOR}}]}
+MANOEUVRE_VALUE = {"scale": "to", "altitude": "delta_z", "heading": "delta_rad"}   # kind: its parameter
+
 SUMMARY_LAYOUT = {
-    "scenario": None, "source": None, "agents": None, "edges": None, "duration": NUMBER,
+    "scenario": None, "resolved_scenario": RESOLVED_LAYOUT, "source": None, "agents": None, "edges": None, "duration": NUMBER,
     "t_end": NUMBER, "rates": {"control_hz": NUMBER, "integration_hz": NUMBER, "log_hz": NUMBER},
     "phases": [dict(PHASE_LAYOUT, name=None)], "final": PHASE_LAYOUT,
     "checks": {"rigidity": {"infinitesimally_rigid": None, "rank": None, "expected_rank": None, "method": None},
@@ -47,9 +68,6 @@ SUMMARY_LAYOUT = {
     "outcome": None, "losses": [{"agent": None, "step": None, "t": NUMBER, "reason": None, "step_back": None}],
     "pass": None}
 OUTCOMES = ("completed", "landed", "lost", "interrupted")   # summary.json "outcome" (run policy)
-
-SCENARIO_LAYOUT = {"rates": dict, "gains": dict, "defaults": dict, "agents": list, "adjacency": dict,
-                   "bearings": list, "schedule": dict, "thresholds": dict}   # what the report reads
 
 
 class RunError(Exception):
@@ -250,27 +268,16 @@ def read_summary(path):
         raise RunError(path, f"format_version {summary['format_version']!r}: this tool reads "
                        f"format_version {FORMAT_VERSION} (README.md, \"Run folder\")")
     check_layout(path, summary, SUMMARY_LAYOUT)
+    for k, phase in enumerate(summary["resolved_scenario"]["schedule"]["phases"]):
+        for m, manoeuvre in enumerate(phase["manoeuvres"]):
+            where = f"resolved_scenario.schedule.phases[{k}].manoeuvres[{m}]"
+            key = MANOEUVRE_VALUE.get(manoeuvre["kind"])
+            if key is None:
+                raise RunError(path, f"{where}.kind: unknown manoeuvre {manoeuvre['kind']!r}")
+            if key not in manoeuvre:
+                raise RunError(path, f"missing key '{where}.{key}'")
+            check_layout(path, manoeuvre[key], NUMBER, f"{where}.{key}")
     return summary
-
-
-def read_scenario(path):
-    text = read_text(path)
-    try:
-        scenario = yaml.safe_load(text)
-    except yaml.YAMLError as e:
-        raise RunError(path, f"not valid YAML: {' '.join(str(e).split())}") from None
-    if not isinstance(scenario, dict):
-        raise RunError(path, "not a YAML mapping")
-    for key, kind in SCENARIO_LAYOUT.items():
-        value = scenario.get(key)
-        if key in scenario and value is None:
-            raise RunError(path, f"{key}: empty")
-        items = value if kind is list and isinstance(value, list) else [value]
-        if value is not None and (not isinstance(value, kind) or not all(isinstance(v, dict) for v in items)):
-            raise RunError(path, f"{key}: not a {'list of mappings' if kind is list else 'mapping'}")
-    if not isinstance(scenario.get("schedule", {}).get("phases", []), list):
-        raise RunError(path, "schedule.phases: not a list")
-    return scenario, text
 
 
 class Run:
@@ -279,7 +286,8 @@ class Run:
     def __init__(self, folder):
         self.folder = folder
         self.summary = read_summary(os.path.join(folder, "summary.json"))
-        self.scenario, self.scenario_text = read_scenario(os.path.join(folder, "scenario.yaml"))
+        self.scenario = self.summary["resolved_scenario"]
+        self.scenario_text = read_text(os.path.join(folder, "scenario.yaml"))   # shown, never parsed
         self.agents = read_agents(os.path.join(folder, "agents.csv"))
         self.edges = read_edges(os.path.join(folder, "edges.csv"))
         self.name = str(self.summary["scenario"])

@@ -4,12 +4,15 @@
 Input: a run folder written by bsw_simulate or bsw_monitor (README.md, "Run folder"): agents.csv,
   edges.csv, summary.json and scenario.yaml, read and validated by bsw_runfolder.py beside this
   file (the one Python reader of the format, shared with the tests: its columns and version).
+  Every number of the scenario comes from summary.json (resolved_scenario: the scenario as loaded,
+  defaults applied); scenario.yaml is never parsed, only printed as text in the appendix.
 Output (in RUN_DIR, or in --out DIR):
   figures/fig05_trajectories.png ... figures/fig11_euler_angles.png, figures/graph.png, each
       FIG_PIXELS in size (Sial et al., Drones 2022, Figures 5-11, and the graph at the last sample)
   figures/animation.gif, with --animate: the formation in motion
   report.md      the result, the per-phase table (numbers exactly as in summary.json), the run, the
-      scenario's parameters, the graph and its checks, every agent's gaps, the figures.
+      scenario's parameters as resolved, the graph and its checks, every agent's gaps, the figures,
+      and scenario.yaml's text.
 
 Every row of both CSV files is validated first (bsw_runfolder.Run); a malformed folder is refused with exit status 2
 and one line `report: error: FILE: PROBLEM` on stderr; a missing Python module exits 3. Series are
@@ -41,9 +44,8 @@ except ImportError as error:
     if error.name == "bsw_runfolder":
         sys.stderr.write("report: scripts/bsw_runfolder.py (the run-folder reader) is missing beside report.py\n")
         sys.exit(3)
-    DEBIAN = {"numpy": "python3-numpy", "yaml": "python3-yaml", "matplotlib": "python3-matplotlib",
-              "mpl_toolkits": "python3-matplotlib"}
-    package = DEBIAN.get((error.name or "").split(".")[0], "python3-matplotlib python3-numpy python3-yaml")
+    DEBIAN = {"numpy": "python3-numpy", "matplotlib": "python3-matplotlib", "mpl_toolkits": "python3-matplotlib"}
+    package = DEBIAN.get((error.name or "").split(".")[0], "python3-matplotlib python3-numpy")
     sys.stderr.write(f"report: missing Python module '{error.name}': install Debian's {package} "
                      f"(scripts/setup.sh) and run with /usr/bin/python3\n")
     sys.exit(3)
@@ -430,7 +432,7 @@ def num(value):
 
 
 def inline(value):
-    """A YAML value on one line: numbers as written, lists in brackets, mappings as k: v."""
+    """A summary.json value on one line: lists in brackets, mappings as k: v, text on one line."""
     if isinstance(value, dict):
         return "{" + ", ".join(f"{k}: {inline(v)}" for k, v in value.items()) + "}"
     if isinstance(value, list):
@@ -453,7 +455,7 @@ def truncated(rows, what):
     if len(rows) <= MAX_TABLE_ROWS:
         return rows, []
     return rows[:MAX_TABLE_ROWS], ["", f"(The first {MAX_TABLE_ROWS} of {len(rows)} {what}; the rest are in "
-                                       "summary.json and scenario.yaml.)"]
+                                       "summary.json.)"]
 
 
 def result_of(phase):
@@ -506,55 +508,93 @@ def section_run(run):
 
 GAIN_GLOSS = {"formation": "followers, law (22)", "attitude": "everyone, law (34)",
               "leader_position": "leaders' reference tracking", "leader_attitude": "leaders' tracking of Q_d"}
+AGENT_SETTINGS = ("mass", "inertia", "initial")   # per agent in summary.json; shown once when shared
 
 
-def describe_manoeuvres(phase):
-    parts = []
-    for key, value in phase.items():
-        if key == "scale":
-            parts.append(f"scale to {inline(value.get('to'))} over {inline(value.get('duration'))} s")
-        elif key == "altitude":
-            delta = value.get("delta", 0)
-            sense = "down" if isinstance(delta, (int, float)) and delta > 0 else "up"
-            parts.append(f"altitude Δz {inline(delta)} m ({sense}) over {inline(value.get('duration'))} s")
-        elif key == "heading":
-            parts.append(f"heading {inline(value.get('delta_deg'))}° over {inline(value.get('duration'))} s")
-        elif key not in ("name", "t_start") and not key.startswith("max_"):
-            parts.append(f"{key}: {inline(value)}")
-    thresholds = ", ".join(f"{k}: {inline(v)}" for k, v in phase.items() if k.startswith("max_"))
-    return "; ".join(parts) or "—", thresholds or "defaults"
+def vector(values):
+    """A list of summary.json numbers, each exactly (num)."""
+    return "[" + ", ".join(vector(v) if isinstance(v, list) else num(v) for v in values) + "]"
+
+
+def position(values):
+    """A position for people: 9 significant digits, -0 and rounding noise below 1e-9 shown as 0."""
+    return "[" + ", ".join(f"{round(float(v), 9) + 0.0:.9g}" for v in values) + "]"
+
+
+def degrees(rad):
+    return f"{math.degrees(float(rad)):.12g}"
+
+
+def named(values):
+    """{"kp": 0.5, "kv": 2} as 'kp 0.5, kv 2.0' (every number exactly)."""
+    return ", ".join(f"{k} {num(v)}" for k, v in values.items())
+
+
+def describe_initial(x0):
+    parts = [f"within ±{num(x0['position_spread'])} m of its target" if x0["random_position"]
+             else f"at {vector(x0['position'])} m"]
+    if any(float(v) != 0.0 for v in x0["velocity"]):
+        parts.append(f"velocity {vector(x0['velocity'])} m/s")
+    q = x0["attitude"]
+    if (q["qw"], q["qx"], q["qy"], q["qz"]) != (1, 0, 0, 0):
+        parts.append(f"attitude (qw, qx, qy, qz) ({num(q['qw'])}, {num(q['qx'])}, {num(q['qy'])}, {num(q['qz'])})")
+    if float(x0["attitude_spread_rad"]) > 0:
+        parts.append(f"attitude spread up to {degrees(x0['attitude_spread_rad'])}°")
+    if any(float(v) != 0.0 for v in x0["omega"]):
+        parts.append(f"body rate {vector(x0['omega'])} rad/s")
+    return "; ".join(parts)
+
+
+SETTING_TEXT = {"mass": lambda a: f"{num(a['mass'])} kg", "inertia": lambda a: f"{vector(a['inertia'])} kg m²",
+                "initial": lambda a: describe_initial(a["initial"])}
+
+
+def describe_manoeuvre(m):
+    over = f"over {num(m['duration'])} s from {num(m['t_start'])} s"
+    if m["kind"] == "scale":
+        return f"scale to {num(m['to'])} {over}"
+    if m["kind"] == "altitude":
+        sense = "down" if float(m["delta_z"]) > 0 else "up"
+        return f"altitude Δz {num(m['delta_z'])} m ({sense}) {over}"
+    return f"heading {degrees(m['delta_rad'])}° {over}"
 
 
 def section_scenario(run):
+    """The scenario as it was resolved and flown: summary.json's resolved_scenario, defaults
+    applied (scenario.yaml is never parsed; the appendix shows it as text)."""
     sc = run.scenario
-    rates = sc.get("rates", {})
-    rows = [["description", inline(sc.get("description", "—"))], ["seed", inline(sc.get("seed", "1 (default)"))],
-            ["duration [s]", inline(sc.get("duration", "—"))],
-            ["rates [Hz]", ", ".join(f"{k.replace('_hz', '')} {inline(v)}" for k, v in rates.items()) or "defaults"]]
-    rows += [[f"gains: {k} ({GAIN_GLOSS.get(k, '')})", inline(v)] for k, v in sc.get("gains", {}).items()]
-    defaults = sc.get("defaults", {})
-    units = {"mass": " [kg]", "inertia": " [kg m²]"}
-    rows += [[f"defaults: {k}{units.get(k, '')}", inline(v)] for k, v in defaults.items()]
-    rows.append(["adjacency", inline(sc.get("adjacency", "—")) if "complete" in sc.get("adjacency", {})
-                 else f"{', '.join(sc.get('adjacency', {}))} ({len(run.graph_pairs)} edges)"])
-    bearings = sc.get("bearings")
-    rows.append(["bearings", f"{len(bearings)} listed" if bearings else "derived from the agents' targets"])
-    schedule = sc.get("schedule", {})
-    rows += [[f"schedule: {k}", inline(v)] for k, v in schedule.items() if k != "phases"]
-    rows += [[f"thresholds: {k}", inline(v)] for k, v in sc.get("thresholds", {}).items()]
-    lines = ["", f"## Scenario: {inline(sc.get('name', run.name))}", "",
-             "From scenario.yaml (format: scenarios/README.md). The run's own duration and log rate "
-             "can differ (bsw_simulate --duration, --log-hz): see Run.", ""] + table(["parameter", "value"], rows)
-    phases = [[inline(p.get("name")), inline(p.get("t_start")), *describe_manoeuvres(p)]
-              for p in schedule.get("phases", [])]
+    rates, schedule = sc["rates"], sc["schedule"]
+    rows = [["description", inline(sc["description"]) or "—"], ["seed", sc["seed"]],
+            ["duration [s]", num(sc["duration"])], ["dynamics", sc["dynamics"]],
+            ["rates [Hz]", f"control {num(rates['control_hz'])}, integration {num(rates['integration_hz'])}, "
+                           f"log {num(rates['log_hz'])}"],
+            ["link: max_age_periods", sc["link"]["max_age_periods"]]]
+    rows += [[f"gains: {k} ({GAIN_GLOSS.get(k, '')})", named(v)] for k, v in sc["gains"].items()]
+    rows += [["schedule: base_velocity [m/s]", vector(schedule["base_velocity"])],
+             ["schedule: origin [m]", vector(schedule["origin"])],
+             ["schedule: initial_scale", num(schedule["initial_scale"])],
+             ["schedule: initial heading [°]", degrees(schedule["initial_heading_rad"])],
+             ["thresholds: final", named(sc["thresholds"]["final"])]]
+    agents = sc["agents"]
+    shared = {k for k in AGENT_SETTINGS if agents and all(a[k] == agents[0][k] for a in agents)}
+    rows += [[f"every agent: {k}", SETTING_TEXT[k](agents[0])] for k in AGENT_SETTINGS if k in shared]
+    lines = ["", f"## Scenario: {inline(sc['name'])}", "",
+             "As loaded and flown, defaults applied (summary.json, resolved_scenario; the file's format: "
+             "scenarios/README.md). The run's own duration and log rate can differ (bsw_simulate --duration, "
+             "--log-hz): see Run.", ""] + table(["parameter", "value"], rows)
+    phases = [[p["name"], num(p["t_start"]), num(p["t_end"]),
+               "; ".join(describe_manoeuvre(m) for m in p["manoeuvres"]) or "—",
+               f"max_bearing_error {num(p['max_bearing_error'])}, max_attitude_error {num(p['max_attitude_error'])}"]
+              for p in schedule["phases"]]
     lines += ["", "Schedule phases (altitude: +z is down):", ""] + table(
-        ["phase", "t_start [s]", "manoeuvres", "thresholds"], phases)
-    agents = [[inline(g.get("id")), inline(g.get("role")), inline(g.get("target", "—")),
-               inline({k: v for k, v in g.items() if k not in ("id", "role", "target")})
-               if set(g) - {"id", "role", "target"} else "—"]
-              for g in sc.get("agents", [])]
-    shown, note = truncated(agents, "agents")
-    return lines + ["", "Agents:", ""] + table(["id", "role", "target [m]", "own settings"], shown) + note
+        ["phase", "t_start [s]", "t_end [s]", "manoeuvres", "thresholds"], phases)
+    rows = [[a["id"], a["role"], (position(a["target"]) if a["target"] is not None else "—")
+             + (" (given)" if a["target_given"] is not None else ""),
+             "; ".join(f"{k}: {SETTING_TEXT[k](a)}" for k in AGENT_SETTINGS if k not in shared) or "—"]
+            for a in agents]
+    shown, note = truncated(rows, "agents")
+    return lines + ["", "Agents:", ""] + table(
+        ["id", "role", "target at t = 0 [m]", "own settings"], shown) + note
 
 
 def section_graph(run):

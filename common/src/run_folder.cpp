@@ -76,6 +76,78 @@ void append_phase(std::string& j, const PhaseResult& p, bool with_name, const ch
        ", \"pass\": " + (p.measured ? (p.pass() ? "true" : "false") : "null") + "}";
 }
 
+std::string json_vec3(const Vec3& v) {
+  return "[" + json_number(v.x()) + ", " + json_number(v.y()) + ", " + json_number(v.z()) + "]";
+}
+
+std::string json_formation_gains(const FormationGains& g) {
+  return "{\"kp\": " + json_number(g.kp) + ", \"kv\": " + json_number(g.kv) +
+         ", \"accel_feedforward\": " + json_number(g.accel_feedforward) + "}";
+}
+
+std::string json_attitude_gains(const AttitudeGains& g) {
+  return "{\"kq\": " + json_number(g.kq) + ", \"kw\": " + json_number(g.kw) + "}";
+}
+
+std::string json_maneuver(const char* kind, double t_start, const Maneuver& m, const char* value_key) {
+  return std::string("{\"kind\": \"") + kind + "\", \"t_start\": " + json_number(t_start) +
+         ", \"duration\": " + json_number(m.duration) + ", \"" + value_key + "\": " + json_number(m.value) + "}";
+}
+
+/// The scenario as loaded: every number the run used, defaults applied, as the Scenario holds
+/// them (angles in radians), so that no reader of a run folder needs to parse scenario.yaml.
+std::string json_resolved_scenario(const Scenario& s) {
+  std::string j = "{\n";
+  j += "    \"name\": " + json_string(s.name) + ", \"description\": " + json_string(s.description) + ",\n";
+  j += "    \"seed\": " + std::to_string(s.seed) + ", \"duration\": " + json_number(s.duration_s) +
+       ", \"dynamics\": " + json_string(to_string(s.dynamics)) + ",\n";
+  j += "    \"rates\": {\"control_hz\": " + json_number(s.rates.control_hz) + ", \"integration_hz\": " +
+       json_number(s.rates.integration_hz) + ", \"log_hz\": " + json_number(s.rates.log_hz) + "},\n";
+  j += "    \"link\": {\"max_age_periods\": " + std::to_string(s.link.max_age_periods) + "},\n";
+  j += "    \"gains\": {\"formation\": " + json_formation_gains(s.formation) + ", \"attitude\": " +
+       json_attitude_gains(s.sync) + ",\n";
+  j += "              \"leader_position\": " + json_formation_gains(s.leader_position) + ", \"leader_attitude\": " +
+       json_attitude_gains(s.leader_attitude) + "},\n";
+  j += "    \"thresholds\": {\"final\": {\"max_bearing_error\": " + json_number(s.final_max_bearing_error) +
+       ", \"max_attitude_error\": " + json_number(s.final_max_attitude_error) + "}},\n";
+  const Schedule& sch = s.schedule;
+  j += "    \"schedule\": {\"base_velocity\": " + json_vec3(sch.base_velocity_W) + ", \"origin\": " + json_vec3(sch.origin_W) +
+       ", \"initial_scale\": " + json_number(sch.initial_scale) + ", \"initial_heading_rad\": " +
+       json_number(sch.initial_heading) + ",\n      \"phases\": [";
+  for (size_t k = 0; k < sch.phases.size(); ++k) {
+    const Phase& ph = sch.phases[k];
+    j += (k == 0 ? "\n        " : ",\n        ");
+    j += "{\"name\": " + json_string(ph.name) + ", \"t_start\": " + json_number(ph.t_start) + ", \"t_end\": " +
+         json_number(ph.t_end) + ", \"max_bearing_error\": " + json_number(ph.max_bearing_error) +
+         ", \"max_attitude_error\": " + json_number(ph.max_attitude_error) + ", \"manoeuvres\": [";
+    std::vector<std::string> m;
+    if (ph.scale) m.push_back(json_maneuver("scale", ph.t_start, *ph.scale, "to"));
+    if (ph.altitude) m.push_back(json_maneuver("altitude", ph.t_start, *ph.altitude, "delta_z"));
+    if (ph.heading) m.push_back(json_maneuver("heading", ph.t_start, *ph.heading, "delta_rad"));
+    for (size_t i = 0; i < m.size(); ++i) j += (i == 0 ? "" : ", ") + m[i];
+    j += "]}";
+  }
+  j += "]},\n    \"agents\": [";
+  for (size_t i = 0; i < s.agents.size(); ++i) {
+    const AgentSpec& a = s.agents[i];
+    const Mat3& J = a.airframe.inertia;
+    const InitialSpec& x0 = a.initial;
+    j += (i == 0 ? "\n      " : ",\n      ");
+    j += "{\"id\": " + std::to_string(a.id) + ", \"role\": " + (a.role == Role::leader ? "\"leader\"" : "\"follower\"") +
+         ", \"mass\": " + json_number(a.airframe.mass_kg) + ", \"inertia\": [" + json_vec3(J.row(0).transpose()) + ", " +
+         json_vec3(J.row(1).transpose()) + ", " + json_vec3(J.row(2).transpose()) + "],\n       \"target\": " +
+         (i < s.shape_W0.size() ? json_vec3(s.shape_W0[i]) : "null") + ", \"target_given\": " +
+         (a.target_F ? json_vec3(*a.target_F) : "null") + ",\n       \"initial\": {\"random_position\": " +
+         (x0.random_position ? "true" : "false") + ", \"position_spread\": " + json_number(x0.position_spread_m) +
+         ", \"position\": " + json_vec3(x0.position_W) + ", \"velocity\": " + json_vec3(x0.velocity_W) +
+         ", \"attitude\": {\"qw\": " + json_number(x0.q_WB.w()) + ", \"qx\": " + json_number(x0.q_WB.x()) +
+         ", \"qy\": " + json_number(x0.q_WB.y()) + ", \"qz\": " + json_number(x0.q_WB.z()) +
+         "}, \"attitude_spread_rad\": " + json_number(x0.attitude_spread_rad) + ", \"omega\": " + json_vec3(x0.omega_B) + "}}";
+  }
+  j += s.agents.empty() ? "]\n  }" : "\n    ]\n  }";
+  return j;
+}
+
 }  // namespace
 
 const char* to_string(Outcome o) {
@@ -318,6 +390,7 @@ void RunFolderWriter::finish(const RunSummary& r) {
   std::string j = "{\n";
   j += "  \"format_version\": " + std::to_string(kRunFolderFormatVersion) + ",\n";
   j += "  \"scenario\": " + json_string(s_.name) + ",\n";
+  j += "  \"resolved_scenario\": " + json_resolved_scenario(s_) + ",\n";
   j += "  \"source\": " + json_string(r.source) + ",\n";
   j += "  \"agents\": " + std::to_string(s_.agents.size()) + ", \"edges\": " + std::to_string(s_.graph.edges().size()) + ",\n";
   j += "  \"duration\": " + json_number(r.duration_s) + ", \"t_end\": " + json_number(r.t_end) + ",\n";

@@ -18,7 +18,8 @@
 
 namespace bsw {
 
-constexpr int kRunFolderFormatVersion = 3;  // 2: agents.csv gained position_error; 3: outcome, losses, edges_unjudged
+constexpr int kRunFolderFormatVersion = 4;  // 2: agents.csv gained position_error; 3: outcome, losses, edges_unjudged;
+                                            // 4: summary.json's resolved_scenario (no reader needs scenario.yaml)
 
 /// max(a, b) that keeps NaN: a diverged error must never read as zero.
 inline double max_keep_nan(double a, double b) { return (b > a || b != b) && a == a ? b : a; }
