@@ -1,7 +1,9 @@
 """scripts/report.py (CTest report.figures_and_errors): every figure at its exact pixel size, a
 report whose table equals summary.json, refusal of malformed run folders with exit status 2 and
-a message naming the file and the problem, a lost-and-rejoined agent's gap, and summary bands for
-a 12-agent formation."""
+a message naming the file and the problem, the scenario's numbers taken from summary.json and none
+from scenario.yaml (garbage there changes nothing, PyYAML is not needed), a lost-and-rejoined
+agent's gap, and summary bands for a 12-agent formation."""
+import json
 import re
 import shutil
 import struct
@@ -9,7 +11,7 @@ import struct
 import numpy as np
 import pytest
 
-from harness import PYTHON, SOURCE_DIR, read_summary
+from harness import PYTHON, SOURCE_DIR, read_run, read_summary
 
 import report                         # scripts/report.py, on the path through harness
 
@@ -163,6 +165,14 @@ def shorten_line(path, line, chars):
     path.write_text("\n".join(lines))
 
 
+def edit_summary(folder, change):
+    """summary.json of a folder changed in place by change(dict)."""
+    path = folder / "summary.json"
+    summary = json.loads(path.read_text())
+    change(summary)
+    path.write_text(json.dumps(summary, indent=1))
+
+
 BREAKERS = {  # name: (the message after FOLDER/, a regular expression; how the copy is broken)
     "missing_agents": (r"agents\.csv: no such file", lambda d: (d / "agents.csv").unlink()),
     "no_qw": (r"agents\.csv: missing column 'qw'",
@@ -174,9 +184,15 @@ BREAKERS = {  # name: (the message after FOLDER/, a regular expression; how the 
                   lambda d: (d / "agents.csv").write_bytes((d / "agents.csv").read_bytes()[:-25])),
     "short_row": (r"agents\.csv: line 40: truncated: [0-9]+ of 17 fields", lambda d: shorten_line(d / "agents.csv", 40, 30)),
     "empty_summary": (r"summary\.json: empty file", lambda d: (d / "summary.json").write_bytes(b"")),
-    "old_summary": (r"summary\.json: format_version 1: this tool reads format_version 3 .*",
+    "old_summary": (r"summary\.json: format_version 3: this tool reads format_version 4 .*",
                     lambda d: (d / "summary.json").write_text(
-                        (d / "summary.json").read_text().replace('"format_version": 3', '"format_version": 1'))),
+                        (d / "summary.json").read_text().replace('"format_version": 4', '"format_version": 3'))),
+    "no_resolved_gains": (r"summary\.json: missing key 'resolved_scenario\.gains\.leader_attitude'",
+                          lambda d: edit_summary(d, lambda s: s["resolved_scenario"]["gains"].pop("leader_attitude"))),
+    "bad_manoeuvre": (r"summary\.json: resolved_scenario\.schedule\.phases\[4\]\.manoeuvres\[0\]\.kind: "
+                      r"unknown manoeuvre 'roll'",
+                      lambda d: edit_summary(d, lambda s: s["resolved_scenario"]["schedule"]["phases"][4]["manoeuvres"][0]
+                                             .update(kind="roll"))),
 }
 
 
@@ -194,6 +210,101 @@ def test_a_malformed_run_folder_exits_2_naming_file_and_problem(square, launcher
     lines = made.errors().rstrip("\n").split("\n")
     assert len(lines) == 1, "one line on stderr"
     assert re.fullmatch(f"report: error: {re.escape(str(d))}/{want}", lines[0])
+
+
+# ------------------------------------------- every scenario number from summary.json, none from YAML
+
+GARBAGE = "{{{ this is not a scenario: [\n\tgains: {formation: {kp: 99, kv: 99}}\n"
+
+
+def square_gains():
+    """square.yaml's formation and attitude gains, by a tiny parse of its two flow mappings."""
+    text = (SOURCE_DIR / "scenarios" / "square.yaml").read_text()
+    kp, kv = re.search(r"^  formation: \{kp: (\S+), kv: (\S+)\}", text, re.M).groups()
+    kq, kw = re.search(r"^  attitude: \{kq: (\S+), kw: (\S+)\}", text, re.M).groups()
+    return float(kp), float(kv), float(kq), float(kw)
+
+
+def scenario_rows(report_md):
+    """The parameter table of the report's Scenario section: {parameter: value}."""
+    text = report_md.read_text()
+    section = text[text.index("## Scenario"):text.index("Schedule phases")]
+    return dict(re.findall(r"^\| (.+?) \| (.*?) \|$", section, re.M))
+
+
+def gains_of(rows, name):
+    """{'kp': 0.5, ...} from a row such as 'kp 0.5, kv 2.0, accel_feedforward 1.0'."""
+    value = next(v for k, v in rows.items() if k.startswith(f"gains: {name} "))
+    return {k: float(v) for k, v in (item.split(" ") for item in value.split(", "))}
+
+
+def copy_run(square, workdir, name):
+    d = workdir / name
+    d.mkdir()
+    for f in ("agents.csv", "edges.csv", "summary.json", "scenario.yaml"):
+        shutil.copy(square[2] / f, d / f)
+    return d
+
+
+@pytest.fixture(scope="module")
+def garbage(square, launcher, workdir):
+    """The 20 s square's folder with scenario.yaml replaced by text no YAML parser reads."""
+    d = copy_run(square, workdir, "garbage")
+    (d / "scenario.yaml").write_text(GARBAGE)
+    return make_report(launcher, "garbage", d, "-q"), d
+
+
+def test_a_folder_with_a_garbage_scenario_yaml_still_makes_its_report(garbage):
+    made, d = garbage
+    assert made.returncode == 0, made.tail()
+    assert made.errors() == ""
+    assert figure_problems(d) == []
+
+
+def test_its_report_shows_square_yamls_gains(garbage):
+    kp, kv, kq, kw = square_gains()
+    rows = scenario_rows(garbage[1] / "report.md")
+    assert gains_of(rows, "formation") == {"kp": kp, "kv": kv, "accel_feedforward": 1.0}
+    assert gains_of(rows, "attitude") == {"kq": kq, "kw": kw}
+    assert gains_of(rows, "leader_position") == {"kp": kp, "kv": kv, "accel_feedforward": 1.0}
+    assert gains_of(rows, "leader_attitude") == {"kq": kq, "kw": kw}
+    assert (kp, kv, kq, kw) == (0.5, 2.0, 1.0, 10.0)      # Table 1
+
+
+def test_its_report_shows_square_yamls_schedule_and_agents(garbage):
+    text = (garbage[1] / "report.md").read_text()
+    rows = scenario_rows(garbage[1] / "report.md")
+    assert rows["seed"] == "2022" and rows["duration [s]"] == "210.0"
+    assert rows["rates [Hz]"] == "control 1000.0, integration 1000.0, log 100.0"
+    assert rows["every agent: mass"] == "0.8 kg"
+    assert re.search(r"^\| rotation \| 150\.0 \| 210\.0 \| heading 90° over 30\.0 s from 150\.0 s \| "
+                     r"max_bearing_error 0\.01, max_attitude_error 0\.01 \|$", text, re.M)
+    assert re.search(r"^\| 3 \| follower \| \[0, 0, 1\] \| — \|$", text, re.M)
+
+
+def test_its_appendix_prints_the_garbage_as_text(garbage):
+    assert GARBAGE.rstrip("\n") in (garbage[1] / "report.md").read_text()
+
+
+def test_the_reports_gains_follow_summary_json_not_scenario_yaml(square, launcher, workdir):
+    # GIVEN a folder whose summary.json says k_p = 0.625 (scenario.yaml says 0.5)
+    d = copy_run(square, workdir, "edited")
+    edit_summary(d, lambda s: s["resolved_scenario"]["gains"]["formation"].update(kp=0.625))
+    assert "kp: 0.5," in (d / "scenario.yaml").read_text()
+    # WHEN the report is made THEN it shows 0.625
+    made = make_report(launcher, "edited", d, "-q")
+    assert made.returncode == 0, made.tail()
+    assert gains_of(scenario_rows(d / "report.md"), "formation")["kp"] == 0.625
+
+
+def test_the_report_runs_with_pyyaml_unimportable(square, launcher, workdir):
+    d = copy_run(square, workdir, "no_yaml")
+    code = ("import os, runpy, sys; sys.modules['yaml'] = None; sys.argv = sys.argv[1:]; "
+            "sys.path.insert(0, os.path.dirname(sys.argv[0])); runpy.run_path(sys.argv[0], run_name='__main__')")
+    made = launcher.run("report_no_yaml", [PYTHON, "-B", "-c", code, REPORT, d, "-q"], timeout=300, separate_stderr=True)
+    assert made.returncode == 0, made.tail()
+    assert made.output().rstrip("\n").split("\n")[-1] == f"report: {d}/report.md"
+    assert read_run(d).scenario["gains"]["attitude"]["kw"] == 10
 
 
 # ------------------------------------------------------------ a lost and rejoined agent
