@@ -27,9 +27,9 @@ if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
 endif()
 
 # The executables, the report and the multi-process runs: a Python harness (tests/py) on Debian's
-# python3-pytest, run by Debian's interpreter (the one with matplotlib, numpy and PyYAML; another
+# python3-pytest, run by Debian's interpreter (the one with matplotlib, numpy and PIL; another
 # python3 may come first on PATH). -B: no __pycache__ in the source tree.
-set(BSW_TEST_PYTHON /usr/bin/python3 CACHE FILEPATH "Debian's Python 3 with pytest, matplotlib, numpy, PyYAML and PIL")
+set(BSW_TEST_PYTHON /usr/bin/python3 CACHE FILEPATH "Debian's Python 3 with pytest, matplotlib, numpy and PIL")
 set(bsw_pytest ${BSW_TEST_PYTHON} -B -m pytest)
 set(bsw_py ${CMAKE_CURRENT_SOURCE_DIR}/py)
 

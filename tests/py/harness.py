@@ -17,7 +17,7 @@ sys.path.insert(0, str(SOURCE_DIR / "scripts"))      # bsw_runfolder and report
 
 import bsw_runfolder  # noqa: E402  (the shared reader of the run-folder format)
 
-PYTHON = "/usr/bin/python3"                          # Debian's: matplotlib, numpy, PyYAML
+PYTHON = "/usr/bin/python3"                          # Debian's: matplotlib, numpy
 SQUARE = SOURCE_DIR / "scenarios" / "square.yaml"
 RUN_SQUARE = SOURCE_DIR / "scripts" / "run_square.sh"
 

@@ -10,7 +10,6 @@ import subprocess
 
 import numpy as np
 import pytest
-import yaml
 
 from harness import (SQUARE, discovery_port, first_difference, assert_no_leftovers, processes_on_domain, read_run, read_summary, run_square,
                      square_200hz, stop_and_check_shared_memory, text_of, udp_port_bound, wait_until)
@@ -216,14 +215,16 @@ class TestNeighboursOnly:
             p = run_square(launcher, f"lattice_{n}", build_dir, domain, "--scenario", scenario, "--clock", "sim",
                            "--duration", 1, "--out", d / f"run_{n}", "--no-report")
             p.wait(timeout=300)
-            found[n] = (yaml.safe_load(scenario.read_text()), d / f"run_{n}")
+            # The scenario as the run resolved it (summary.json): rates, agents and the graph.
+            summary = read_summary(d / f"run_{n}")
+            found[n] = (dict(summary["resolved_scenario"], edges=summary["graph"]["edges"]), d / f"run_{n}")
         return dict(lattices=found, leftovers=stop_and_check_shared_memory(launcher, domain))
 
     @pytest.mark.parametrize("n", [8, 27])
     def test_every_agent_heard_exactly_its_neighbours_nothing_foreign(self, lattices, n):
         scenario, run = lattices["lattices"][n]
         assert scenario["rates"]["control_hz"] == self.STEPS
-        edges = [tuple(e[:2]) for e in scenario["adjacency"]["edges"]]
+        edges = [(e["i"], e["j"]) for e in scenario["edges"]]
         bad = []
         for agent in scenario["agents"]:
             i = agent["id"]
@@ -238,7 +239,7 @@ class TestNeighboursOnly:
     @pytest.mark.parametrize("n", [8, 27])
     def test_deliveries_per_step_are_4_x_edges_within_1_percent(self, lattices, n):
         scenario, run = lattices["lattices"][n]
-        edges = len(scenario["adjacency"]["edges"])
+        edges = len(scenario["edges"])
         total = 0
         for agent in scenario["agents"]:
             line = re.search(r"^received .*$", text_of(run / "logs" / f"agent_{agent['id']}.log"), re.M).group(0)
