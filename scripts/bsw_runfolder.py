@@ -41,7 +41,7 @@ ATTITUDE_GAINS = {"kq": NUMBER, "kw": NUMBER}
 RESOLVED_LAYOUT = {   # the scenario as loaded, defaults applied; angles in radians
     "name": None, "description": None, "seed": None, "duration": NUMBER, "dynamics": None,
     "rates": {"control_hz": NUMBER, "integration_hz": NUMBER, "log_hz": NUMBER},
-    "link": {"max_age_periods": None},
+    "link": {"max_age_periods": None, "drop": NUMBER, "burst_length": NUMBER, "delay_periods": None},
     "gains": {"formation": FORMATION_GAINS, "attitude": ATTITUDE_GAINS,
               "leader_position": FORMATION_GAINS, "leader_attitude": ATTITUDE_GAINS},
     "thresholds": {"final": {"max_bearing_error": NUMBER, "max_attitude_error": NUMBER}},

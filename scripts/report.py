@@ -559,6 +559,18 @@ def describe_manoeuvre(m):
     return f"heading {degrees(m['delta_rad'])}° {over}"
 
 
+def link_faults(link):
+    """The link's faults in words: 'none' for the perfect link of the paper's reproduction."""
+    parts = []
+    if link["drop"] > 0:
+        parts.append(f"{num(100 * link['drop'])} % of samples lost, "
+                     + (f"in bursts of {num(link['burst_length'])} on average" if link["burst_length"] > 0
+                        else "independently"))
+    if link["delay_periods"] > 0:
+        parts.append(f"delayed {link['delay_periods']} control periods")
+    return "; ".join(parts) if parts else "none (a perfect link)"
+
+
 def section_scenario(run):
     """The scenario as it was resolved and flown: summary.json's resolved_scenario, defaults
     applied (scenario.yaml is never parsed; the appendix shows it as text)."""
@@ -568,7 +580,8 @@ def section_scenario(run):
             ["duration [s]", num(sc["duration"])], ["dynamics", sc["dynamics"]],
             ["rates [Hz]", f"control {num(rates['control_hz'])}, integration {num(rates['integration_hz'])}, "
                            f"log {num(rates['log_hz'])}"],
-            ["link: max_age_periods", sc["link"]["max_age_periods"]]]
+            ["link: max_age_periods", sc["link"]["max_age_periods"]],
+            ["link: faults", link_faults(sc["link"])]]
     rows += [[f"gains: {k} ({GAIN_GLOSS.get(k, '')})", named(v)] for k, v in sc["gains"].items()]
     rows += [["schedule: base_velocity [m/s]", vector(schedule["base_velocity"])],
              ["schedule: origin [m]", vector(schedule["origin"])],

@@ -23,12 +23,16 @@
 #                    or CAP_SYS_NICE; default 0, normal scheduling)
 #   --start-delay S  real time: every process starts its loop S seconds after launch, at one
 #                    common instant (default 3 + N/4 for N agents: time to discover each other)
+#   --link-drop P, --link-burst L, --link-delay D
+#                    link faults for every agent (and the monitor's record): a fraction P of
+#                    the neighbours' samples lost, in bursts of mean length L (0: independently),
+#                    each usable D control periods late (default: the scenario's link)
 #   --no-report      skip the figures and the report
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 build=${BUILD_DIR:-$root/build}
 scenario=$root/scenarios/square.yaml
-clock=sim duration="" out="" domain=$(( 10 + $$ % 200 )) rt_priority=0 start_delay="" report=1 qos_file=""
+clock=sim duration="" out="" domain=$(( 10 + $$ % 200 )) rt_priority=0 start_delay="" report=1 qos_file="" link=()
 while [ $# -gt 0 ]; do
   case $1 in
     --out) out=$2; shift 2 ;;
@@ -40,7 +44,8 @@ while [ $# -gt 0 ]; do
     --start-delay) start_delay=$2; shift 2 ;;
     --no-report) report=0; shift ;;
     --qos-file) qos_file=$2; shift 2 ;;
-    -h|--help) sed -n '2,24p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    --link-drop|--link-burst|--link-delay) link+=("$1" "$2"); shift 2 ;;
+    -h|--help) sed -n '2,30p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) echo "run_square.sh: unknown option '$1' (see --help)" >&2; exit 2 ;;
   esac
 done
@@ -49,13 +54,14 @@ case $clock in sim|real) ;; *) echo "run_square.sh: --clock must be sim or real"
 [ -n "$out" ] || out=$root/runs/square-$clock-$(date +%Y%m%d-%H%M%S)
 
 "$root/scripts/build.sh"
-"$build/sim/bsw_simulate" "$scenario" --check --log-level error || exit 2
+"$build/sim/bsw_simulate" "$scenario" --check --log-level error "${link[@]}" || exit 2
 # The agents' ids, as the core reads the scenario (any YAML style).
 ids=$("$build/sim/bsw_simulate" "$scenario" --describe | cut -d' ' -f1)
 mkdir -p "$out/logs"
 common=(--scenario "$scenario" --clock "$clock" --domain "$domain")
 [ -n "$duration" ] && common+=(--duration "$duration")
 [ -n "$qos_file" ] && common+=(--qos-file "$qos_file")
+common+=("${link[@]}")
 if [ "$clock" = real ]; then
   # One common start for every process, after they have had time to discover each other.
   n_agents=$(echo "$ids" | wc -w)

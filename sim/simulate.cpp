@@ -54,12 +54,14 @@ int main(int argc, char** argv) {
   app.add_option("--command", commands,
                  "An operator command at a simulated time, as bsw_command gives it to a DDS swarm: hold@SECONDS, "
                  "resume@SECONDS or land@SECONDS (repeatable; applied in order)");
+  bsw::LinkOverrides link;
+  bsw::add_link_options(app, link);
   bsw::add_log_level_option(app, log_level);
   CLI11_PARSE(app, argc, argv);
   bsw::set_up_logging(log_level);
 
-  const std::optional<bsw::Scenario> loaded = bsw::load_scenario_or_report(scenario_path);
-  if (!loaded) return bsw::kExitRefused;
+  std::optional<bsw::Scenario> loaded = bsw::load_scenario_or_report(scenario_path);
+  if (!loaded || !bsw::apply_link_overrides(*loaded, link)) return bsw::kExitRefused;
   const bsw::Scenario& s = *loaded;
   if (describe) {
     for (const auto& a : s.agents) std::printf("%d %s\n", a.id, a.role == bsw::Role::leader ? "leader" : "follower");

@@ -56,7 +56,9 @@ TEST_CASE("Link: one stale rule, newest data at or before the step, in any order
   CHECK(usable_at(5, 10, 5));
   CHECK_FALSE(usable_at(4, 10, 5));
   CHECK_FALSE(usable_at(11, 10, 5));  // from the future (a neighbour ahead): not yet
-  Link l(LinkParams{3});
+  LinkParams p;
+  p.max_age_periods = 3;
+  Link l(p);
   RigidBodyState x;
   NeighborBroadcast m;
   CHECK_FALSE(l.use(0).has_value());  // nothing yet
@@ -110,7 +112,9 @@ TEST_CASE("Link: one stale rule, newest data at or before the step, in any order
 }
 
 TEST_CASE("Link: a stale limit beyond the slots' default still keeps every usable step", "[link]") {
-  Link l(LinkParams{40});
+  LinkParams p;
+  p.max_age_periods = 40;
+  Link l(p);
   RigidBodyState x;
   const NeighborBroadcast m;
   for (std::int64_t k = 0; k <= 100; ++k) {

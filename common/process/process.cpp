@@ -18,6 +18,33 @@ void add_rt_priority_option(CLI::App& app, int& priority) {
       ->check(CLI::Range(0, 99));
 }
 
+void add_link_options(CLI::App& app, LinkOverrides& o) {
+  app.add_option("--link-drop", o.drop,
+                 "Link faults: the fraction of every neighbour sample lost (broadcast and measurement, each its own "
+                 "seeded draws), in [0, 1); default: the scenario's link.drop");
+  app.add_option("--link-burst", o.burst_length,
+                 "Link faults: losses come in bursts of this mean length [samples]; 0: independent; default: the "
+                 "scenario's link.burst_length");
+  app.add_option("--link-delay", o.delay_periods,
+                 "Link faults: every sample is usable this many control periods after it was sent (at most "
+                 "link.max_age_periods); default: the scenario's link.delay_periods");
+}
+
+bool apply_link_overrides(Scenario& s, const LinkOverrides& o) {
+  if (!o.drop && !o.burst_length && !o.delay_periods) return true;
+  LinkParams link = s.link;
+  if (o.drop) link.faults.drop = *o.drop;
+  if (o.burst_length) link.faults.burst_length = *o.burst_length;
+  if (o.delay_periods) link.faults.delay_periods = *o.delay_periods;
+  try {
+    set_link(s, link, "command line");
+  } catch (const ScenarioError& e) {
+    std::fprintf(stderr, "error: %s\n", e.what());
+    return false;
+  }
+  return true;
+}
+
 void set_up_logging(const std::string& level) {
   spdlog::set_level(spdlog::level::from_str(level));
   spdlog::set_pattern("[%H:%M:%S.%e] [%^%l%$] %v");

@@ -10,7 +10,11 @@ AgentRuntime::AgentRuntime(const Scenario& s, int index, const RigidBodyState& i
       substeps_(s.rates.substeps()),
       x_(initial) {
   for (const auto& nb : s.graph.neighbors(index)) neighbors_.push_back(nb.index);
-  links_.assign(neighbors_.size(), Link(s.link));
+  // Each link draws its faults from its own seed: the scenario's and the two agents' ids, so
+  // that the in-process simulator and the agent processes lose the same samples.
+  const int own_id = s.agents[static_cast<size_t>(index)].id;
+  links_.reserve(neighbors_.size());
+  for (const int j : neighbors_) links_.emplace_back(s.link, link_seed(s.seed, own_id, s.agents[static_cast<size_t>(j)].id));
   inputs_.resize(neighbors_.size());
 }
 

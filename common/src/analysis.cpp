@@ -16,11 +16,12 @@ std::string id_of(const Scenario& s, int index) { return std::to_string(s.agents
 
 }  // namespace
 
-FeedforwardCheck feedforward_check(double nu_min, const FormationGains& formation, double control_hz) {
+FeedforwardCheck feedforward_check(double nu_min, const FormationGains& formation, double control_hz,
+                                   int delay_periods) {
   FeedforwardCheck c;
   c.nu_min = nu_min;
   const double h = 1.0 / control_hz;
-  c.lag_s = h / (1.0 - formation.accel_feedforward * (1.0 - nu_min));
+  c.lag_s = (1.0 + delay_periods) * h / (1.0 - formation.accel_feedforward * (1.0 - nu_min));
   c.limit_s = formation.kv / formation.kp;
   return c;
 }
@@ -87,12 +88,17 @@ Analysis analyse(const Scenario& s) {
   // The lag of the feed-forward loop in (22) (README, "The loop hidden in law (22)"); its modes
   // are those of B_FF, so only a unique target has them.
   if (solver.unique()) {
-    const FeedforwardCheck ff = feedforward_check(solver.feedforward_nu_min(), s.formation, s.rates.control_hz);
+    const FeedforwardCheck ff = feedforward_check(solver.feedforward_nu_min(), s.formation, s.rates.control_hz,
+                                                  s.link.faults.delay_periods);
     a.checks.ff_nu_min = ff.nu_min;
     a.checks.ff_lag_s = ff.lag_s;
     a.checks.ff_lag_limit_s = ff.limit_s;
     if (ff.diverges()) {
       refuse("rates.control_hz", "the acceleration feed-forward of law (22) lags " + std::to_string(ff.lag_s) + " s on this graph, beyond k_v/k_p = " + std::to_string(ff.limit_s) + " s: the formation would diverge. Add leaders, raise the control rate or lower gains.formation.accel_feedforward");
+    } else if (ff.lag_s >= kFeedforwardWarnFraction * ff.limit_s) {
+      a.warnings.push_back("the acceleration feed-forward of law (22) lags " + std::to_string(ff.lag_s) + " s, more than " +
+                           std::to_string(kFeedforwardWarnFraction) + " of k_v/k_p = " + std::to_string(ff.limit_s) +
+                           " s: the formation rings and settles slowly, and diverges at the limit (a link delay adds a period each)");
     }
   }
 

@@ -103,7 +103,9 @@ std::string json_resolved_scenario(const Scenario& s) {
        ", \"dynamics\": " + json_string(to_string(s.dynamics)) + ",\n";
   j += "    \"rates\": {\"control_hz\": " + json_number(s.rates.control_hz) + ", \"integration_hz\": " +
        json_number(s.rates.integration_hz) + ", \"log_hz\": " + json_number(s.rates.log_hz) + "},\n";
-  j += "    \"link\": {\"max_age_periods\": " + std::to_string(s.link.max_age_periods) + "},\n";
+  j += "    \"link\": {\"max_age_periods\": " + std::to_string(s.link.max_age_periods) + ", \"drop\": " +
+       json_number(s.link.faults.drop) + ", \"burst_length\": " + json_number(s.link.faults.burst_length) +
+       ", \"delay_periods\": " + std::to_string(s.link.faults.delay_periods) + "},\n";
   j += "    \"gains\": {\"formation\": " + json_formation_gains(s.formation) + ", \"attitude\": " +
        json_attitude_gains(s.sync) + ",\n";
   j += "              \"leader_position\": " + json_formation_gains(s.leader_position) + ", \"leader_attitude\": " +

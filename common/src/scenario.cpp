@@ -193,11 +193,12 @@ void read_header(const Reader& rd, const YAML::Node& root, Scenario& s) {
 void read_link(const Reader& rd, const YAML::Node& root, Scenario& s) {
   if (!root["link"]) return;
   const YAML::Node l = root["link"];
-  rd.keys(l, "link", {"max_age_periods"});
-  if (l["max_age_periods"]) {
-    s.link.max_age_periods = rd.integer(l["max_age_periods"], "link.max_age_periods");
-    if (s.link.max_age_periods < 0) rd.fail("link.max_age_periods", "must be 0 or more");
-  }
+  rd.keys(l, "link", {"max_age_periods", "drop", "burst_length", "delay_periods"});
+  if (l["max_age_periods"]) s.link.max_age_periods = rd.integer(l["max_age_periods"], "link.max_age_periods");
+  if (l["drop"]) s.link.faults.drop = rd.number(l["drop"], "link.drop");
+  if (l["burst_length"]) s.link.faults.burst_length = rd.number(l["burst_length"], "link.burst_length");
+  if (l["delay_periods"]) s.link.faults.delay_periods = rd.integer(l["delay_periods"], "link.delay_periods");
+  if (const auto problem = link_problem(s.link)) rd.fail(problem->field, problem->reason);
 }
 
 void read_rates(const Reader& rd, const YAML::Node& root, Scenario& s) {
@@ -517,6 +518,19 @@ Scenario read_scenario(const std::string& text, const std::string& file) {
   read_bearings(rd, root, s);
   read_schedule(rd, root, s);
   return s;
+}
+
+void set_link(Scenario& s, const LinkParams& link, const std::string& origin) {
+  if (const auto problem = link_problem(link)) throw ScenarioError(origin + ": " + problem->field + ": " + problem->reason);
+  // The file again, with this link: the analysis and its warnings are those of the new link.
+  Scenario changed = read_scenario(s.source_text, s.source_path);
+  changed.link = link;
+  Analysis a = analyse(changed);
+  if (!a.ok()) throw ScenarioError(origin + ": " + a.errors.front().field + ": " + a.errors.front().reason);
+  changed.checks = a.checks;
+  changed.shape_W0 = std::move(a.shape_F);
+  changed.warnings.insert(changed.warnings.end(), a.warnings.begin(), a.warnings.end());
+  s = std::move(changed);
 }
 
 Scenario parse_scenario(const std::string& text, const std::string& file) {

@@ -42,13 +42,14 @@ void add_node_options(CLI::App& app, NodeOptions& o, const std::string& clock_he
                  "give every process of a run the same value (hosts need synchronized clocks). Default: each starts "
                  "when its peers are discovered")
       ->check(CLI::NonNegativeNumber);
+  add_link_options(app, o.link);
 }
 
 bool start_node(const NodeOptions& o, Scenario* s) {
   set_up_logging(o.log_level);
   if (!check_qos_file(o.qos_file)) return false;
   std::optional<Scenario> loaded = load_scenario_or_report(o.scenario);
-  if (!loaded) return false;
+  if (!loaded || !apply_link_overrides(*loaded, o.link)) return false;
   *s = std::move(*loaded);
   install_shutdown_handlers();
   return true;

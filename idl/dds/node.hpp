@@ -28,16 +28,18 @@ struct NodeOptions : ProcessOptions {
   std::string qos_file = default_qos_file();
   std::string clock = "real";
   double start_at = 0.0;  ///< real time: the run's common start [s since the Unix epoch], 0 = none
+  LinkOverrides link;     ///< the same in every process of a run
 
   Timing timing() const { return clock == "sim" ? Timing::lockstep : Timing::realtime; }
   ParticipantOptions participant(const std::string& name) const { return {domain, qos_file, name, timing()}; }
 };
 
-/// --scenario, --domain, --qos-file, --clock, --duration, --log-level, --start-at.
+/// --scenario, --domain, --qos-file, --clock, --duration, --log-level, --start-at, --link-*.
 void add_node_options(CLI::App& app, NodeOptions& o, const std::string& clock_help, const std::string& duration_help);
 
-/// After parsing: sets up logging, checks the QoS file, loads the scenario (false, with the error
-/// printed, when either is refused: exit kExitRefused) and installs the shutdown handlers.
+/// After parsing: sets up logging, checks the QoS file, loads the scenario and applies the link
+/// overrides (false, with the error printed, when any is refused: exit kExitRefused) and installs
+/// the shutdown handlers.
 bool start_node(const NodeOptions& o, Scenario* s);
 
 }  // namespace bsw::dds

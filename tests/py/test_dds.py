@@ -255,6 +255,57 @@ class TestNeighboursOnly:
 
 # ------------------------------------------------------------------------------------------
 
+class TestLossyLockstep:
+    """Link faults (30 % of the samples lost, in bursts of 4 on average, and a delay of one control
+    period) are the core's link, in the agent processes as in-process: the simulated-clock DDS run
+    with them equals bsw_simulate with them, bit for bit, and differs from the perfect link's."""
+
+    FAULTS = ["--link-drop", 0.3, "--link-burst", 4, "--link-delay", 1]
+    DURATION = 30
+
+    @pytest.fixture(scope="class")
+    def runs(self, launcher, build_dir, domain, workdir):
+        d = workdir / "lossy"
+        dds = run_square(launcher, "lossy_dds", build_dir, domain, "--clock", "sim", "--duration", self.DURATION,
+                         "--out", d / "dds", "--no-report", *self.FAULTS)
+        rc = dds.wait(timeout=600)
+        print("\n".join(dds.output().rstrip("\n").split("\n")[-10:]))
+        sim = build_dir / "sim" / "bsw_simulate"
+        inproc = launcher.run("lossy_inproc", [sim, SQUARE, "--duration", self.DURATION, "--out", d / "inproc", "-q",
+                                               *self.FAULTS], timeout=120)
+        perfect = launcher.run("perfect_inproc", [sim, SQUARE, "--duration", self.DURATION, "--out", d / "perfect",
+                                                  "-q"], timeout=120)
+        return dict(rc=rc, rc_in=inproc.returncode, rc_perfect=perfect.returncode, dir=d,
+                    leftovers=stop_and_check_shared_memory(launcher, domain))
+
+    def test_both_runs_passed_and_so_did_the_perfect_links(self, runs):
+        # 30 s of the 40 s acquisition phase: the final threshold (1e-2) is met (6.7e-4), faults or not.
+        assert runs["rc"] == runs["rc_in"] == runs["rc_perfect"] == 0
+
+    def test_agents_csv_is_identical_byte_for_byte(self, runs):
+        assert first_difference(runs["dir"] / "dds" / "agents.csv", runs["dir"] / "inproc" / "agents.csv") is None
+
+    def test_edges_csv_is_identical_byte_for_byte(self, runs):
+        assert first_difference(runs["dir"] / "dds" / "edges.csv", runs["dir"] / "inproc" / "edges.csv") is None
+
+    def test_summary_json_agrees_and_records_the_faults(self, runs):
+        dds, inproc = read_summary(runs["dir"] / "dds"), read_summary(runs["dir"] / "inproc")
+        for s in (dds, inproc):
+            del s["source"], s["run"]["wall_time_s"]
+        assert dds == inproc
+        assert dds["resolved_scenario"]["link"] == {"max_age_periods": 5, "drop": 0.3, "burst_length": 4,
+                                                    "delay_periods": 1}
+
+    def test_the_faults_reached_the_agents(self, runs):
+        # The perfect link's run differs: the options were not lost on the way to the agents.
+        assert first_difference(runs["dir"] / "perfect" / "agents.csv", runs["dir"] / "inproc" / "agents.csv") is not None
+
+    def test_no_process_killed_no_shared_memory_left(self, runs):
+        assert_no_leftovers(runs["leftovers"])
+
+
+# ------------------------------------------------------------------------------------------
+
 class TestCommands:
     """HOLD freezes the translation and keeps the formation, RESUME continues the schedule, LAND
     brings every agent to rest. Simulated clock, commands at fixed steps: deterministic."""

@@ -26,14 +26,21 @@ struct Scenario;
 /// received accelerations of its follower neighbours, one control period h old; per mode of
 /// B_FF x = nu Xi x the loop filters the feedback with tau = h / (1 - gamma (1 - nu)), gamma the
 /// accel_feedforward gain (1 in the paper: tau = h / nu). Closing the loop around delta'' = u gives
-/// tau s^3 + s^2 + k_v s + k_p, stable only while tau < k_v / k_p (Routh).
+/// tau s^3 + s^2 + k_v s + k_p, stable only while tau < k_v / k_p (Routh). A link that delays
+/// every sample by d control periods makes the accelerations (1 + d) h old: tau grows by 1 + d.
+/// The fraction of k_v / k_p beyond which the analysis warns of the feed-forward lag (it refuses
+/// at 1). Chosen here, not the paper's: on a stiff square (k_p = 20, k_v = 0.4) whose link delay
+/// grows a period at a time it warns three periods before the formation is lost (tested).
+inline constexpr double kFeedforwardWarnFraction = 0.5;
+
 struct FeedforwardCheck {
   double nu_min = 1.0;   ///< TargetSolver::feedforward_nu_min
   double lag_s = 0.0;    ///< tau of the slowest mode [s]
   double limit_s = 0.0;  ///< k_v / k_p [s]
   bool diverges() const { return !(lag_s < limit_s); }
 };
-FeedforwardCheck feedforward_check(double nu_min, const FormationGains& formation, double control_hz);
+FeedforwardCheck feedforward_check(double nu_min, const FormationGains& formation, double control_hz,
+                                   int delay_periods = 0);
 
 /// Attitude synchronization (34) with the leaders tracking Q_d, linearised: each mode mu of the
 /// grounded Laplacian L + D (D_ii = k_q(leaders) / k_q for leaders) obeys

@@ -8,13 +8,18 @@
 // step. A real-time agent without a common start converts the sender's stamp to its own grid
 // (agent.cpp).
 //
-// Today the link is perfect: it delivers everything it is given. Seeded drop, delay and bursts
-// belong here.
+// A link is perfect unless the scenario (`link:`) or the command line give it faults: a seeded
+// loss of samples, independent or in bursts, and a delay of whole control periods. Each stream
+// (the broadcast, and the truth that stands for the sensor's measurement) has its own draws.
+// Which samples are lost is a function of the seed and the step alone, whatever order they come
+// in: an agent process loses exactly those the in-process simulator loses, so the lockstep run
+// stays equal to the in-process one, faults included.
 #pragma once
 
 #include <cstdint>
 #include <limits>
 #include <optional>
+#include <string>
 #include <vector>
 
 #include "bsw/airframe.hpp"
@@ -27,8 +32,51 @@ namespace bsw {
 /// `link: {max_age_periods}` overrides it.
 constexpr int kDefaultMaxAgePeriods = 5;
 
+/// Faults of a link, the same for both of its streams (each with its own draws).
+struct LinkFaults {
+  /// The long-run fraction of samples lost, in [0, 1).
+  double drop = 0.0;
+  /// 0: each sample is lost independently with probability `drop`. Otherwise the mean length of a
+  /// burst of losses, in samples (a Gilbert channel: a bad state that loses every sample, left
+  /// with probability 1/burst_length per step and entered so that `drop` of the steps are bad).
+  double burst_length = 0.0;
+  /// Every sample becomes usable this many control periods after it was sent.
+  int delay_periods = 0;
+  bool perfect() const { return drop == 0.0 && delay_periods == 0; }
+};
+
 struct LinkParams {
   int max_age_periods = kDefaultMaxAgePeriods;
+  LinkFaults faults;
+};
+
+/// Why a link is not valid ("" when it is), and the field it is about: drop in [0, 1),
+/// burst_length 0 or at least max(1, drop / (1 - drop)), 0 <= delay_periods <= max_age_periods.
+struct LinkProblem {
+  std::string field;
+  std::string reason;
+};
+std::optional<LinkProblem> link_problem(const LinkParams& p);
+
+/// The seed of the link that carries agent `sender_id`'s data to agent `receiver_id`.
+std::uint64_t link_seed(std::uint64_t scenario_seed, int receiver_id, int sender_id);
+
+/// Which samples of one stream a faulty link loses. lost(step) depends only on the seed and the
+/// step (the burst chain is advanced over steps, not over calls); steps more than 64 behind the
+/// newest asked for count as lost.
+class LossProcess {
+ public:
+  LossProcess(const LinkFaults& f, std::uint64_t seed);
+  bool lost(std::int64_t step);
+
+ private:
+  double uniform(std::int64_t step) const;
+  std::uint64_t seed_;
+  double drop_;
+  double enter_bad_ = 0.0, leave_bad_ = 0.0;  // per step, bursts only
+  bool bursts_;
+  std::int64_t next_ = 0;     // the first step whose state is not yet drawn
+  std::uint64_t history_ = 0; // bit i: step next_ - 1 - i was lost
 };
 
 /// The one stale rule: data sent at step `sent` is usable at step k.
@@ -49,10 +97,11 @@ template <class T> struct Stamped {
 template <class T> class StepSlots {
  public:
   static constexpr int kAheadPeriods = 2;
-  explicit StepSlots(int max_age_periods);
+  /// Samples are usable from delay_periods after they were sent to max_age_periods after.
+  StepSlots(int max_age_periods, int delay_periods);
   /// Adds a sample; a repeated step replaces, a sample older than its slot's holder is dropped.
   void put(std::int64_t step, const T& v);
-  /// The newest sample sent at or before k that is usable_at k, or null.
+  /// The newest sample sent at or before k - delay_periods that is usable_at k, or null.
   const Stamped<T>* newest_usable(std::int64_t k) const;
 
  private:
@@ -60,28 +109,37 @@ template <class T> class StepSlots {
   std::vector<Stamped<T>> slots_;
   std::uint64_t mask_;
   int max_age_;
+  int delay_;
 };
 
 class Link {
  public:
-  explicit Link(const LinkParams& p = {}) : p_(p), truth_(p.max_age_periods), msg_(p.max_age_periods) {}
+  /// `seed`: link_seed() of the two agents, which the faults' draws come from.
+  explicit Link(const LinkParams& p = {}, std::uint64_t seed = 0);
   const LinkParams& params() const { return p_; }
 
-  /// The neighbour's truth and broadcast of step `step` arrive (any order; a repeat replaces).
-  void deliver_truth(std::int64_t step, const RigidBodyState& x);
-  void deliver_broadcast(std::int64_t step, const NeighborBroadcast& m);
+  /// The neighbour's truth and broadcast of step `step` arrive (any order; a repeat replaces),
+  /// unless the link's faults lose them.
+  void deliver_truth(std::int64_t step, const RigidBodyState& x) {
+    if (!faulty_ || !truth_loss_.lost(step)) truth_.put(step, x);
+  }
+  void deliver_broadcast(std::int64_t step, const NeighborBroadcast& m) {
+    if (!faulty_ || !msg_loss_.lost(step)) msg_.put(step, m);
+  }
 
   struct Use {
     const Stamped<RigidBodyState>* truth;
     const Stamped<NeighborBroadcast>* msg;
   };
-  /// What step k may use: the newest truth and the newest broadcast sent at or before k, each
-  /// usable_at k; nothing when either is missing or too old. The pointers stay valid until the
-  /// next delivery.
+  /// What step k may use: the newest truth and the newest broadcast sent at or before
+  /// k - delay_periods, each usable_at k; nothing when either is missing or too old. The pointers
+  /// stay valid until the next delivery.
   std::optional<Use> use(std::int64_t k) const;
 
  private:
   LinkParams p_;
+  bool faulty_;
+  LossProcess truth_loss_, msg_loss_;
   StepSlots<RigidBodyState> truth_;
   StepSlots<NeighborBroadcast> msg_;
 };

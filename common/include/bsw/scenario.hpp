@@ -58,7 +58,7 @@ struct Scenario {
   std::uint64_t seed = 1;
   double duration_s = 0.0;
   Dynamics dynamics = Dynamics::double_integrator;  ///< every agent's airframe model
-  LinkParams link;                 ///< every neighbour link (today: the stale limit only)
+  LinkParams link;                 ///< every neighbour link: the stale limit and the faults
   Rates rates;
   FormationGains formation;        ///< followers, law (22)
   FormationGains leader_position;  ///< leaders, reference tracking
@@ -78,6 +78,11 @@ struct Scenario {
   int index_of(int id) const;
   std::vector<bool> leader_mask() const;
 };
+
+/// Replaces the scenario's link (command-line overrides), validated as the file's `link:` is and
+/// with the analysis run again (the feed-forward lag grows with the delay); throws ScenarioError
+/// "<origin>: <field>: <reason>" and leaves `s` unchanged when it is refused.
+void set_link(Scenario& s, const LinkParams& link, const std::string& origin);
 
 /// Reads a scenario file and parse_scenario()s it.
 Scenario load_scenario(const std::string& path);

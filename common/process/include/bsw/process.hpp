@@ -27,6 +27,18 @@ struct ProcessOptions {
   int rt_priority = 0;    ///< SCHED_FIFO priority of the real-time loop, 0 = normal scheduling
 };
 
+/// Command-line overrides of the scenario's link faults (link.hpp), for every process that runs
+/// agents or records a run: they must all be given the same.
+struct LinkOverrides {
+  std::optional<double> drop, burst_length;
+  std::optional<int> delay_periods;
+};
+/// --link-drop, --link-burst, --link-delay.
+void add_link_options(CLI::App& app, LinkOverrides& o);
+/// Applies them (set_link: validated, analysis run again); false, with the reason on stderr, when
+/// they are refused (the caller exits with kExitRefused).
+bool apply_link_overrides(Scenario& s, const LinkOverrides& o);
+
 /// --log-level (trace, debug, info, warn, error).
 void add_log_level_option(CLI::App& app, std::string& level);
 /// --rt-priority, for the processes that run a fixed-rate loop in real time.

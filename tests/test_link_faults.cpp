@@ -1,0 +1,261 @@
+// The link's faults (link.hpp): seeded losses, independent or in bursts, and a delay, decided by
+// the seed and the step alone; validated in the scenario and on the command line; and what they
+// do to the square, in-process (over DDS: tests/py/test_dds.py, TestLossyLockstep).
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+#include "bsw/link.hpp"
+#include "bsw/rng.hpp"
+#include "bsw/simulator.hpp"
+
+using namespace bsw;
+
+namespace {
+const std::string kDir = std::string(BSW_SOURCE_DIR) + "/scenarios/";
+
+LinkFaults faults(double drop, double burst = 0.0, int delay = 0) {
+  LinkFaults f;
+  f.drop = drop;
+  f.burst_length = burst;
+  f.delay_periods = delay;
+  return f;
+}
+
+struct LossStats {
+  double fraction = 0.0;         // of the steps lost
+  double after_loss = 0.0;       // P(lost | the step before was lost)
+  double mean_burst = 0.0;       // mean length of a run of losses
+};
+
+LossStats stats(LossProcess p, std::int64_t n) {
+  std::int64_t lost = 0, pairs = 0, both = 0, bursts = 0;
+  bool prev = false;
+  for (std::int64_t k = 0; k < n; ++k) {
+    const bool l = p.lost(k);
+    lost += l;
+    if (prev) ++pairs, both += l;
+    if (l && !prev) ++bursts;
+    prev = l;
+  }
+  return {static_cast<double>(lost) / static_cast<double>(n), static_cast<double>(both) / static_cast<double>(pairs),
+          static_cast<double>(lost) / static_cast<double>(bursts)};
+}
+
+/// The square with these link faults, to its end; `duration` 0: the scenario's 210 s.
+RunSummary square_with(const LinkFaults& f, double duration = 0.0) {
+  Scenario s = load_scenario(kDir + "square.yaml");
+  LinkParams link = s.link;
+  link.faults = f;
+  set_link(s, link, "test");
+  SimOptions opt;
+  if (duration > 0.0) opt.duration_s = duration;
+  return simulate(s, opt);
+}
+
+const PhaseResult& phase(const RunSummary& r, const std::string& name) {
+  for (const auto& p : r.phases) {
+    if (p.name == name) return p;
+  }
+  FAIL("no phase " << name);
+  return r.phases.front();
+}
+}  // namespace
+
+TEST_CASE("Independent losses: the rate asked for, no memory, the same from the same seed in any order", "[link][faults]") {
+  const LossStats st = stats(LossProcess(faults(0.3), 7), 200000);
+  CHECK(st.fraction == Approx(0.3).margin(0.005));    // 5 sigma
+  CHECK(st.after_loss == Approx(0.3).margin(0.01));   // independent of the step before
+  // A pure function of (seed, step): queried backwards, a second process loses the same steps.
+  LossProcess a(faults(0.3), 7), b(faults(0.3), 7), other(faults(0.3), 8);
+  std::vector<bool> forward(5000);
+  for (std::int64_t k = 0; k < 5000; ++k) forward[static_cast<size_t>(k)] = a.lost(k);
+  int same = 0, agree_other = 0;
+  for (std::int64_t k = 4999; k >= 0; --k) same += b.lost(k) == forward[static_cast<size_t>(k)];
+  for (std::int64_t k = 0; k < 5000; ++k) agree_other += other.lost(k) == forward[static_cast<size_t>(k)];
+  CHECK(same == 5000);
+  // Another seed: two independent draws agree with probability 0.3^2 + 0.7^2 = 0.58.
+  CHECK(agree_other / 5000.0 == Approx(0.58).margin(0.03));
+  CHECK_FALSE(LossProcess(faults(0.0), 7).lost(3));
+}
+
+TEST_CASE("Bursts: the long-run rate asked for, in runs of the mean length asked for, decided by the step", "[link][faults]") {
+  const LossStats st = stats(LossProcess(faults(0.3, 5.0), 11), 400000);
+  CHECK(st.fraction == Approx(0.3).margin(0.02));
+  CHECK(st.mean_burst == Approx(5.0).margin(0.25));
+  CHECK(st.after_loss == Approx(0.8).margin(0.02));  // 1 - 1/burst_length: losses cluster
+  // The chain runs over steps, not over calls: asking for every third step, or jumping ahead and
+  // then back (within 64 steps), gives the same answers as asking for every step.
+  LossProcess every(faults(0.3, 5.0), 11), sparse(faults(0.3, 5.0), 11), jumping(faults(0.3, 5.0), 11);
+  std::vector<bool> all(3000);
+  for (std::int64_t k = 0; k < 3000; ++k) all[static_cast<size_t>(k)] = every.lost(k);
+  int mismatches = 0;
+  for (std::int64_t k = 0; k < 3000; k += 3) mismatches += sparse.lost(k) != all[static_cast<size_t>(k)];
+  for (std::int64_t k = 40; k < 3000; k += 40) {
+    mismatches += jumping.lost(k) != all[static_cast<size_t>(k)];
+    mismatches += jumping.lost(k - 30) != all[static_cast<size_t>(k - 30)];
+  }
+  CHECK(mismatches == 0);
+  // Far behind the newest step asked for: lost (too old to matter).
+  CHECK(jumping.lost(2999 - 100));
+}
+
+TEST_CASE("Delay: a sample is usable from delay_periods after it was sent, until max_age_periods", "[link][faults]") {
+  LinkParams p;
+  p.max_age_periods = 5;
+  p.faults = faults(0.0, 0.0, 2);
+  Link l(p, 1);
+  RigidBodyState x;
+  const NeighborBroadcast m;
+  for (std::int64_t k = 0; k <= 10; ++k) {
+    x.p_W.x() = static_cast<double>(k);
+    l.deliver_truth(k, x), l.deliver_broadcast(k, m);
+    const auto u = l.use(k);
+    if (k < 2) {
+      CHECK_FALSE(u.has_value());  // nothing is 2 periods old yet
+    } else {
+      REQUIRE(u.has_value());
+      CHECK(u->truth->step == k - 2);
+      CHECK(u->truth->value.p_W.x() == static_cast<double>(k - 2));
+    }
+  }
+  // The sender stops: its step-10 data is used up to step 15, then it is missing.
+  CHECK(l.use(15)->truth->step == 10);
+  CHECK_FALSE(l.use(16).has_value());
+}
+
+TEST_CASE("A lossy link loses a sample of either stream on its own; the data used is the newest kept", "[link][faults]") {
+  LinkParams p;
+  p.faults = faults(0.5);
+  Link l(p, 99);
+  LossProcess truth_loss(p.faults, SplitMix64(99, 1).next()), msg_loss(p.faults, SplitMix64(99, 2).next());
+  RigidBodyState x;
+  const NeighborBroadcast m;
+  int used = 0, either_lost = 0;
+  for (std::int64_t k = 0; k < 2000; ++k) {
+    l.deliver_truth(k, x), l.deliver_broadcast(k, m);
+    const bool t_lost = truth_loss.lost(k), m_lost = msg_loss.lost(k);
+    either_lost += t_lost || m_lost;
+    const auto u = l.use(k);
+    if (!t_lost && !m_lost) {
+      REQUIRE(u.has_value());
+      CHECK(u->truth->step == k);
+      CHECK(u->msg->step == k);
+      ++used;
+    } else if (u) {
+      CHECK((u->truth->step < k || u->msg->step < k));  // an older sample stands in
+    }
+  }
+  CHECK(either_lost / 2000.0 == Approx(0.75).margin(0.04));  // 1 - 0.5^2: the streams draw apart
+  CHECK(used / 2000.0 == Approx(0.25).margin(0.04));
+}
+
+TEST_CASE("Link faults are validated in the scenario and on the command line, and move the analysis", "[link][faults][scenario]") {
+  LinkParams p;
+  CHECK_FALSE(link_problem(p).has_value());
+  p.faults.drop = 1.0;
+  CHECK(link_problem(p)->field == "link.drop");
+  p.faults.drop = -0.1;
+  CHECK(link_problem(p)->field == "link.drop");
+  p.faults = faults(0.3, 0.5);
+  CHECK(link_problem(p)->field == "link.burst_length");
+  p.faults = faults(0.9, 5.0);  // a 90 % loss needs bursts of at least 9
+  CHECK(link_problem(p)->field == "link.burst_length");
+  p.faults = faults(0.9, 10.0);
+  CHECK_FALSE(link_problem(p).has_value());
+  p.faults = faults(0.0, 0.0, 6);  // beyond max_age_periods = 5
+  REQUIRE(link_problem(p).has_value());
+  CHECK(link_problem(p)->reason.find("too old") != std::string::npos);
+
+  Scenario s = load_scenario(kDir + "square.yaml");
+  const Scenario before = s;
+  LinkParams bad = s.link;
+  bad.faults.delay_periods = 9;
+  try {
+    set_link(s, bad, "command line");
+    FAIL("a delay beyond max_age_periods was accepted");
+  } catch (const ScenarioError& e) {
+    CHECK(std::string(e.what()).rfind("command line: link.delay_periods: exceeds link.max_age_periods (5)", 0) == 0);
+  }
+  CHECK(s.link.faults.delay_periods == 0);  // unchanged
+  // The feed-forward lag of law (22) grows with the delay: (1 + d) times.
+  LinkParams delayed = s.link;
+  delayed.faults.delay_periods = 3;
+  set_link(s, delayed, "test");
+  CHECK(s.checks.ff_lag_s == Approx(4.0 * before.checks.ff_lag_s).epsilon(1e-12));
+  CHECK(s.checks.ff_lag_limit_s == before.checks.ff_lag_limit_s);
+  // Links seed by direction: i's link from j is not j's link from i.
+  CHECK(link_seed(1, 1, 2) != link_seed(1, 2, 1));
+  CHECK(link_seed(1, 1, 2) != link_seed(2, 1, 2));
+}
+
+TEST_CASE("The square under link faults: every phase passes, converging more slowly within the bound stated", "[link][faults][simulation]") {
+  // README, "Faults on the links". The bound: with up to 30 % of the samples lost (independently,
+  // or in bursts of up to 20 samples on average) or a delay of up to max_age_periods (5), every
+  // phase passes; the rotation phase's end error (the turn's lag) stays within 1.35 times the
+  // perfect link's; bursts leave the scale-up phase's end error above 1e-5 and below 5e-4.
+  const RunSummary perfect = square_with(faults(0.0));
+  REQUIRE(perfect.pass());
+  const double rotation = phase(perfect, "rotation").max_bearing_error_end;
+  CHECK(phase(perfect, "scale_up").max_bearing_error_end < 1e-6);
+  struct Case {
+    LinkFaults f;
+    bool bursts;
+  };
+  for (const Case& c : {Case{faults(0.3), false}, Case{faults(0.3, 4.0), true}, Case{faults(0.3, 20.0), true},
+                        Case{faults(0.0, 0.0, 1), false}, Case{faults(0.0, 0.0, 5), false},
+                        Case{faults(0.3, 4.0, 1), true}}) {
+    CAPTURE(c.f.drop, c.f.burst_length, c.f.delay_periods);
+    const RunSummary r = square_with(c.f);
+    CHECK(r.outcome == Outcome::completed);
+    CHECK(r.pass());
+    CHECK(phase(r, "rotation").max_bearing_error_end <= 1.35 * rotation);
+    CHECK(phase(r, "rotation").max_bearing_error_end > rotation);  // the faults do cost something
+    const double scale_up = phase(r, "scale_up").max_bearing_error_end;
+    if (c.bursts) {
+      CHECK(scale_up > 1e-5);
+      CHECK(scale_up < 5e-4);
+    }
+  }
+  // Past the bound: half the samples lost in bursts of 10 fails the scale-up phase.
+  const RunSummary heavy = square_with(faults(0.5, 10.0));
+  CHECK_FALSE(phase(heavy, "scale_up").pass());
+}
+
+TEST_CASE("The analysis warns of a link delay before it breaks a formation, and refuses at the break", "[link][faults][analysis]") {
+  // A stiff square (k_p = 20, k_v = 0.4: k_v/k_p = 20 ms) whose link delay grows a period at a
+  // time: the feed-forward lag (1 + d) h / nu_min = 4 ms (1 + d). Each delay flown 60 s, analysis
+  // bypassed; "lost": the final bearing error above 0.1.
+  std::ifstream in(kDir + "square.yaml");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  std::string text = ss.str();
+  const auto at = text.find("formation: {kp: 0.5, kv: 2.0}");
+  REQUIRE(at != std::string::npos);
+  text.replace(at, 29, "formation: {kp: 20.0, kv: 0.4}");
+  int first_warned = -1, first_refused = -1, first_lost = -1;
+  for (int d = 0; d <= 8; ++d) {
+    Scenario s = read_scenario(text, "stiff.yaml");
+    s.link.max_age_periods = 10;
+    s.link.faults.delay_periods = d;
+    Analysis a = analyse(s);
+    const bool warned = !a.warnings.empty() && a.warnings.back().find("feed-forward") != std::string::npos;
+    if (warned && first_warned < 0) first_warned = d;
+    if (!a.ok() && first_refused < 0) first_refused = d;
+    s.checks = a.checks;
+    s.shape_W0 = a.shape_F;
+    SimOptions opt;
+    opt.duration_s = 60.0;
+    const double final_error = simulate(s, opt).final.max_bearing_error_end;
+    CAPTURE(d, a.checks.ff_lag_s, final_error);
+    if (!(final_error < 0.1) && first_lost < 0) first_lost = d;
+    if (d <= 1) CHECK(final_error < 1e-4);  // converged
+  }
+  CHECK(first_warned == 2);   // lag 12 ms >= half of 20 ms
+  CHECK(first_refused == 5);  // lag 24 ms >= 20 ms
+  CHECK(first_lost == 5);     // measured: 0.18 at 60 s (0.04 at d = 4)
+  CHECK(first_warned < first_lost);
+  CHECK(first_refused <= first_lost);
+}
