@@ -117,12 +117,12 @@ TEST_CASE("Delay: a sample is usable from delay_periods after it was sent, until
       CHECK_FALSE(u.has_value());  // nothing is 2 periods old yet
     } else {
       REQUIRE(u.has_value());
-      CHECK(u->truth->step == k - 2);
-      CHECK(u->truth->value.p_W.x() == static_cast<double>(k - 2));
+      CHECK(u->truth.step == k - 2);
+      CHECK(u->truth.value->p_W.x() == static_cast<double>(k - 2));
     }
   }
   // The sender stops: its step-10 data is used up to step 15, then it is missing.
-  CHECK(l.use(15)->truth->step == 10);
+  CHECK(l.use(15)->truth.step == 10);
   CHECK_FALSE(l.use(16).has_value());
 }
 
@@ -141,11 +141,11 @@ TEST_CASE("A lossy link loses a sample of either stream on its own; the data use
     const auto u = l.use(k);
     if (!t_lost && !m_lost) {
       REQUIRE(u.has_value());
-      CHECK(u->truth->step == k);
-      CHECK(u->msg->step == k);
+      CHECK(u->truth.step == k);
+      CHECK(u->msg.step == k);
       ++used;
     } else if (u) {
-      CHECK((u->truth->step < k || u->msg->step < k));  // an older sample stands in
+      CHECK((u->truth.step < k || u->msg.step < k));  // an older sample stands in
     }
   }
   CHECK(either_lost / 2000.0 == Approx(0.75).margin(0.04));  // 1 - 0.5^2: the streams draw apart
@@ -258,4 +258,44 @@ TEST_CASE("The analysis warns of a link delay before it breaks a formation, and 
   CHECK(first_lost == 5);     // measured: 0.18 at 60 s (0.04 at d = 4)
   CHECK(first_warned < first_lost);
   CHECK(first_refused <= first_lost);
+}
+
+TEST_CASE("In-process snapshots: a perfect link keeps the pointers, a faulty one copies and loses", "[link][faults]") {
+  std::vector<RigidBodyState> x(1);
+  std::vector<NeighborBroadcast> m(1);
+  Link perfect;
+  perfect.deliver_snapshot(4, x[0], m[0]);
+  auto u = perfect.use(4);
+  REQUIRE(u.has_value());
+  CHECK(u->truth.value == &x[0]);  // no copy
+  CHECK(u->msg.value == &m[0]);
+  CHECK(perfect.use(9)->truth.step == 4);  // the stale rule holds for snapshots too
+  CHECK_FALSE(perfect.use(10).has_value());
+  CHECK_FALSE(perfect.use(3).has_value());
+  // Fed the other way afterwards, the link forgets the snapshot.
+  x[0].p_W.x() = 5.0;
+  perfect.deliver_truth(5, x[0]);
+  perfect.deliver_broadcast(5, m[0]);
+  u = perfect.use(5);
+  REQUIRE(u.has_value());
+  CHECK(u->truth.value != &x[0]);
+  CHECK(u->truth.value->p_W.x() == 5.0);
+
+  LinkParams p;
+  p.faults = faults(0.5);
+  Link faulty(p, 3), copied(p, 3);
+  int kept = 0;
+  for (std::int64_t k = 0; k < 400; ++k) {
+    x[0].p_W.x() = static_cast<double>(k);
+    faulty.deliver_snapshot(k, x[0], m[0]);
+    copied.deliver_truth(k, x[0]), copied.deliver_broadcast(k, m[0]);
+    const auto a = faulty.use(k), b = copied.use(k);
+    REQUIRE(a.has_value() == b.has_value());  // the same losses either way
+    if (!a) continue;
+    CHECK(a->truth.value != &x[0]);
+    CHECK(a->truth.step == b->truth.step);
+    CHECK(a->truth.value->p_W.x() == static_cast<double>(a->truth.step));  // its own copy, of its step
+    kept += a->truth.step == k;
+  }
+  CHECK(kept / 400.0 == Approx(0.5).margin(0.08));  // the truth of step k itself survives half the time
 }

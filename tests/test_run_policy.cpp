@@ -69,44 +69,44 @@ TEST_CASE("Link: one stale rule, newest data at or before the step, in any order
   }
   auto u = l.use(1);
   REQUIRE(u.has_value());
-  CHECK(u->truth->step == 1);
-  CHECK(u->truth->value.p_W.x() == 1.0);
+  CHECK(u->truth.step == 1);
+  CHECK(u->truth.value->p_W.x() == 1.0);
   u = l.use(5);  // step 2's data is 3 periods old: still usable
   REQUIRE(u.has_value());
-  CHECK(u->truth->step == 2);
+  CHECK(u->truth.step == 2);
   CHECK_FALSE(l.use(6).has_value());  // 4 periods old: missing
   u = l.use(2);
   REQUIRE(u.has_value());
-  CHECK(u->truth->value.p_W.x() == 2.0);
+  CHECK(u->truth.value->p_W.x() == 2.0);
   // A truth without its broadcast is not usable either.
   x.p_W.x() = 7.0;
   l.deliver_truth(7, x);
   CHECK_FALSE(l.use(7).has_value());
   l.deliver_broadcast(7, m);
   REQUIRE(l.use(7).has_value());
-  CHECK(l.use(7)->truth->step == 7);
+  CHECK(l.use(7)->truth.step == 7);
   // A repeat replaces.
   x.p_W.x() = 70.0;
   l.deliver_truth(7, x);
-  CHECK(l.use(7)->truth->value.p_W.x() == 70.0);
+  CHECK(l.use(7)->truth.value->p_W.x() == 70.0);
   // A sender ahead of its receiver: step 8 has arrived, step 7 still uses step 7's data.
   l.deliver_truth(8, x), l.deliver_broadcast(8, m);
-  CHECK(l.use(7)->truth->step == 7);
-  CHECK(l.use(8)->truth->step == 8);
+  CHECK(l.use(7)->truth.step == 7);
+  CHECK(l.use(8)->truth.step == 8);
   // A long run (the slots are reused), then a gap: the last delivery is used while usable.
   for (std::int64_t k = 9; k < 1000; ++k) {
     x.p_W.x() = static_cast<double>(k);
     l.deliver_truth(k, x), l.deliver_broadcast(k, m);
   }
-  CHECK(l.use(999)->truth->step == 999);
-  CHECK(l.use(1002)->truth->step == 999);
-  CHECK(l.use(1002)->truth->value.p_W.x() == 999.0);
+  CHECK(l.use(999)->truth.step == 999);
+  CHECK(l.use(1002)->truth.step == 999);
+  CHECK(l.use(1002)->truth.value->p_W.x() == 999.0);
   CHECK_FALSE(l.use(1003).has_value());
   // A late sample older than what holds its slot is dropped; a sample far from any step asked
   // for is never mistaken for one (its slot says its step).
   x.p_W.x() = -1.0;
   l.deliver_truth(990, x);  // its slot holds step 998
-  CHECK(l.use(998)->truth->value.p_W.x() == 998.0);
+  CHECK(l.use(998)->truth.value->p_W.x() == 998.0);
   CHECK_FALSE(l.use(990).has_value());
   CHECK_FALSE(l.use(2000).has_value());
 }
@@ -121,11 +121,11 @@ TEST_CASE("Link: a stale limit beyond the slots' default still keeps every usabl
     x.p_W.x() = static_cast<double>(k);
     l.deliver_truth(k, x), l.deliver_broadcast(k, m);
   }
-  CHECK(l.use(140)->truth->step == 100);  // 40 periods old
+  CHECK(l.use(140)->truth.step == 100);  // 40 periods old
   CHECK_FALSE(l.use(141).has_value());
   // An older step still in its slot is found at its own step.
-  CHECK(l.use(60)->truth->step == 60);
-  CHECK(l.use(61)->truth->step == 61);
+  CHECK(l.use(60)->truth.step == 60);
+  CHECK(l.use(61)->truth.step == 61);
 }
 
 TEST_CASE("SwarmTracker: a whole run with every agent is completed, each agent present in each sample", "[policy]") {

@@ -29,8 +29,8 @@ void AgentRuntime::step(std::int64_t k, const LeaderReference* reference) {
     const std::optional<Link::Use> got = links_[n].use(k);
     in.valid = got.has_value();
     if (!in.valid) continue;
-    in.meas = sensor_.measure(x_, got->truth->value, static_cast<double>(k - got->truth->step) * h_);
-    in.msg = got->msg->value;
+    in.meas = sensor_.measure(x_, *got->truth.value, static_cast<double>(k - got->truth.step) * h_);
+    in.msg = *got->msg.value;
   }
   ControllerInputs ci;
   ci.own = {x_.q_WB, x_.omega_B};

@@ -104,10 +104,14 @@ Link::Link(const LinkParams& p, std::uint64_t seed)
 
 
 std::optional<Link::Use> Link::use(std::int64_t k) const {
+  if (snap_truth_ != nullptr) {
+    if (!usable_at(snap_step_, k, p_.max_age_periods)) return std::nullopt;
+    return Use{{snap_step_, snap_truth_}, {snap_step_, snap_msg_}};
+  }
   const Stamped<RigidBodyState>* t = truth_.newest_usable(k);
   const Stamped<NeighborBroadcast>* m = msg_.newest_usable(k);
   if (t == nullptr || m == nullptr) return std::nullopt;
-  return Use{t, m};
+  return Use{{t->step, &t->value}, {m->step, &m->value}};
 }
 
 }  // namespace bsw

@@ -32,13 +32,13 @@ void Simulation::step() {
   const size_t n = agents_.size();
   // Everything an agent publishes at tick k is fixed before anyone steps.
   for (size_t i = 0; i < n; ++i) msgs_[i] = agents_[i].broadcast();
-  // Each agent's links carry its neighbours' step-k data, as DDS does between processes.
+  // Each agent's links carry its neighbours' step-k data, as DDS does between processes: x_ and
+  // msgs_ stay unchanged until every agent has stepped, so a perfect link needs no copy of them.
   for (size_t i = 0; i < n; ++i) {
     const auto& nb = agents_[i].neighbors();
     for (size_t m = 0; m < nb.size(); ++m) {
       const auto j = static_cast<size_t>(nb[m]);
-      agents_[i].link(m).deliver_truth(k_, x_[j]);
-      agents_[i].link(m).deliver_broadcast(k_, msgs_[j]);
+      agents_[i].link(m).deliver_snapshot(k_, x_[j], msgs_[j]);
     }
   }
   for (size_t i = 0; i < n; ++i) {

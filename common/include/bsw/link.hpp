@@ -121,15 +121,37 @@ class Link {
   /// The neighbour's truth and broadcast of step `step` arrive (any order; a repeat replaces),
   /// unless the link's faults lose them.
   void deliver_truth(std::int64_t step, const RigidBodyState& x) {
+    snap_truth_ = nullptr;
     if (!faulty_ || !truth_loss_.lost(step)) truth_.put(step, x);
   }
   void deliver_broadcast(std::int64_t step, const NeighborBroadcast& m) {
+    snap_truth_ = nullptr;
     if (!faulty_ || !msg_loss_.lost(step)) msg_.put(step, m);
   }
 
+  /// In-process delivery of the sender's step-`step` snapshot: the caller guarantees that x and m
+  /// stay valid and unchanged until this link's next delivery (the in-process simulator's arrays of
+  /// step k, which it rewrites only after every agent has stepped). A perfect link keeps the
+  /// pointers, so that a swarm of thousands copies nothing per step; a faulty one copies, as
+  /// deliver_truth and deliver_broadcast do. Feed a link one way or the other.
+  void deliver_snapshot(std::int64_t step, const RigidBodyState& x, const NeighborBroadcast& m) {
+    if (faulty_) {
+      deliver_truth(step, x);
+      deliver_broadcast(step, m);
+      return;
+    }
+    snap_step_ = step;
+    snap_truth_ = &x;
+    snap_msg_ = &m;
+  }
+
+  template <class T> struct Sample {
+    std::int64_t step;  ///< the control step it was sent at
+    const T* value;
+  };
   struct Use {
-    const Stamped<RigidBodyState>* truth;
-    const Stamped<NeighborBroadcast>* msg;
+    Sample<RigidBodyState> truth;
+    Sample<NeighborBroadcast> msg;
   };
   /// What step k may use: the newest truth and the newest broadcast sent at or before
   /// k - delay_periods, each usable_at k; nothing when either is missing or too old. The pointers
@@ -139,6 +161,9 @@ class Link {
  private:
   LinkParams p_;
   bool faulty_;
+  std::int64_t snap_step_ = 0;  // deliver_snapshot's, when snap_truth_ is set
+  const RigidBodyState* snap_truth_ = nullptr;
+  const NeighborBroadcast* snap_msg_ = nullptr;
   LossProcess truth_loss_, msg_loss_;
   StepSlots<RigidBodyState> truth_;
   StepSlots<NeighborBroadcast> msg_;
