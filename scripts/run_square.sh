@@ -113,8 +113,14 @@ trap on_signal INT TERM
 echo "square over DDS: agents $(echo $ids | tr '\n' ' '), leader, monitor; $clock clock, domain $domain"
 echo "run folder: $out (process logs in $out/logs)"
 rm -f "$out/summary.json" "$out/report.md"   # a reused folder must not report an old run
+# With real-time loops (--rt-priority N), the monitor runs all its threads (its DDS receivers
+# included) under SCHED_FIFO N + 1: on one host the loops it judges must not starve it of the
+# samples they send (32 agents at N on 2 cores left it gaps of a logged tick, read as losses).
+# It only reads and sleeps between polls. On a LAN it has a ground-station host of its own.
+judge=()
+[ "$rt_priority" -gt 0 ] && judge=(chrt -f $((rt_priority + 1)))
 # tee ignores Ctrl-C: it must outlive the monitor, which still writes after the signal.
-"$build/monitor/bsw_monitor" "${common[@]}" --out "$out" > "$out/logs/monitor.log" 2> >(trap '' INT TERM; exec tee "$out/logs/monitor.err" >&2) &
+"${judge[@]}" "$build/monitor/bsw_monitor" "${common[@]}" --out "$out" > "$out/logs/monitor.log" 2> >(trap '' INT TERM; exec tee "$out/logs/monitor.err" >&2) &
 monitor=$!
 pids+=("$monitor")
 "$build/leader/bsw_leader" "${common[@]}" --rt-priority "$rt_priority" > "$out/logs/leader.log" 2>&1 &

@@ -165,8 +165,14 @@ TEST_CASE("SwarmTracker: an agent that falls silent in real time leaves a gap an
   CHECK(out.back().k == 1000);
   CHECK(tr.alive_count(1.5) == 4);
   // THEN past it, the others are sampled without it: present for max_age steps, then absent
-  for (size_t i : {0, 1, 3}) fly(tr, i, 1501, 6000, 1.501);
-  const auto o = tr.poll(6.0, &out);
+  // (polled every 0.1 s, as the monitor polls; it is silent from 1 s + the liveness timeout).
+  std::optional<Outcome> o;
+  for (std::int64_t k = 1501; k <= 6000 && !o; k += 100) {
+    for (size_t i : {0, 1, 3}) fly(tr, i, k, std::min<std::int64_t>(k + 99, 6000), 0.001 * static_cast<double>(k));
+    const double now = 0.001 * static_cast<double>(std::min<std::int64_t>(k + 99, 6000));
+    CHECK(tr.alive(2, now) == (now < 1.0 + kLivenessTimeout_s - 0.05));
+    o = tr.poll(now, &out);
+  }
   REQUIRE(o.has_value());
   CHECK(*o == Outcome::lost);
   CHECK(tr.alive_count(6.0) == 3);
@@ -262,10 +268,47 @@ TEST_CASE("SwarmTracker: a silent swarm ends the same way under both clocks: los
     references(tr, 1000);
     for (size_t i = 0; i < 4; ++i) fly(tr, i, 0, 1000, 0.0);
     CHECK_FALSE(tr.poll(1.0, &out).has_value());
-    const auto o = tr.poll(1.0 + kLivenessTimeout_s + 0.1, &out);  // everyone silent
+    // Polled every 0.1 s, as the monitor polls: everyone silent from 1 s + the liveness timeout.
+    std::optional<Outcome> o;
+    double ended = 1.0;
+    while (!o && ended < 10.0) o = tr.poll(ended += 0.1, &out);
     REQUIRE(o.has_value());
     CHECK(*o == Outcome::lost);
+    CHECK(ended == Approx(1.0 + kLivenessTimeout_s).margin(0.11));
     CHECK(tr.losses().size() == 4);
+  }
+}
+
+TEST_CASE("SwarmTracker: the judge's own stall is not the swarm's silence", "[policy]") {
+  // The monitor starved of CPU for 3 s (32 agents under SCHED_FIFO on 2 cores): when it runs
+  // again, its listeners deliver what the agents sent meanwhile, one agent after the other. No
+  // agent is lost for it, and no tick is taken without an agent that is merely late.
+  const Scenario s = load_scenario(kDir + "square.yaml");
+  const TickSchedule ticks(s, 10.0, 100.0);
+  for (const bool lockstep : {false, true}) {
+    SwarmTracker tr(s, ticks, lockstep);
+    std::vector<SwarmTracker::Sample> out;
+    references(tr, 10000);
+    for (size_t i = 0; i < 4; ++i) fly(tr, i, 0, 1000, 0.0);
+    CHECK_FALSE(tr.poll(1.0, &out).has_value());
+    // 3 s later the judge polls before any listener has run: everyone looks 3 s old.
+    CHECK_FALSE(tr.poll(4.0, &out).has_value());
+    CHECK(tr.alive_count(4.0) == 4);
+    // Then the backlog arrives at once (stamps a microsecond apart): agents 0 and 1 up to step
+    // 4000 first, 2 and 3 50 ms later.
+    fly(tr, 0, 1001, 4000, 4.001, 1e6), fly(tr, 1, 1001, 4000, 4.001, 1e6);
+    CHECK_FALSE(tr.poll(4.05, &out).has_value());
+    CHECK(out.back().k == 1000);  // held back by the late ones
+    fly(tr, 2, 1001, 4000, 4.06, 1e6), fly(tr, 3, 1001, 4000, 4.06, 1e6);
+    for (size_t i = 0; i < 4; ++i) fly(tr, i, 4001, 10000, 4.1);
+    std::optional<Outcome> o;
+    for (double t = 4.1; !o && t < 12.0; t += 0.1) o = tr.poll(t, &out);
+    REQUIRE(o.has_value());
+    CHECK(*o == Outcome::completed);
+    CHECK(tr.losses().empty());
+    for (const auto& smp : out) {
+      for (size_t i = 0; i < 4; ++i) REQUIRE(smp.present[i]);
+    }
   }
 }
 

@@ -116,6 +116,7 @@ void SwarmTracker::on_truth(size_t i, std::int64_t k, const RigidBodyState& x, d
   View& v = views_[i];
   v.heard = now;
   if (first_heard_ < 0.0) first_heard_ = now;
+  v.silent_s = 0.0;
   if (!lockstep_ && k < v.newest) {
     // Steps only go forward in one agent process: this is a restarted one.
     v.truth.clear();
@@ -146,6 +147,7 @@ void SwarmTracker::on_status(size_t i, std::int64_t k, Report report, double now
   View& v = views_[i];
   v.heard = now;
   if (first_heard_ < 0.0) first_heard_ = now;
+  v.silent_s = 0.0;
   if (report == Report::running) {
     if (v.final_step && k < *v.final_step) v.final_step.reset(), v.landed = false;  // restarted
     return;
@@ -163,7 +165,10 @@ void SwarmTracker::on_reference(std::int64_t k, const Quat& q_WD) {
 
 bool SwarmTracker::alive(size_t i, double now) const {
   const View& v = views_[i];
-  return v.heard >= 0.0 && now - v.heard < kLivenessTimeout_s;
+  if (v.heard < 0.0) return false;
+  double silent = v.silent_s;  // counted up to the last poll; and since then, as poll() will
+  if (last_poll_ >= 0.0 && now > last_poll_) silent = std::min(silent + std::min(now - last_poll_, kStatusPeriod_s), now - v.heard);
+  return silent < kLivenessTimeout_s;
 }
 
 size_t SwarmTracker::alive_count(double now) const {
@@ -235,6 +240,16 @@ void SwarmTracker::take(std::int64_t k, bool last, double now, std::vector<Sampl
 
 std::optional<Outcome> SwarmTracker::poll(double now, std::vector<Sample>* out) {
   if (last_progress_ < 0.0) last_progress_ = now;
+  // Time passes for the swarm's silence and for the stall rule only while this judge runs: a
+  // longer gap between two polls is its own stall, and counts as kStatusPeriod_s.
+  if (last_poll_ >= 0.0 && now > last_poll_) {
+    const double counted = std::min(now - last_poll_, kStatusPeriod_s);
+    last_progress_ += (now - last_poll_) - counted;
+    for (View& v : views_) {
+      if (v.heard >= 0.0) v.silent_s = std::min(v.silent_s + counted, now - v.heard);
+    }
+  }
+  last_poll_ = now;
   const size_t n = views_.size();
   for (;;) {
     const std::int64_t k = ticks_.next(next_);

@@ -6,11 +6,14 @@
 //     SwarmTracker), with the exit status that goes with it.
 //
 // Definitions (README, "Run policy"):
-//   alive    an agent is alive while something of it (truth or status) was heard within the last
-//            kLivenessTimeout_s of wall time; agents publish their status at least every
-//            kStatusPeriod_s, also while a lockstep waits and while a real-time run waits for its
-//            common start. Never heard: not yet alive; a lockstep waits for it, real time for
-//            kJoinTimeout_s.
+//   alive    an agent is alive until it has been silent (neither truth nor status heard) for
+//            kLivenessTimeout_s. Agents publish their status at least every kStatusPeriod_s, also
+//            while a lockstep waits and while a real-time run waits for its common start.
+//            Silence is counted while the judge runs: a gap between two polls longer than
+//            kStatusPeriod_s (the monitor itself starved of CPU, as with 32 agents under
+//            SCHED_FIFO on 2 cores) counts as kStatusPeriod_s, so that the judge's own stall
+//            never reads as the agents'. The same holds for the stall rule. Never heard: not yet
+//            alive; a lockstep waits for it, real time for kJoinTimeout_s.
 //   present  an agent is present in the sample of tick k when its newest truth at or before k is
 //            usable at k by the link's stale rule (link.hpp), and it has not finished before k.
 //            Lockstep samples need the exact truth of tick k. An absent agent leaves a gap in
@@ -137,6 +140,7 @@ class SwarmTracker {
     std::map<std::int64_t, RigidBodyState> truth;  // recent, by step
     std::int64_t newest = -1;      // newest truth step
     double heard = -1.0;           // when last heard (truth or status), -1: never
+    double silent_s = 0.0;         // silence since then, counted over polls (see "alive")
     std::optional<std::int64_t> final_step;  // stopped or landed at this step
     bool landed = false;
     bool absent = false;           // absent from the last sample
@@ -157,6 +161,7 @@ class SwarmTracker {
   std::int64_t next_ = 0;            // the next tick to sample
   double last_progress_ = -1.0;
   double first_heard_ = -1.0;
+  double last_poll_ = -1.0;
   bool any_absent_ = false;
   std::vector<AgentLoss> losses_;
   size_t keep_steps_;
