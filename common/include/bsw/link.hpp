@@ -50,8 +50,9 @@ struct LinkParams {
   LinkFaults faults;
 };
 
-/// Why a link is not valid ("" when it is), and the field it is about: drop in [0, 1),
-/// burst_length 0 or at least max(1, drop / (1 - drop)), 0 <= delay_periods <= max_age_periods.
+/// Why a link is not valid, and the field it is about (nothing when it is valid): drop in
+/// [0, 1), burst_length 0 or at least max(1, drop / (1 - drop)), 0 <= delay_periods <=
+/// max_age_periods.
 struct LinkProblem {
   std::string field;
   std::string reason;
@@ -62,8 +63,9 @@ std::optional<LinkProblem> link_problem(const LinkParams& p);
 std::uint64_t link_seed(std::uint64_t scenario_seed, int receiver_id, int sender_id);
 
 /// Which samples of one stream a faulty link loses. lost(step) depends only on the seed and the
-/// step (the burst chain is advanced over steps, not over calls); steps more than 64 behind the
-/// newest asked for count as lost.
+/// step: independent losses are a hash of both; the burst chain starts at step 0 and is advanced
+/// over steps, not over calls (a step more than 64 behind the newest one asked for counts as
+/// lost).
 class LossProcess {
  public:
   LossProcess(const LinkFaults& f, std::uint64_t seed);
