@@ -118,7 +118,13 @@ rm -f "$out/summary.json" "$out/report.md"   # a reused folder must not report a
 # samples they send (32 agents at N on 2 cores left it gaps of a logged tick, read as losses).
 # It only reads and sleeps between polls. On a LAN it has a ground-station host of its own.
 judge=()
-[ "$rt_priority" -gt 0 ] && judge=(chrt -f $((rt_priority + 1)))
+if [ "$rt_priority" -gt 0 ]; then
+  if chrt -f $((rt_priority + 1)) true 2>/dev/null; then
+    judge=(chrt -f $((rt_priority + 1)))
+  else
+    echo "run_square.sh: SCHED_FIFO not allowed here (root or CAP_SYS_NICE): the monitor runs with normal scheduling" >&2
+  fi
+fi
 # tee ignores Ctrl-C: it must outlive the monitor, which still writes after the signal.
 "${judge[@]}" "$build/monitor/bsw_monitor" "${common[@]}" --out "$out" > "$out/logs/monitor.log" 2> >(trap '' INT TERM; exec tee "$out/logs/monitor.err" >&2) &
 monitor=$!
