@@ -163,12 +163,20 @@ void SwarmTracker::on_reference(std::int64_t k, const Quat& q_WD) {
   while (q_WD_.size() > keep_steps_) q_WD_.erase(q_WD_.begin());
 }
 
+double SwarmTracker::counted_since_poll(double now) const {
+  return last_poll_ >= 0.0 && now > last_poll_ ? std::min(now - last_poll_, kStatusPeriod_s) : 0.0;
+}
+
+double SwarmTracker::silence_at(const View& v, double now) const {
+  // Counted up to the last poll, then as the next poll will count it; never more than the wall
+  // time since it was heard.
+  return std::min(v.silent_s + counted_since_poll(now), now - v.heard);
+}
+
 bool SwarmTracker::alive(size_t i, double now) const {
   const View& v = views_[i];
   if (v.heard < 0.0) return false;
-  double silent = v.silent_s;  // counted up to the last poll; and since then, as poll() will
-  if (last_poll_ >= 0.0 && now > last_poll_) silent = std::min(silent + std::min(now - last_poll_, kStatusPeriod_s), now - v.heard);
-  return silent < kLivenessTimeout_s;
+  return silence_at(v, now) < kLivenessTimeout_s;
 }
 
 size_t SwarmTracker::alive_count(double now) const {
@@ -243,10 +251,9 @@ std::optional<Outcome> SwarmTracker::poll(double now, std::vector<Sample>* out) 
   // Time passes for the swarm's silence and for the stall rule only while this judge runs: a
   // longer gap between two polls is its own stall, and counts as kStatusPeriod_s.
   if (last_poll_ >= 0.0 && now > last_poll_) {
-    const double counted = std::min(now - last_poll_, kStatusPeriod_s);
-    last_progress_ += (now - last_poll_) - counted;
+    last_progress_ += (now - last_poll_) - counted_since_poll(now);
     for (View& v : views_) {
-      if (v.heard >= 0.0) v.silent_s = std::min(v.silent_s + counted, now - v.heard);
+      if (v.heard >= 0.0) v.silent_s = silence_at(v, now);
     }
   }
   last_poll_ = now;

@@ -148,6 +148,10 @@ class SwarmTracker {
   };
   template <class T> void keep(std::map<std::int64_t, T>& history, std::int64_t* extra, std::int64_t k, const T& value);
   bool present_at(const View& v, std::int64_t k) const;
+  /// The part of the time since the last poll that counts (at most kStatusPeriod_s: see "alive").
+  double counted_since_poll(double now) const;
+  /// An agent's silence at `now`, counted that way.
+  double silence_at(const View& v, double now) const;
   std::int64_t reached(const View& v) const;
   void take(std::int64_t k, bool last, double now, std::vector<Sample>* out);
 
