@@ -329,9 +329,7 @@ class AgentNode {
     } else {
       spdlog::warn("agent {}: starting after {:.2f} s without every neighbour discovered", opt_.id, waited_s);
     }
-    if (const std::string err = make_loop_thread_realtime(opt_.rt_priority); !err.empty()) {
-      spdlog::warn("agent {}: normal scheduling ({})", opt_.id, err);
-    }
+    const LoopScheduling scheduling(opt_.rt_priority, "agent " + std::to_string(opt_.id));  // until this returns
     if (common_start) {
       // Announce step 0 ahead of the start: the first write to a newly matched reader is the slow
       // one (it maps the reader's shared-memory port), and it should not fall in the loop.

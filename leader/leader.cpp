@@ -67,13 +67,12 @@ class LeaderNode {
     const auto period = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / hz));
     auto next = Clock::now();
     std::int64_t k0 = 0;
+    std::optional<LoopScheduling> scheduling;  // this function's life: normal again before the teardown
     if (!lockstep_) {
       const bool common_start = opt_.start_at > 0.0;
       const auto t_start = common_start ? steady_at(opt_.start_at) : Clock::time_point{};
       wait_for_leaders(common_start ? t_start : Clock::now() + std::chrono::seconds(30));
-      if (const std::string err = make_loop_thread_realtime(opt_.rt_priority); !err.empty()) {
-        spdlog::warn("leader process: normal scheduling ({})", err);
-      }
+      scheduling.emplace(opt_.rt_priority, "leader process");
       if (common_start) {
         // Step 0's references ahead of the start, so that the leaders have them at their step 0.
         publish(ReferenceGenerator(s_.schedule, hz).next(0));

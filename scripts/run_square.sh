@@ -22,7 +22,9 @@
 #   --rt-priority N  real time: agents' and leader's loops under SCHED_FIFO priority N (needs root
 #                    or CAP_SYS_NICE; default 0, normal scheduling)
 #   --start-delay S  real time: every process starts its loop S seconds after launch, at one
-#                    common instant (default 3 + N/4 for N agents: time to discover each other)
+#                    common instant (default 4 + N²/40 s for N agents, time to discover each
+#                    other: simple discovery's work grows with the square of the processes, and
+#                    32 agents took up to 23 s here)
 #   --link-drop P, --link-burst L, --link-delay D
 #                    link faults for every agent (and the monitor's record): a fraction P of
 #                    the neighbours' samples lost, in bursts of mean length L (0: independently),
@@ -45,7 +47,7 @@ while [ $# -gt 0 ]; do
     --no-report) report=0; shift ;;
     --qos-file) qos_file=$2; shift 2 ;;
     --link-drop|--link-burst|--link-delay) link+=("$1" "$2"); shift 2 ;;
-    -h|--help) sed -n '2,30p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h|--help) sed -n '2,/^set -euo/p' "$0" | sed '$d; s/^# \{0,1\}//'; exit 0 ;;
     *) echo "run_square.sh: unknown option '$1' (see --help)" >&2; exit 2 ;;
   esac
 done
@@ -65,7 +67,7 @@ common+=("${link[@]}")
 if [ "$clock" = real ]; then
   # One common start for every process, after they have had time to discover each other.
   n_agents=$(echo "$ids" | wc -w)
-  [ -n "$start_delay" ] || start_delay=$(( 3 + n_agents / 4 ))
+  [ -n "$start_delay" ] || start_delay=$(( 4 + n_agents * n_agents / 40 ))
   common+=(--start-at "$(echo "$(date +%s.%N) + $start_delay" | bc -l)")
 fi
 

@@ -2,6 +2,7 @@
 // with the operator's commands (reference.hpp): the rules the simulator and the monitor share.
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
@@ -402,5 +403,31 @@ TEST_CASE("SwarmTracker: agents not yet heard hold a lockstep back, and real tim
     CHECK(tr.losses()[0].agent_id == 4);
     CHECK(tr.losses()[0].reason == "never heard");
     CHECK(tr.losses()[0].k == 0);
+  }
+  {
+    // Waiting for a common start: three agents announce step 0 for 20 s, the fourth is discovered
+    // late. Nobody is late before the swarm flies, and the join clock starts when it does.
+    SwarmTracker tr(s, ticks, false);
+    std::vector<SwarmTracker::Sample> out;
+    for (size_t i : {0, 1, 2}) fly(tr, i, 0, 0, 0.0);
+    for (double now = 0.0; now < 20.0; now += 0.5) {
+      for (size_t i : {0, 1, 2}) tr.on_status(i, 0, SwarmTracker::Report::running, now);
+      REQUIRE_FALSE(tr.poll(now, &out).has_value());
+    }
+    CHECK(out.empty());
+    CHECK(tr.losses().empty());
+    for (size_t i : {0, 1, 2}) fly(tr, i, 1, 2000, 20.0);  // the swarm flies from 20 s
+    for (double now = 20.5; now < 20.0 + kJoinTimeout_s - 0.1; now += 0.5) {
+      for (size_t i : {0, 1, 2}) tr.on_status(i, 2000, SwarmTracker::Report::running, now);
+      REQUIRE_FALSE(tr.poll(now, &out).has_value());
+    }
+    CHECK(out.empty());  // still held back for the fourth
+    fly(tr, 3, 0, 2000, 24.0);  // it comes 4 s into the flight: joined in time
+    const auto o = tr.poll(24.5, &out);
+    REQUIRE(o.has_value());
+    CHECK(*o == Outcome::completed);
+    CHECK(tr.losses().empty());
+    REQUIRE(out.size() == 201);  // ticks 0, 10, ..., 2000
+    for (const auto& smp : out) CHECK(std::count(smp.present.begin(), smp.present.end(), true) == 4);
   }
 }

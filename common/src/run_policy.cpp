@@ -115,7 +115,7 @@ SwarmTracker::SwarmTracker(const Scenario& s, const TickSchedule& ticks, bool lo
 void SwarmTracker::on_truth(size_t i, std::int64_t k, const RigidBodyState& x, double now) {
   View& v = views_[i];
   v.heard = now;
-  if (first_heard_ < 0.0) first_heard_ = now;
+  if (k > 0 && first_flying_ < 0.0) first_flying_ = now;
   v.silent_s = 0.0;
   if (!lockstep_ && k < v.newest) {
     // Steps only go forward in one agent process: this is a restarted one.
@@ -146,7 +146,7 @@ template <class T> void SwarmTracker::keep(std::map<std::int64_t, T>& history, s
 void SwarmTracker::on_status(size_t i, std::int64_t k, Report report, double now) {
   View& v = views_[i];
   v.heard = now;
-  if (first_heard_ < 0.0) first_heard_ = now;
+  if (k > 0 && first_flying_ < 0.0) first_flying_ = now;
   v.silent_s = 0.0;
   if (report == Report::running) {
     if (v.final_step && k < *v.final_step) v.final_step.reset(), v.landed = false;  // restarted
@@ -278,8 +278,9 @@ std::optional<Outcome> SwarmTracker::poll(double now, std::vector<Sample>* out) 
       }
       if (v.heard < 0.0) {
         // Never heard. A lockstep cannot start without it; in real time the others wait for it
-        // kJoinTimeout_s after the first agent was heard, then fly on without it.
-        if (lockstep_ || first_heard_ < 0.0 || now - first_heard_ < kJoinTimeout_s) blocked = true;
+        // kJoinTimeout_s after the first agent was heard beyond step 0 (a swarm waiting for its
+        // common start announces step 0 and may wait long), then fly on without it.
+        if (lockstep_ || first_flying_ < 0.0 || now - first_flying_ < kJoinTimeout_s) blocked = true;
         continue;
       }
       if (!alive(i, now)) {

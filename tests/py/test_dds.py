@@ -450,3 +450,4 @@ class TestCycloneSubscriber:
 
     def test_no_process_killed_no_shared_memory_left(self, seen):
         assert_no_leftovers(seen["leftovers"])
+

@@ -13,7 +13,7 @@
 //            kStatusPeriod_s (the monitor itself starved of CPU, as with 32 agents under
 //            SCHED_FIFO on 2 cores) counts as kStatusPeriod_s, so that the judge's own stall
 //            never reads as the agents'. The same holds for the stall rule. Never heard: not yet
-//            alive; a lockstep waits for it, real time for kJoinTimeout_s.
+//            alive; a lockstep waits for it, real time for kJoinTimeout_s once the swarm flies.
 //   present  an agent is present in the sample of tick k when its newest truth at or before k is
 //            usable at k by the link's stale rule (link.hpp), and it has not finished before k.
 //            Lockstep samples need the exact truth of tick k. An absent agent leaves a gap in
@@ -40,8 +40,10 @@ constexpr double kStatusPeriod_s = 0.5;
 /// A swarm that samples no tick for this long while an agent is lost has stalled (a lockstep
 /// cannot step without every agent): the run ends, lost.
 constexpr double kStallTimeout_s = 5.0;
-/// Real time: an agent never heard holds the others back this long after the first agent was
-/// heard, then the run goes on without it (lost, "never heard"). A lockstep always waits.
+/// Real time: an agent never heard holds the others back this long after the first step beyond 0
+/// was heard (the swarm has begun to fly), then the run goes on without it (lost, "never heard").
+/// While the swarm waits for its common start it only announces step 0, and nobody is late. A
+/// lockstep always waits.
 constexpr double kJoinTimeout_s = 5.0;
 
 /// The one end-step formula: the last control tick of a run of duration_s.
@@ -164,7 +166,7 @@ class SwarmTracker {
   std::int64_t q_extra_ = -1;
   std::int64_t next_ = 0;            // the next tick to sample
   double last_progress_ = -1.0;
-  double first_heard_ = -1.0;
+  double first_flying_ = -1.0;      // when a step beyond 0 was first heard
   double last_poll_ = -1.0;
   bool any_absent_ = false;
   std::vector<AgentLoss> losses_;

@@ -50,6 +50,32 @@ inline std::string make_loop_thread_realtime(int priority) {
   return {};
 }
 
+/// A control loop's scheduling for the guard's life: make_loop_thread_realtime(priority) (a
+/// refusal is logged, and the loop runs with normal scheduling), then normal scheduling again.
+/// The DDS teardown after the loop must not run at real-time priority: Fast DDS 2.9 cancels a
+/// departed peer's lease timer without waiting for a callback already under way
+/// (PDP::check_remote_participant_liveliness), and a SCHED_FIFO thread that preempts that
+/// callback makes the race likely: with 34 participants leaving at once, some process aborted on
+/// that assertion in 5 of 8 such runs (32 agents at 50 Hz on 2 cores).
+class LoopScheduling {
+ public:
+  LoopScheduling(int priority, const std::string& who) {
+    const std::string err = make_loop_thread_realtime(priority);
+    if (!err.empty()) spdlog::warn("{}: normal scheduling ({})", who, err);
+    fifo_ = priority > 0 && err.empty();
+  }
+  ~LoopScheduling() {
+    if (!fifo_) return;
+    sched_param sp{};
+    pthread_setschedparam(pthread_self(), SCHED_OTHER, &sp);
+  }
+  LoopScheduling(const LoopScheduling&) = delete;
+  LoopScheduling& operator=(const LoopScheduling&) = delete;
+
+ private:
+  bool fifo_ = false;
+};
+
 /// Sleeps until t, or until a shutdown is requested (checked every 50 ms).
 inline void wait_until(std::chrono::steady_clock::time_point t) {
   while (!shutdown_requested() && std::chrono::steady_clock::now() < t) {
