@@ -71,7 +71,7 @@ if [ "$clock" = real ]; then
   common+=(--start-at "$(echo "$(date +%s.%N) + $start_delay" | bc -l)")
 fi
 
-pids=()
+pids=() names=()
 stop_all() {
   # Terminate, give every process 20 s to stop cleanly (it flushes and removes its DDS
   # resources), then kill what is left and remove the shared memory it leaves behind.
@@ -90,8 +90,19 @@ stop_all() {
       killed=1
     fi
   done
-  wait 2>/dev/null || true
-  pids=()
+  # Say which process died of a signal (SIGKILL from outside, an abort): the run's outcome says
+  # what the swarm saw, this says why. A process that handles SIGTERM exits 130; the monitor's
+  # status was taken by the main wait (127 here).
+  local i st
+  for i in "${!pids[@]}"; do
+    st=0
+    wait "${pids[$i]}" 2>/dev/null || st=$?
+    if [ "$st" -gt 128 ] && [ "$st" -ne 130 ]; then
+      echo "run_square.sh: ${names[$i]} (pid ${pids[$i]}) died of signal $((st - 128)) ($(kill -l $((st - 128)) 2>/dev/null || echo ?))" >&2
+      killed=1
+    fi
+  done
+  pids=() names=()
   # A killed process cannot remove its shared memory: remove this domain's (no other run uses
   # the domain), and let Fast DDS clean any other zombie segment it recognises as such.
   if [ "${killed:-0}" -eq 1 ]; then
@@ -130,12 +141,12 @@ fi
 # tee ignores Ctrl-C: it must outlive the monitor, which still writes after the signal.
 "${judge[@]}" "$build/monitor/bsw_monitor" "${common[@]}" --out "$out" > "$out/logs/monitor.log" 2> >(trap '' INT TERM; exec tee "$out/logs/monitor.err" >&2) &
 monitor=$!
-pids+=("$monitor")
+pids+=("$monitor") names+=(monitor)
 "$build/leader/bsw_leader" "${common[@]}" --rt-priority "$rt_priority" > "$out/logs/leader.log" 2>&1 &
-pids+=($!)
+pids+=($!) names+=("leader process")
 for id in $ids; do
   "$build/agent/bsw_agent" --id "$id" "${common[@]}" --rt-priority "$rt_priority" > "$out/logs/agent_$id.log" 2>&1 &
-  pids+=($!)
+  pids+=($!) names+=("agent $id")
 done
 
 set +e
@@ -144,6 +155,10 @@ rc=$?
 while kill -0 "$monitor" 2>/dev/null; do wait "$monitor"; rc=$?; done  # a signal ended the wait
 set -e
 [ $interrupted -eq 1 ] && rc=130
+if [ "$rc" -gt 128 ] && [ "$rc" -ne 130 ]; then
+  echo "run_square.sh: the monitor (pid $monitor) died of signal $((rc - 128))" >&2
+  killed=1
+fi
 echo
 cat "$out/logs/monitor.log"
 stop_all

@@ -115,7 +115,8 @@ STOPPABLE = {"bsw_agent": "agent 3 (", "bsw_leader": "leader process: ", "bsw_mo
 
 class TestSignals:
     """Every executable answers --help, and shuts down cleanly, with exit status 130, on SIGINT and
-    on SIGTERM; so does the main job on a group SIGINT (a terminal's Ctrl-C)."""
+    on SIGTERM; so does the main job on a group SIGINT (a terminal's Ctrl-C). An agent killed with
+    SIGKILL ends the main job lost, and the script says which process died of what."""
 
     @pytest.fixture(scope="class")
     def results(self, launcher, build_dir, domain, workdir):
@@ -151,18 +152,29 @@ class TestSignals:
         out = d / "sq_int"
         p = run_square(launcher, "run_square_int", build_dir, domain, "--clock", "sim", "--duration", 100, "--out", out)
 
-        def flown():        # the monitor's live status has reached t >= 2 s: the swarm is flying
-            times = re.findall(r"t=\s*([0-9.]+) s  alive", text_of(out / "logs" / "monitor.err"))
+        def flown(folder):  # the monitor's live status has reached t >= 2 s: the swarm is flying
+            times = re.findall(r"t=\s*([0-9.]+) s  alive", text_of(folder / "logs" / "monitor.err"))
             return times and max(float(t) for t in times) >= 2.0
-        wait_until(flown, timeout=120, what="the square to fly 2 s", process=p, interval=0.1)
+        wait_until(lambda: flown(out), timeout=120, what="the square to fly 2 s", process=p, interval=0.1)
         p.signal_group(signal.SIGINT)
         try:
             rc = p.popen.wait(timeout=60)
         except subprocess.TimeoutExpired:
             rc = None
         left = processes_on_domain(domain)
+        # An agent killed with SIGKILL in mid-flight (simulated clock): the lockstep stalls, the run
+        # ends lost, the script says which process died of what, and removes the shared memory the
+        # dead process could not (the leftovers check below).
+        killed_out = d / "sq_kill"
+        k = run_square(launcher, "run_square_kill", build_dir, domain, "--clock", "sim", "--duration", 100,
+                       "--out", killed_out, "--no-report")
+        wait_until(lambda: flown(killed_out), timeout=120, what="the square to fly 2 s", process=k, interval=0.1)
+        agent3 = [pid for pid, cmd in processes_on_domain(domain) if "bsw_agent" in cmd and " --id 3 " in f"{cmd} "]
+        assert len(agent3) == 1, processes_on_domain(domain)
+        os.kill(agent3[0], signal.SIGKILL)
+        killed = dict(rc=k.popen.wait(timeout=120), pid=agent3[0], log=k.output(), out=killed_out)
         return dict(helps=helps, stopped=stopped, rc=rc, left=left, out=out, mon=d / "mon_SIGINT",
-                    leftovers=stop_and_check_shared_memory(launcher, domain))
+                    killed=killed, leftovers=stop_and_check_shared_memory(launcher, domain))
 
     @pytest.mark.parametrize("exe", EXECUTABLES)
     def test_help_exits_0_and_describes_its_options(self, results, exe):
@@ -189,6 +201,14 @@ class TestSignals:
     def test_its_report_was_drawn(self, results):
         report = text_of(results["out"] / "report.md")
         assert report and "INTERRUPTED" in report
+
+    def test_a_killed_agent_ends_the_run_lost_and_run_square_says_it_died_of_sigkill(self, results):
+        k = results["killed"]
+        assert k["rc"] == 4, k["log"]
+        assert f"agent 3 (pid {k['pid']}) died of signal 9 (KILL)" in k["log"]
+        summary = read_summary(k["out"])
+        assert summary["outcome"] == "lost"
+        assert [(l["agent"], l["reason"]) for l in summary["losses"]] == [(3, "silent")]
 
     def test_no_process_killed_no_shared_memory_left(self, results):
         assert_no_leftovers(results["leftovers"])
