@@ -29,7 +29,7 @@ set_target_properties(bsw_idl PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 # The DDS layer (idl/dds, included as "dds/..."): participant, topic registry, IDL <-> core
 # conversions, the options of a DDS process.
-add_library(bsw_dds STATIC dds/participant.cpp dds/topics.cpp dds/convert.cpp dds/node.cpp)
+add_library(bsw_dds STATIC dds/participant.cpp dds/transport.cpp dds/topics.cpp dds/convert.cpp dds/node.cpp)
 add_library(bearingswarm::dds ALIAS bsw_dds)
 target_include_directories(bsw_dds PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(bsw_dds PUBLIC bsw_idl bearingswarm::core bearingswarm::process spdlog::spdlog CLI11::CLI11

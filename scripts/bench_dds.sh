@@ -6,9 +6,11 @@
 #   3. simulated clock: the 200 s square at 1 kHz, wall time;
 #   4. scale: a generated 32-agent formation at 50 Hz in real time: discovery, missed deadlines,
 #      convergence;
-#   5. transport: the 1 kHz square in real time with the project's participant profile (Fast
-#      DDS's default transports, shared memory and UDPv4), with UDPv4 only and with shared memory
-#      only: the agents' CPU and the machine's UDP datagrams per second, 20 to 30 s into the run.
+#   5. transport: the 1 kHz square in real time with the project's participant profile (shared
+#      memory, then UDPv4 for the peers it does not reach: idl/dds/transport.hpp), with Fast DDS's
+#      own pair (UDPv4+SHM: every same-host sample sent over both), with UDPv4 only and with
+#      shared memory only: the agents' CPU and the machine's UDP datagrams per second, 20 to 30 s
+#      into the run.
 # RT_PRIORITY=N runs the real-time loops under SCHED_FIFO priority N (run_square.sh --rt-priority).
 #   scripts/bench_dds.sh [latency|realtime500|lockstep|scale|transport ...]   (default: all five)
 set -euo pipefail
@@ -67,24 +69,32 @@ for c in $cases; do
       echo "== transport: square in real time at 1 kHz, 10 s measured from 20 s (UDP counts are the whole machine's)"
       qos=$build/share/bearingswarm/bearingswarm_qos.xml
       cp "$qos" "$tmp/default.xml"
-      for kind in UDPv4 SHM; do  # the participant profile with this one transport
-        sed -e "s#^  <profiles>#  <profiles><transport_descriptors><transport_descriptor><transport_id>only</transport_id><type>$kind</type></transport_descriptor></transport_descriptors>#" \
-            -e 's#<name>bearingswarm</name>#<name>bearingswarm</name><userTransports><transport_id>only</transport_id></userTransports><useBuiltinTransports>false</useBuiltinTransports>#' \
-            "$qos" > "$tmp/$kind.xml"
+      # The participant profile with these transports declared (then the project leaves them
+      # as they are): UDPv4 only, shared memory only, and both as Fast DDS's built-in pair, which
+      # sends to a same-host peer over both.
+      for kinds in UDPv4 SHM "UDPv4 SHM"; do
+        descriptors="" ids=""
+        for k in $kinds; do
+          descriptors+="<transport_descriptor><transport_id>$k</transport_id><type>$k</type></transport_descriptor>"
+          ids+="<transport_id>$k</transport_id>"
+        done
+        sed -e "s#^  <profiles>#  <profiles><transport_descriptors>$descriptors</transport_descriptors>#" \
+            -e "s#<name>bearingswarm</name>#<name>bearingswarm</name><userTransports>$ids</userTransports><useBuiltinTransports>false</useBuiltinTransports>#" \
+            "$qos" > "$tmp/${kinds// /+}.xml"
       done
       udp_out() { awk '/^Udp:/ { getline; print $5 }' /proc/net/snmp; }
       agents_cpu() {  # the run's agents' user + system CPU [clock ticks]
         for p in $(pgrep -f "bsw_agent .*--domain $1 "); do awk '{ print $14 + $15 }' "/proc/$p/stat"; done | awk '{ s += $1 } END { print s + 0 }'
       }
       hz=$(getconf CLK_TCK)
-      for v in default UDPv4 SHM; do
+      for v in default UDPv4+SHM UDPv4 SHM; do
         run_square --clock real ${RT_PRIORITY:+--rt-priority $RT_PRIORITY} --duration 40 --domain 93 --qos-file "$tmp/$v.xml" \
           --out "$tmp/tr_$v" > "$tmp/tr_$v.log" 2>&1 &
         sq=$!
         sleep 24  # 4 s to the common start, then 20 s of flight
         u0=$(udp_out); c0=$(agents_cpu 93); sleep 10; u1=$(udp_out); c1=$(agents_cpu 93)
-        wait $sq || true
-        printf '  %-8s agents CPU %5.2f s in 10 s, UDP datagrams sent %6d/s\n' "$v" "$(echo "($c1 - $c0) / $hz" | bc -l)" $(( (u1 - u0) / 10 ))
+        rc=0; wait $sq || rc=$?
+        printf '  %-10s agents CPU %5.2f s in 10 s, UDP datagrams sent %6d/s; run exit %d\n' "$v" "$(echo "($c1 - $c0) / $hz" | bc -l)" $(( (u1 - u0) / 10 )) $rc
       done
       ;;
     *) echo "unknown case $c" >&2; exit 2 ;;

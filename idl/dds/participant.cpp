@@ -4,6 +4,8 @@
 #include <fastrtps/types/TypeObjectFactory.h>
 #include <spdlog/spdlog.h>
 
+#include "dds/transport.hpp"
+
 namespace bsw::dds {
 
 using namespace eprosima::fastdds::dds;
@@ -71,6 +73,7 @@ Participant::Participant(const ParticipantOptions& opt) : timing_(opt.timing) {
     throw std::runtime_error(opt.qos_file + ": no participant profile 'bsw.participant'");
   }
   qos.name(opt.name);
+  if (use_shm_first_transports(qos)) spdlog::debug("transports: shared memory, then UDPv4 for the peers it does not reach");
   participant_ = factory->create_participant(opt.domain, qos);
   if (participant_ == nullptr) throw std::runtime_error("cannot create a DDS participant on domain " + std::to_string(opt.domain));
   publisher_ = participant_->create_publisher(PUBLISHER_QOS_DEFAULT);

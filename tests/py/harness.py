@@ -225,6 +225,47 @@ def udp_port_bound(pid, port):
     return False
 
 
+# ------------------------------------------------------------------------ network namespaces
+
+class NetworkNamespace:
+    """A network namespace this test creates and removes (as root): loopback up and a veth pair
+    inside it, both ends addressed in 192.0.2.0/24 (TEST-NET-1), so that a participant in it sees
+    a LAN interface as on a real host; no link leaves it. Processes run in it through prefix()."""
+
+    def __init__(self, name):
+        self.name = name
+        if os.geteuid() != 0 or shutil.which("ip") is None:
+            pytest.skip("needs root and iproute2 to create a network namespace")
+        if name in subprocess.run(["ip", "netns", "list"], capture_output=True, text=True, timeout=30).stdout.split():
+            subprocess.run(["ip", "netns", "del", name], timeout=30, check=False)  # a killed run's leftover
+        made = subprocess.run(["ip", "netns", "add", name], capture_output=True, text=True, timeout=30)
+        if made.returncode != 0:
+            pytest.skip(f"cannot create a network namespace here: {made.stderr.strip()}")
+        try:
+            for cmd in (["link", "set", "lo", "up"], ["link", "add", "bsw0", "type", "veth", "peer", "name", "bsw1"],
+                        ["addr", "add", "192.0.2.1/24", "dev", "bsw0"], ["addr", "add", "192.0.2.2/24", "dev", "bsw1"],
+                        ["link", "set", "bsw0", "up"], ["link", "set", "bsw1", "up"]):
+                subprocess.run(["ip", "-n", name, *cmd], capture_output=True, text=True, timeout=30, check=True)
+        except subprocess.CalledProcessError as e:
+            self.remove()
+            pytest.fail(f"network namespace {name}: ip {' '.join(e.cmd[3:])}: {e.stderr.strip()}")
+
+    def prefix(self):
+        """The argv prefix that runs a command inside the namespace."""
+        return ["ip", "netns", "exec", self.name]
+
+    def udp_datagrams_sent(self):
+        """The namespace's count of UDP datagrams sent (/proc/net/snmp, Udp OutDatagrams)."""
+        snmp = subprocess.run([*self.prefix(), "cat", "/proc/net/snmp"], capture_output=True, text=True,
+                              timeout=30, check=True).stdout.split("\n")
+        header, values = [line.split() for line in snmp if line.startswith("Udp:")][:2]
+        return int(values[header.index("OutDatagrams")])
+
+    def remove(self):
+        """Deletes the namespace and the links in it (call once nothing runs in it)."""
+        subprocess.run(["ip", "netns", "del", self.name], capture_output=True, timeout=30, check=False)
+
+
 # ---------------------------------------------------------------------------- the main job
 
 def square_200hz(path):

@@ -7,11 +7,12 @@ import os
 import re
 import signal
 import subprocess
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-from harness import (SQUARE, discovery_port, first_difference, assert_no_leftovers, processes_on_domain, read_run, read_summary, run_square,
+from harness import (RUN_SQUARE, SQUARE, NetworkNamespace, discovery_port, first_difference, assert_no_leftovers, processes_on_domain, read_run, read_summary, run_square,
                      square_200hz, stop_and_check_shared_memory, text_of, udp_port_bound, wait_until)
 
 import bsw_runfolder
@@ -471,3 +472,75 @@ class TestCycloneSubscriber:
     def test_no_process_killed_no_shared_memory_left(self, seen):
         assert_no_leftovers(seen["leftovers"])
 
+
+
+# ------------------------------------------------------------------------------------------
+
+def declared_transports(qos_file, out, kinds):
+    """A copy of the project's QoS file whose participant profile declares these Fast DDS
+    transports (then the project leaves them as they are: idl/dds/transport.hpp)."""
+    descriptors = "".join(f"<transport_descriptor><transport_id>{k}</transport_id><type>{k}</type>"
+                          f"</transport_descriptor>" for k in kinds)
+    ids = "".join(f"<transport_id>{k}</transport_id>" for k in kinds)
+    text = Path(qos_file).read_text()
+    text, a = re.subn(r"^  <profiles>", f"  <profiles><transport_descriptors>{descriptors}</transport_descriptors>",
+                      text, count=1, flags=re.M)
+    text, b = re.subn(r"<name>bearingswarm</name>", f"<name>bearingswarm</name><userTransports>{ids}</userTransports>"
+                      "<useBuiltinTransports>false</useBuiltinTransports>", text, count=1)
+    assert a == b == 1, f"{qos_file}: no <profiles> or participant <name> to extend"
+    Path(out).write_text(text)
+    return out
+
+
+class TestTransport:
+    """A swarm on one host sends its samples over shared memory only, not over UDP as well: Fast
+    DDS 2.9's own transports send each sample to a same-host peer over both (idl/dds/transport.hpp).
+    Counted in a network namespace of the test's own, whose only traffic is the swarm's, with a
+    LAN interface in it as a host has. (Peers that shared memory does not reach still get UDP: the
+    Cyclone DDS subscriber of dds.cyclone_subscriber, on this host, reads the swarm over UDP.)"""
+
+    SECONDS = 8             # of flight, at 200 Hz: 4 agents x 1600 steps
+
+    @pytest.fixture(scope="class")
+    def counted(self, launcher, build_dir, domain, workdir):
+        d = workdir / "transport"
+        d.mkdir()
+        scenario = square_200hz(d / "square200.yaml")
+        pair = declared_transports(build_dir / "share" / "bearingswarm" / "bearingswarm_qos.xml", d / "pair.xml",
+                                   ["UDPv4", "SHM"])
+        ns = NetworkNamespace(f"bsw-test-{domain}")
+        found = {}
+        try:
+            for name, qos in (("shipped", []), ("fastdds_pair", ["--qos-file", pair])):
+                before = ns.udp_datagrams_sent()
+                p = launcher.start(f"transport_{name}", [*ns.prefix(), RUN_SQUARE, "--domain", domain, "--scenario", scenario,
+                                                         "--clock", "real", "--duration", self.SECONDS, *qos,
+                                                         "--out", d / name, "--no-report"],
+                                   env={"BUILD_DIR": str(build_dir)})
+                rc = p.wait(timeout=240)
+                steps = sum(int(m) for i in (1, 2, 3, 4) for m in re.findall(
+                    r"stopped at step (\d+)", text_of(d / name / "logs" / f"agent_{i}.log")))
+                found[name] = dict(rc=rc, udp=ns.udp_datagrams_sent() - before, agent_steps=steps,
+                                   summary=read_summary(d / name))
+                print(f"{name}: exit {rc}, {found[name]['udp']} UDP datagrams over {steps} agent steps")
+        finally:
+            found["leftovers"] = stop_and_check_shared_memory(launcher, domain)
+            ns.remove()
+        return found
+
+    @pytest.mark.parametrize("name", ["shipped", "fastdds_pair"])
+    def test_every_agent_flew_the_whole_run_and_the_monitor_saw_it_complete(self, counted, name):
+        assert counted[name]["agent_steps"] == 4 * self.SECONDS * 200
+        assert counted[name]["summary"]["outcome"] == "completed"
+
+    def test_the_shipped_transports_send_under_one_udp_datagram_per_10_agent_steps(self, counted):
+        # Discovery and liveliness only: a sample sent over UDP would be 3 or more per agent step
+        # (state and measurements to each neighbour, truth to the monitor).
+        assert counted["shipped"]["udp"] < 0.1 * counted["shipped"]["agent_steps"]
+
+    def test_fastdds_own_pair_sends_every_sample_over_udp_too(self, counted):
+        # The control: what the shipped transports avoid, measured the same way.
+        assert counted["fastdds_pair"]["udp"] > 3 * counted["fastdds_pair"]["agent_steps"]
+
+    def test_no_process_killed_no_shared_memory_left(self, counted):
+        assert_no_leftovers(counted["leftovers"])
