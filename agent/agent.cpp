@@ -20,6 +20,7 @@
 #include "bsw/reference.hpp"
 #include "bsw/rng.hpp"
 #include "bsw/run_policy.hpp"
+#include "bsw/sample_check.hpp"
 #include "bsw/realtime.hpp"
 #include "dds/convert.hpp"
 #include "dds/node.hpp"
@@ -35,10 +36,6 @@ struct Options : NodeOptions {
   double land_settle_s = kLandSettle_s;
   double sync_wait = 0.5;
 };
-
-double wall_seconds() {
-  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
-}
 
 /// What arrives from the neighbours and the leader process, filled by DDS listener threads.
 struct Inbox {
@@ -72,22 +69,26 @@ class AgentNode {
     // Agent i subscribes only to its neighbours' topics: traffic follows the graph's edges.
     for (size_t k = 0; k < rt_.neighbors().size(); ++k) {
       const int jid = s.agents[static_cast<size_t>(rt_.neighbors()[k])].id;
-      truth_r_.push_back(dds_.reader<Topic::truth>(jid, [this, k](const Reader<v1::SimTruth>& r) {
+      truth_r_.push_back(dds_.reader<Topic::truth>(jid, [this, k, jid](const Reader<v1::SimTruth>& r) {
         std::lock_guard<std::mutex> lock(inbox_.m);
         r.take_each([&](const v1::SimTruth& t) {
-          count_received(k, t.agent_id());
-          inbox_.slots[k].truth[t.step()] = from_truth(t);
+          const RigidBodyState x = from_truth(t);
+          if (!accept(Topic::truth, jid, check_header(t.agent_id(), t.step(), t.stamp_s(), jid), check_value(x))) return;
+          ++received_[k];
+          inbox_.slots[k].truth[t.step()] = x;
           inbox_.slots[k].truth_stamp = t.stamp_s();
           inbox_.slots[k].truth_rx = Clock::now();
         });
         wake_if_ready();
       }));
-      state_r_.push_back(dds_.reader<Topic::state>(jid, [this, k](const Reader<v1::AgentState>& r) {
+      state_r_.push_back(dds_.reader<Topic::state>(jid, [this, k, jid](const Reader<v1::AgentState>& r) {
         std::lock_guard<std::mutex> lock(inbox_.m);
         r.take_each([&](const v1::AgentState& st) {
-          count_received(k, st.agent_id());
-          if (!lockstep_) inbox_.slots[k].msg_stamp = st.stamp_s(), arrival_.add(wall_seconds() - st.stamp_s());
-          inbox_.slots[k].msg[st.step()] = from_state(st);
+          const NeighborBroadcast b = from_state(st);
+          if (!accept(Topic::state, jid, check_header(st.agent_id(), st.step(), st.stamp_s(), jid), check_state(st, b))) return;
+          ++received_[k];
+          if (!lockstep_) inbox_.slots[k].msg_stamp = st.stamp_s(), arrival_.add(unix_now_s() - st.stamp_s());
+          inbox_.slots[k].msg[st.step()] = b;
           inbox_.slots[k].msg_rx = Clock::now();
         });
         wake_if_ready();
@@ -97,7 +98,12 @@ class AgentNode {
       ref_r_ = dds_.reader<Topic::reference>(opt.id, [this](const Reader<v1::LeaderReference>& r) {
         std::lock_guard<std::mutex> lock(inbox_.m);
         r.take_each([&](const v1::LeaderReference& ref) {
-          inbox_.ref[ref.step()] = from_reference(ref);
+          const LeaderReference x = from_reference(ref);
+          if (!accept(Topic::reference, opt_.id, check_header(ref.leader_id(), ref.step(), ref.stamp_s(), opt_.id),
+                      check_value(x, ref.scale()))) {
+            return;
+          }
+          inbox_.ref[ref.step()] = x;
           inbox_.ref_rx = Clock::now();
         });
         wake_if_ready();
@@ -106,6 +112,7 @@ class AgentNode {
     cmd_r_ = dds_.reader<Topic::command>(kSwarmWide, [this](const Reader<v1::SwarmCommand>& r) {
       std::lock_guard<std::mutex> lock(inbox_.m);
       r.take_each([&](const v1::SwarmCommand& c) {
+        if (!accept(Topic::command, kSwarmWide, std::nullopt, check_command(c))) return;
         if (!inbox_.command || c.sequence_number() > inbox_.command->sequence_number()) inbox_.command = c;
       });
       inbox_.cv.notify_all();
@@ -114,7 +121,7 @@ class AgentNode {
 
   int run() {
     const double hz = s_.rates.control_hz;
-    const std::int64_t k_end = end_step(opt_.duration > 0 ? opt_.duration : s_.duration_s, hz);
+    const std::int64_t k_end = k_end_;
     spdlog::info("agent {} ({}), {} neighbours, {} clock, {} steps at {} Hz", opt_.id,
                  rt_.role() == Role::leader ? "leader" : "follower", rt_.neighbors().size(), opt_.clock, k_end, hz);
     const int rc = lockstep_ ? run_lockstep(k_end) : run_realtime(k_end);
@@ -129,7 +136,13 @@ class AgentNode {
     for (size_t k = 0; k < received_.size(); ++k) {
       from += (from.empty() ? "" : ", ") + std::to_string(s_.agents[static_cast<size_t>(rt_.neighbors()[k])].id) + ": " + std::to_string(received_[k]);
     }
-    std::printf("received {%s} foreign %llu\n", from.c_str(), static_cast<unsigned long long>(foreign_));
+    {
+      std::lock_guard<std::mutex> lock(inbox_.m);
+      std::printf("received {%s} foreign %llu\n", from.c_str(),
+                  static_cast<unsigned long long>(rejects_.count(Reject::wrong_sender)));
+      // Every sample the check refused, by cause (bsw/sample_check.hpp).
+      std::printf("rejected %s\n", rejects_.describe().c_str());
+    }
     // A failed write is data lost at the source: counted, and said.
     std::printf("write failures %llu\n", static_cast<unsigned long long>(write_failures_));
     if (write_failures_ > 0) spdlog::warn("agent {}: {} DDS writes failed", opt_.id, write_failures_);
@@ -149,14 +162,25 @@ class AgentNode {
   }
 
  private:
-  /// Counts a neighbour sample (truth or state); a sample whose sender is not the neighbour the
-  /// topic belongs to would be counted as foreign. Call with inbox_.m held.
-  void count_received(size_t k, std::uint32_t sender) {
-    if (static_cast<int>(sender) == s_.agents[static_cast<size_t>(rt_.neighbors()[k])].id) {
-      ++received_[k];
-    } else {
-      ++foreign_;
+  /// The header check of a sample claimed by agent `owner` (the topic's), against this agent's
+  /// step window and clock (bsw/sample_check.hpp). Called by the listeners.
+  std::optional<Reject> check_header(std::uint64_t sender, std::uint64_t step, double stamp, int owner) const {
+    const double hz = s_.rates.control_hz;
+    const double now = lockstep_ ? 0.0 : unix_now_s();
+    const StepWindow w = receiver_window(lockstep_, k_now_.load(std::memory_order_relaxed), hz, k_end_, opt_.start_at, now);
+    return bsw::check_header(sender, step, stamp, owner, w, StampRule{lockstep_, hz, now});
+  }
+
+  /// Whether a sample passed both checks; a rejected one is counted by cause, and the first of
+  /// each cause is logged with the topic it came on. Call with inbox_.m held.
+  bool accept(Topic topic, int owner, std::optional<Reject> header, std::optional<Reject> value) {
+    const std::optional<Reject> r = header ? header : value;
+    if (!r) return true;
+    if (rejects_.add(*r)) {
+      spdlog::warn("agent {}: rejected a sample on {}: {} (the first of its cause; every one is counted, none is used)",
+                   opt_.id, topic_name(topic, owner), reject_name(*r));
     }
+    return false;
   }
 
   /// Lockstep: everything step `step` needs has arrived. Call with inbox_.m held.
@@ -184,7 +208,7 @@ class AgentNode {
 
   /// Step k_'s messages: its truth for the neighbours' sensors, its state for their controllers.
   void publish(v1::LoopHealth health, bool final_status = false) {
-    const double stamp = lockstep_ ? tick_time(k_, s_.rates.control_hz) : wall_seconds();
+    const double stamp = lockstep_ ? tick_time(k_, s_.rates.control_hz) : unix_now_s();
     const auto step = static_cast<std::uint64_t>(k_);
     fill_truth(truth_msg_, opt_.id, step, stamp, rt_.truth());
     if (!truth_w_.write(truth_msg_)) ++write_failures_;
@@ -197,7 +221,7 @@ class AgentNode {
     v1::Measurements& m = meas_msg_;
     m.agent_id(static_cast<std::uint32_t>(opt_.id));
     m.step(static_cast<std::uint64_t>(k_));
-    m.stamp_s(lockstep_ ? tick_time(k_, s_.rates.control_hz) : wall_seconds());
+    m.stamp_s(lockstep_ ? tick_time(k_, s_.rates.control_hz) : unix_now_s());
     const auto& in = rt_.last_inputs();
     m.items().resize(in.size());  // constructs the items once; later steps refill them
     for (size_t k = 0; k < in.size(); ++k) {
@@ -226,13 +250,13 @@ class AgentNode {
 
   void maybe_status() {
     if (Clock::now() - status_t0_ >= std::chrono::duration<double>(kStatusPeriod_s)) {
-      publish_status(last_health_, lockstep_ ? tick_time(k_, s_.rates.control_hz) : wall_seconds());
+      publish_status(last_health_, lockstep_ ? tick_time(k_, s_.rates.control_hz) : unix_now_s());
     }
   }
 
   /// The newest command, applied by agents only for LAND (HOLD and RESUME act through the
   /// leader process's reference). Returns the step at which the loop ends after a LAND.
-  void check_command(std::int64_t* k_stop) {
+  void take_command(std::int64_t* k_stop) {
     std::optional<v1::SwarmCommand> c;
     {
       std::lock_guard<std::mutex> lock(inbox_.m);
@@ -253,6 +277,7 @@ class AgentNode {
     if (st != StepStatus::ok) ++degraded_;
     last_health_ = to_health(st);
     ++k_;
+    k_now_.store(k_, std::memory_order_relaxed);
   }
 
   int run_lockstep(std::int64_t k_end) {
@@ -260,7 +285,7 @@ class AgentNode {
     LeaderReference ref;
     for (;;) {
       publish(last_health_);
-      check_command(&k_stop);
+      take_command(&k_stop);
       if (k_ >= k_stop) break;
       // Wait for every neighbour's step-k truth and state (and the leader's reference k).
       const auto step = static_cast<std::uint64_t>(k_);
@@ -343,6 +368,7 @@ class AgentNode {
       }
       const GridStart g = join_common_start("agent " + std::to_string(opt_.id), t_start, period);
       k_ = g.k;
+      k_now_.store(k_, std::memory_order_relaxed);
       next = g.at;
     }
     std::int64_t k_stop = k_end;
@@ -366,7 +392,7 @@ class AgentNode {
         }
       }
       publish(last_health_);
-      check_command(&k_stop);
+      take_command(&k_stop);
       if (k_ >= k_stop) break;
       {
         // Neighbours publish their step k at the same instant: give their messages up to
@@ -379,7 +405,7 @@ class AgentNode {
         // instant, so a sample keeps its sender's step; otherwise its sender's stamp is placed on
         // this agent's grid (same host: exact; across hosts: as good as the clock
         // synchronization). The sensor carries a neighbour's truth forward by its age.
-        const double now_wall = wall_seconds();
+        const double now_wall = unix_now_s();
         const auto on_grid = [&](std::uint64_t sent, double stamp) {
           return common_start ? static_cast<std::int64_t>(sent) : k_ - std::llround(std::max(0.0, now_wall - stamp) * hz);
         };
@@ -445,8 +471,10 @@ class AgentNode {
   v1::LoopHealth last_health_ = v1::HEALTH_OK;
   bool land_seen_ = false;
   std::atomic<std::uint64_t> waiting_for_{0};
-  std::vector<std::uint64_t> received_;  // truth + state samples per neighbour
-  std::uint64_t foreign_ = 0;
+  const std::int64_t k_end_ = end_step(opt_.duration > 0 ? opt_.duration : s_.duration_s, s_.rates.control_hz);
+  std::atomic<std::int64_t> k_now_{0};   // k_, for the listeners' step window
+  std::vector<std::uint64_t> received_;  // accepted truth + state samples per neighbour
+  RejectCounts rejects_;                 // under inbox_.m
   std::uint64_t write_failures_ = 0;
   /// Latency and lateness samples [s], for quantiles.
   struct Samples {

@@ -8,9 +8,11 @@
   profile here is used.
 
   bsw.lockstep   simulated clock: nothing may be lost, or the lockstep would stall. Reliable,
-                 transient-local (a late joiner gets the last samples). Readers keep 16:
-                 neighbours are never more than one step apart. Writers keep 4096, so that a
-                 reliable reader that falls behind (the monitor) can still be repaired.
+                 transient-local (a late joiner gets the last samples). Readers keep all: a
+                 keep-last reader drops its oldest sample when a burst overfills it, and a
+                 stranger's burst on a neighbour's topic (dds.rogue_samples) could then push out
+                 the honest sample its agent waits for. Writers keep 4096, so that a reliable
+                 reader that falls behind (the monitor) can still be repaired.
   bsw.realtime   real time, high-rate data (state, truth, measurements): best-effort, keep-last 1
                  (only the newest sample matters) and automatic liveliness with a 1 s lease.
                  No DEADLINE policy: Fast DDS re-arms a deadline timer on every write, through its
@@ -50,7 +52,7 @@
       <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
     </data_writer>
     <data_reader profile_name="bsw.lockstep">
-      <topic><historyQos><kind>KEEP_LAST</kind><depth>16</depth></historyQos></topic>
+      <topic><historyQos><kind>KEEP_ALL</kind></historyQos></topic>
       <qos>
         <reliability><kind>RELIABLE</kind></reliability>
         <durability><kind>TRANSIENT_LOCAL</kind></durability>

@@ -2,6 +2,7 @@
 // the leader agents, one topic per leader, and applies the operator's HOLD / RESUME / LAND to
 // the schedule. Followers never see these topics.
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <condition_variable>
 #include <set>
@@ -17,6 +18,7 @@
 #include "bsw/agent_runtime.hpp"
 #include "bsw/reference.hpp"
 #include "bsw/run_policy.hpp"
+#include "bsw/sample_check.hpp"
 #include "bsw/realtime.hpp"
 #include "dds/convert.hpp"
 #include "dds/node.hpp"
@@ -44,10 +46,15 @@ class LeaderNode {
     }
     // The leader agents' own states tell how far they got (sim clock) and when they stop.
     for (size_t k = 0; k < leaders_.size(); ++k) {
-      state_r_.push_back(dds_.reader<Topic::state>(leaders_[k].id,
-                                                     [this, k](const Reader<v1::AgentState>& r) {
+      const int id = leaders_[k].id;
+      state_r_.push_back(dds_.reader<Topic::state>(id,
+                                                     [this, k, id](const Reader<v1::AgentState>& r) {
                                                        std::lock_guard<std::mutex> lock(m_);
                                                        r.take_each([&](const v1::AgentState& st) {
+                                                         if (!accept(Topic::state, id, check_header(st.agent_id(), st.step(), st.stamp_s(), id),
+                                                                     check_state(st, from_state(st)))) {
+                                                           return;
+                                                         }
                                                          progress_[k] = std::max<std::int64_t>(progress_[k], static_cast<std::int64_t>(st.step()));
                                                          if (st.health() == v1::HEALTH_STOPPED) stopped_.insert(k);
                                                        });
@@ -56,13 +63,24 @@ class LeaderNode {
     }
     cmd_r_ = dds_.reader<Topic::command>(kSwarmWide, [this](const Reader<v1::SwarmCommand>& r) {
       std::lock_guard<std::mutex> lock(m_);
-      r.take_each([&](const v1::SwarmCommand& c) { pending_.push_back(c); });
+      r.take_each([&](const v1::SwarmCommand& c) {
+        if (accept(Topic::command, kSwarmWide, std::nullopt, check_command(c))) pending_.push_back(c);
+      });
     });
   }
 
   int run() {
+    const int rc = fly();
+    std::lock_guard<std::mutex> lock(m_);
+    std::printf("rejected %s\n", rejects_.describe().c_str());  // samples the check refused (sample_check.hpp)
+    std::fflush(stdout);
+    return rc;
+  }
+
+ private:
+  int fly() {
     const double hz = s_.rates.control_hz;
-    const std::int64_t k_end = end_step(opt_.duration > 0 ? opt_.duration : s_.duration_s, hz);
+    const std::int64_t k_end = k_end_;
     spdlog::info("leader process: {} leader agents, {} clock, {} steps at {} Hz", leaders_.size(), opt_.clock, k_end, hz);
     const auto period = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / hz));
     auto next = Clock::now();
@@ -83,6 +101,7 @@ class LeaderNode {
     }
     ReferenceGenerator gen(s_.schedule, hz, k0);
     for (std::int64_t k = k0; k <= k_end; ++k) {
+      k_now_.store(k, std::memory_order_relaxed);
       if (lockstep_) {
         // Stay at most `window` steps ahead of the slowest leader agent.
         std::unique_lock<std::mutex> lock(m_);
@@ -112,7 +131,28 @@ class LeaderNode {
     return shutdown_requested() ? 130 : 0;
   }
 
- private:
+  /// The header check of a leader agent's state: in lockstep around the step this process is
+  /// publishing (its leader agents are at most `window` steps behind it), in real time the common
+  /// grid's window (bsw/sample_check.hpp).
+  std::optional<Reject> check_header(std::uint64_t sender, std::uint64_t step, double stamp, int owner) const {
+    const double hz = s_.rates.control_hz;
+    const double now = lockstep_ ? 0.0 : unix_now_s();
+    const StepWindow w = receiver_window(lockstep_, k_now_.load(std::memory_order_relaxed), hz, k_end_, opt_.start_at, now);
+    return bsw::check_header(sender, step, stamp, owner, w, StampRule{lockstep_, hz, now});
+  }
+
+  /// Whether a sample passed both checks; a rejected one is counted, the first of each cause
+  /// logged. Call with m_ held.
+  bool accept(Topic topic, int owner, std::optional<Reject> header, std::optional<Reject> value) {
+    const std::optional<Reject> r = header ? header : value;
+    if (!r) return true;
+    if (rejects_.add(*r)) {
+      spdlog::warn("leader process: rejected a sample on {}: {} (the first of its cause; every one is counted, none is used)",
+                   topic_name(topic, owner), reject_name(*r));
+    }
+    return false;
+  }
+
   struct Leader {
     int id;
     Vec3 offset_F;
@@ -146,8 +186,7 @@ class LeaderNode {
 
   void publish(const ReferenceGenerator::Step& st) {
     const double hz = s_.rates.control_hz;
-    const double stamp = lockstep_ ? tick_time(st.k, hz)
-                                   : std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+    const double stamp = lockstep_ ? tick_time(st.k, hz) : unix_now_s();
     for (auto& l : leaders_) {
       fill_reference(msg_, l.id, static_cast<std::uint64_t>(st.k), stamp, st.leader(l.offset_F), st.f.scale, st.phase);
       if (!l.writer.write(msg_)) ++write_failures_;
@@ -160,7 +199,10 @@ class LeaderNode {
   std::vector<Leader> leaders_;
   std::vector<Reader<v1::AgentState>> state_r_;
   Reader<v1::SwarmCommand> cmd_r_;
-  std::mutex m_;
+  const std::int64_t k_end_ = end_step(opt_.duration > 0 ? opt_.duration : s_.duration_s, s_.rates.control_hz);
+  std::atomic<std::int64_t> k_now_{0};  // the step being published, for the listeners' window
+  std::mutex m_;                        // guards progress_, stopped_, pending_, rejects_
+  RejectCounts rejects_;
   std::condition_variable cv_;
   std::vector<std::int64_t> progress_;
   std::set<size_t> stopped_;

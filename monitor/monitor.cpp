@@ -20,6 +20,7 @@
 #include "bsw/reference.hpp"
 #include "bsw/run_folder.hpp"
 #include "bsw/run_policy.hpp"
+#include "bsw/sample_check.hpp"
 #include "bsw/realtime.hpp"
 #include "dds/convert.hpp"
 #include "dds/node.hpp"
@@ -49,6 +50,7 @@ class MonitorNode {
  public:
   MonitorNode(const Options& opt, const Scenario& s)
       : opt_(opt), s_(s), n_(s.agents.size()), lockstep_(opt.timing() == Timing::lockstep),
+        k_end_(end_step(opt.duration > 0 ? opt.duration : s.duration_s, s.rates.control_hz)),
         ticks_(s, opt.duration > 0 ? opt.duration : s.duration_s, opt.log_hz > 0 ? opt.log_hz : s.rates.log_hz),
         tracker_(s, ticks_, lockstep_), loop_rate_(n_, -1.0),
         dds_(opt.participant("bsw_monitor")) {
@@ -56,24 +58,36 @@ class MonitorNode {
     recorder_.emplace(s, ticks_, "dds", writer_ ? &*writer_ : nullptr);
     for (size_t i = 0; i < n_; ++i) {
       const int id = s.agents[i].id;
-      truth_r_.push_back(dds_.reader<Topic::truth>(id, [this, i](const Reader<v1::SimTruth>& r) {
+      truth_r_.push_back(dds_.reader<Topic::truth>(id, [this, i, id](const Reader<v1::SimTruth>& r) {
         const double now = now_s();
         std::lock_guard<std::mutex> lock(m_);
-        r.take_each([&](const v1::SimTruth& t) { tracker_.on_truth(i, static_cast<std::int64_t>(t.step()), from_truth(t), now); });
+        r.take_each([&](const v1::SimTruth& t) {
+          const RigidBodyState x = from_truth(t);
+          if (!accept(Topic::truth, id, check_header(t.agent_id(), t.step(), t.stamp_s(), id, newest_truth_[i]), check_value(x))) return;
+          newest_truth_[i] = std::max(newest_truth_[i], static_cast<std::int64_t>(t.step()));
+          tracker_.on_truth(i, static_cast<std::int64_t>(t.step()), x, now);
+        });
       }, Endpoint::monitor));
-      status_r_.push_back(dds_.reader<Topic::status>(id, [this, i](const Reader<v1::AgentStatus>& r) {
+      status_r_.push_back(dds_.reader<Topic::status>(id, [this, i, id](const Reader<v1::AgentStatus>& r) {
         const double now = now_s();
         std::lock_guard<std::mutex> lock(m_);
         r.take_each([&](const v1::AgentStatus& st) {
+          if (!accept(Topic::status, id, check_header(st.agent_id(), st.step(), st.stamp_s(), id, newest_status_[i]), check_status(st))) return;
+          newest_status_[i] = std::max(newest_status_[i], static_cast<std::int64_t>(st.step()));
           tracker_.on_status(i, static_cast<std::int64_t>(st.step()), to_report(st.health()), now);
           loop_rate_[i] = st.loop_rate_hz();
         });
       }));
     }
     const int anchor_id = s.agents[static_cast<size_t>(s.anchor)].id;
-    ref_r_ = dds_.reader<Topic::reference>(anchor_id, [this](const Reader<v1::LeaderReference>& r) {
+    ref_r_ = dds_.reader<Topic::reference>(anchor_id, [this, anchor_id](const Reader<v1::LeaderReference>& r) {
       std::lock_guard<std::mutex> lock(m_);
       r.take_each([&](const v1::LeaderReference& ref) {
+        if (!accept(Topic::reference, anchor_id, check_header(ref.leader_id(), ref.step(), ref.stamp_s(), anchor_id, newest_ref_),
+                    check_value(from_reference(ref), ref.scale()))) {
+          return;
+        }
+        newest_ref_ = std::max(newest_ref_, static_cast<std::int64_t>(ref.step()));
         tracker_.on_reference(static_cast<std::int64_t>(ref.step()), from_idl(ref.attitude_WD()));
         phase_ = ref.phase_index();
       });
@@ -104,11 +118,39 @@ class MonitorNode {
     std::fputs(summary_table(summary).c_str(), stdout);
     if (writer_) std::printf("run folder: %s\n", opt_.out.c_str());
     if (write_failures_ > 0) std::printf("summary topic: %llu failed writes\n", static_cast<unsigned long long>(write_failures_));
+    {
+      std::lock_guard<std::mutex> lock(m_);
+      std::printf("rejected %s\n", rejects_.describe().c_str());  // samples the check refused (sample_check.hpp)
+    }
     std::fflush(stdout);
     return exit_status(summary);
   }
 
  private:
+  /// The header check of a sample claimed by agent `owner` on a stream whose newest accepted
+  /// step is `newest` (-1: none yet). In lockstep the window is around that step (the monitor
+  /// never gates anyone, so agents may be far ahead of its own sampling; every honest stream
+  /// comes in order, step after step), and any step of the run before the first; in real time it
+  /// is the common grid's (bsw/sample_check.hpp).
+  std::optional<Reject> check_header(std::uint64_t sender, std::uint64_t step, double stamp, int owner, std::int64_t newest) const {
+    const double hz = s_.rates.control_hz;
+    const double now = lockstep_ ? 0.0 : unix_now_s();
+    const StepWindow w = receiver_window(lockstep_, newest, hz, k_end_, opt_.start_at, now);
+    return bsw::check_header(sender, step, stamp, owner, w, StampRule{lockstep_, hz, now});
+  }
+
+  /// Whether a sample passed both checks; a rejected one is counted by cause, the first of each
+  /// cause logged. Call with m_ held.
+  bool accept(Topic topic, int owner, std::optional<Reject> header, std::optional<Reject> value) {
+    const std::optional<Reject> r = header ? header : value;
+    if (!r) return true;
+    if (rejects_.add(*r)) {
+      spdlog::warn("monitor: rejected a sample on {}: {} (the first of its cause; every one is counted, none is used)",
+                   topic_name(topic, owner), reject_name(*r));
+    }
+    return false;
+  }
+
   /// Feeds the tracker's samples to the recorder until the run policy ends the run, a signal
   /// interrupts it, or nothing happens for --timeout.
   Outcome collect() {
@@ -187,8 +229,13 @@ class MonitorNode {
   const Scenario& s_;
   size_t n_;
   bool lockstep_;
+  std::int64_t k_end_;    // the run's last control step
   TickSchedule ticks_;
-  std::mutex m_;          // guards tracker_, loop_rate_, phase_ (shared with the listeners)
+  std::mutex m_;          // guards tracker_, loop_rate_, phase_, rejects_, newest_* (shared with the listeners)
+  RejectCounts rejects_;
+  std::vector<std::int64_t> newest_truth_ = std::vector<std::int64_t>(n_, -1);  // newest accepted step per agent
+  std::vector<std::int64_t> newest_status_ = std::vector<std::int64_t>(n_, -1);
+  std::int64_t newest_ref_ = -1;
   SwarmTracker tracker_;
   std::vector<double> loop_rate_;
   std::uint32_t phase_ = 0;

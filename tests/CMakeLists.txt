@@ -9,6 +9,7 @@ add_executable(bsw_tests
   test_control.cpp
   test_run_policy.cpp
   test_link_faults.cpp
+  test_sample_check.cpp
   test_scenario.cpp
   test_simulation.cpp
   test_reference.cpp)
@@ -66,6 +67,7 @@ if(BSW_WITH_DDS)
   add_subdirectory(bench)
   add_subdirectory(probe)
   add_subdirectory(registry)
+  add_subdirectory(rogue)
   # The topic registry against the QoS file, the IDL and README's table (no participant).
   add_test(NAME dds.registry COMMAND ${bsw_pytest} ${bsw_py}/test_registry.py --build-dir ${PROJECT_BINARY_DIR})
   set_tests_properties(dds.registry PROPERTIES TIMEOUT 120)
@@ -75,11 +77,12 @@ if(BSW_WITH_DDS)
   # Fast DDS participants beside the swarm, test_typeobject.py: a plain participant that joins it
   # and a Discovery Server that serves it, on port 11811 + the case's domain).
   set(bsw_cases lockstep_equals_inprocess realtime_converges signals neighbours_only commands cyclone_subscriber
-      third_party_participant discovery_server lossy_lockstep transport)
+      third_party_participant discovery_server lossy_lockstep transport
+      rogue_samples)
   set(bsw_classes test_dds.py::TestLockstepEqualsInprocess test_dds.py::TestRealtimeConverges test_dds.py::TestSignals
       test_dds.py::TestNeighboursOnly test_dds.py::TestCommands test_dds.py::TestCycloneSubscriber
       test_typeobject.py::TestThirdPartyParticipant test_typeobject.py::TestDiscoveryServer
-      test_dds.py::TestLossyLockstep test_dds.py::TestTransport)
+      test_dds.py::TestLossyLockstep test_dds.py::TestTransport test_dds.py::TestRogueSamples)
   foreach(case class IN ZIP_LISTS bsw_cases bsw_classes)
     add_test(NAME dds.${case} COMMAND ${bsw_pytest} ${bsw_py}/${class}
              --build-dir ${PROJECT_BINARY_DIR} --domain ${bsw_dds_domain})

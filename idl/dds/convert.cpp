@@ -1,5 +1,7 @@
 #include "convert.hpp"
 
+#include <cmath>
+
 namespace bsw::dds {
 
 void fill(v1::Vec3& o, const Vec3& v) {
@@ -108,6 +110,30 @@ v1::CommandKind to_idl(OperatorCommand c) {
     case OperatorCommand::land: return v1::COMMAND_LAND;
   }
   return v1::COMMAND_HOLD;
+}
+
+namespace {
+bool defined(v1::LoopHealth h) { return static_cast<std::uint32_t>(h) <= static_cast<std::uint32_t>(v1::HEALTH_STOPPED); }
+}  // namespace
+
+std::optional<Reject> check_state(const v1::AgentState& s, const NeighborBroadcast& b) {
+  const Quat q = from_idl(s.attitude_WB());
+  if (!q.coeffs().allFinite()) return Reject::non_finite;
+  if (const auto r = check_value(b)) return r;
+  if (!is_unit(q)) return Reject::non_unit_quaternion;
+  if (!defined(s.health())) return Reject::invalid_value;
+  return std::nullopt;
+}
+
+std::optional<Reject> check_status(const v1::AgentStatus& s) {
+  if (!std::isfinite(s.loop_rate_hz()) || !std::isfinite(s.max_data_age_s())) return Reject::non_finite;
+  if (!defined(s.health())) return Reject::invalid_value;
+  return std::nullopt;
+}
+
+std::optional<Reject> check_command(const v1::SwarmCommand& c) {
+  if (static_cast<std::uint32_t>(c.kind()) > static_cast<std::uint32_t>(v1::COMMAND_LAND)) return Reject::invalid_value;
+  return std::nullopt;
 }
 
 }  // namespace bsw::dds

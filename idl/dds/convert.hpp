@@ -6,10 +6,13 @@
 // per topic and refill it.
 #pragma once
 
+#include <optional>
+
 #include "bearingswarm.h"
 #include "bsw/control.hpp"
 #include "bsw/reference.hpp"
 #include "bsw/airframe.hpp"
+#include "bsw/sample_check.hpp"
 
 namespace bsw::dds {
 
@@ -36,5 +39,13 @@ void fill_measurement(v1::NeighborMeasurement& m, int neighbor_id, const Neighbo
 v1::LoopHealth to_health(StepStatus s);
 OperatorCommand from_idl(v1::CommandKind k);
 v1::CommandKind to_idl(OperatorCommand c);
+
+/// The value checks of the wire types that carry more than core types (bsw/sample_check.hpp):
+/// an AgentState's attitude (finite, unit), its broadcast b (finite) and its health (defined);
+/// an AgentStatus's numbers (finite) and health; a SwarmCommand's kind (defined). A value
+/// outside what wire version v1 defines is Reject::invalid_value.
+std::optional<Reject> check_state(const v1::AgentState& s, const NeighborBroadcast& b);
+std::optional<Reject> check_status(const v1::AgentStatus& s);
+std::optional<Reject> check_command(const v1::SwarmCommand& c);
 
 }  // namespace bsw::dds

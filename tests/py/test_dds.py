@@ -544,3 +544,107 @@ class TestTransport:
 
     def test_no_process_killed_no_shared_memory_left(self, counted):
         assert_no_leftovers(counted["leftovers"])
+
+
+# ------------------------------------------------------------------------------------------
+
+REJECT_CAUSES = ("non_finite", "non_unit_quaternion", "wrong_sender", "step_outside_window", "stamp", "invalid_value")
+
+
+def rejected(log_text):
+    """The counts of a process's 'rejected ...' line (bsw/sample_check.hpp), by cause."""
+    line = re.findall(r"^rejected (.*)$", log_text, re.M)
+    assert line, "no 'rejected' line"
+    return {} if line[-1] == "none" else {c: int(n) for c, n in (item.rsplit(" ", 1) for item in line[-1].split(", "))}
+
+
+class TestRogueSamples:
+    """A stranger publishes malformed samples (tests/rogue: NaN and infinities, quaternions of
+    norm 5, wrong ids, steps near 2^64 and far in the past, stamps an hour ahead, undefined enum
+    values, a negative scale) on leader agent 1's state, truth and status topics, on its
+    reference topic and on the command topic, into running swarms. Every receiver (agent 1's
+    neighbours, agent 1 itself, the leader process, the monitor) rejects and counts each cause and
+    logs it once; nothing reaches a controller: under the simulated clock the run is the
+    in-process run, bit for bit, and in real time the square passes every phase."""
+
+    SIM_SECONDS = 20
+    RT_SECONDS = 45
+    RECEIVERS = ("agent_1", "agent_2", "agent_3", "agent_4", "leader", "monitor")  # agent 1's neighbours: 2, 3, 4
+
+    @pytest.fixture(scope="class")
+    def runs(self, launcher, build_dir, domain, workdir):
+        d = workdir / "rogue"
+        d.mkdir()
+        rogue = build_dir / "tests" / "rogue" / "bsw_rogue"
+        found = {}
+        cases = (("sim", SQUARE, self.SIM_SECONDS, 8), ("real", square_200hz(d / "square200.yaml"), self.RT_SECONDS, 10))
+        for clock, scenario, seconds, attack in cases:
+            swarm = run_square(launcher, f"rogue_swarm_{clock}", build_dir, domain, "--scenario", scenario, "--clock", clock,
+                               "--duration", seconds, "--out", d / clock, "--no-report")
+            # The rogue waits until it hears agent 1, then attacks; in real time from 10 s into the
+            # flight (after the common start), in lockstep at once.
+            r = launcher.start(f"rogue_{clock}", [rogue, "--domain", domain, "--scenario", scenario, "--clock", clock,
+                                                  "--qos-file", build_dir / "share" / "bearingswarm" / "bearingswarm_qos.xml",
+                                                  "--target", 1, "--leader", 1, "--seconds", attack,
+                                                  *(["--not-before", 10] if clock == "real" else [])])
+            rc = swarm.wait(timeout=600)
+            r.wait(timeout=60)
+            print("\n".join(swarm.output().rstrip("\n").split("\n")[-9:]))
+            print(r.output())
+            found[clock] = dict(rc=rc, rogue_rc=r.returncode, rogue=r.output(), out=d / clock)
+        inproc = launcher.run("rogue_inproc", [build_dir / "sim" / "bsw_simulate", SQUARE, "--duration", self.SIM_SECONDS,
+                                               "--out", d / "inproc", "-q"], timeout=120)
+        found["inproc"] = dict(rc=inproc.returncode, out=d / "inproc")
+        found["leftovers"] = stop_and_check_shared_memory(launcher, domain)
+        return found
+
+    @pytest.mark.parametrize("clock", ["sim", "real"])
+    def test_the_rogue_attacked_every_topic(self, runs, clock):
+        assert runs[clock]["rogue_rc"] == 0, runs[clock]["rogue"]
+        for topic in ("state", "truth", "status", "reference", "command"):
+            sent = re.search(rf"^rogue: {topic} sent (\d+)$", runs[clock]["rogue"], re.M)
+            assert sent and int(sent.group(1)) >= 50, f"{topic}: {runs[clock]['rogue']}"
+
+    @pytest.mark.parametrize("clock", ["sim", "real"])
+    @pytest.mark.parametrize("process", RECEIVERS)
+    def test_every_receiver_rejected_every_cause_and_logged_each_once(self, runs, clock, process):
+        logs = runs[clock]["out"] / "logs"
+        text = "".join(text_of(p) for p in sorted(logs.glob(f"{process}.*")))
+        counts = rejected(text)
+        print(f"{clock} {process}: {counts}")
+        assert sorted(counts) == sorted(REJECT_CAUSES)
+        first = re.findall(r"rejected a sample on \S+: (\w+) \(the first of its cause", text)
+        assert sorted(first) == sorted(REJECT_CAUSES)
+
+    # The rogue topics each lockstep receiver reads besides the command: agent 1's neighbours its
+    # truth and state, the leader process its state, agent 1 its reference.
+    READS = {"agent_1": ("reference",), "agent_2": ("state", "truth"), "agent_3": ("state", "truth"),
+             "agent_4": ("state", "truth"), "leader": ("state",)}
+
+    @pytest.mark.parametrize("process", sorted(READS))
+    def test_lockstep_receivers_checked_every_rogue_sample_none_lost(self, runs, process):
+        # Reliable readers that keep all: every rogue sample reached the check (a keep-last reader
+        # would have dropped some of a burst, and an honest one with them). The command comes on
+        # top, at most one a round: its writer keeps only the newest, as an operator's does, so a
+        # reader may miss one. (Which cause a sample counts under may depend on when discovery
+        # matched the rogue: samples from its history arrive late, outside the step window.)
+        sent = {t: int(n) for t, n in re.findall(r"^rogue: (\w+) sent (\d+)$", runs["sim"]["rogue"], re.M)}
+        counts = rejected("".join(text_of(p) for p in sorted((runs["sim"]["out"] / "logs").glob(f"{process}.*"))))
+        base = sum(sent[t] for t in self.READS[process])
+        print(f"{process}: {sum(counts.values())} rejected, {base} rogue samples on its topics, {sent['command']} commands")
+        assert base < sum(counts.values()) <= base + sent["command"]
+
+    def test_lockstep_agents_csv_is_the_in_process_run_byte_for_byte(self, runs):
+        assert runs["inproc"]["rc"] == runs["sim"]["rc"]
+        assert first_difference(runs["sim"]["out"] / "agents.csv", runs["inproc"]["out"] / "agents.csv") is None
+
+    def test_lockstep_edges_csv_is_the_in_process_run_byte_for_byte(self, runs):
+        assert first_difference(runs["sim"]["out"] / "edges.csv", runs["inproc"]["out"] / "edges.csv") is None
+
+    def test_real_time_square_passes_every_phase(self, runs):
+        assert runs["real"]["rc"] == 0
+        final = read_summary(runs["real"]["out"])["final"]["max_bearing_error_end"]
+        assert final is not None and final < 1e-2
+
+    def test_no_process_killed_no_shared_memory_left(self, runs):
+        assert_no_leftovers(runs["leftovers"])

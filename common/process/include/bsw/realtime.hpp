@@ -83,9 +83,14 @@ inline void wait_until(std::chrono::steady_clock::time_point t) {
   }
 }
 
+/// The wall clock [s since the Unix epoch]: the stamps of real-time samples.
+inline double unix_now_s() {
+  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+}
+
 /// The steady-clock instant of a wall-clock start time (seconds since the Unix epoch).
 inline std::chrono::steady_clock::time_point steady_at(double unix_s) {
-  const double from_now = unix_s - std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+  const double from_now = unix_s - unix_now_s();
   return std::chrono::steady_clock::now() +
          std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(from_now));
 }
