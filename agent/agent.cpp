@@ -11,6 +11,7 @@
 #include <map>
 #include <mutex>
 #include <optional>
+#include <set>
 #include <thread>
 
 #include <CLI/CLI.hpp>
@@ -30,6 +31,10 @@ namespace {
 using namespace bsw;
 using namespace bsw::dds;
 using Clock = std::chrono::steady_clock;
+
+/// How long a starting agent listens for another process that claims its id (one announcement
+/// period of the participant profile, 1 s, and half of one more).
+constexpr int kClaimWait_ms = 1500;
 
 struct Options : NodeOptions {
   int id = 0;
@@ -58,7 +63,9 @@ class AgentNode {
  public:
   AgentNode(const Options& opt, const Scenario& s, int index)
       : opt_(opt), s_(s), rt_(s, index, initial_states(s)[static_cast<size_t>(index)]),
-        lockstep_(opt.timing() == Timing::lockstep), dds_(opt.participant("bsw_agent_" + std::to_string(opt.id))) {
+        lockstep_(opt.timing() == Timing::lockstep), name_("bsw_agent_" + std::to_string(opt.id)),
+        started_ns_(std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch()).count()),
+        dds_(opt.participant(name_, "started_ns=" + std::to_string(started_ns_))) {
     state_w_ = dds_.writer<Topic::state>(opt.id);
     truth_w_ = dds_.writer<Topic::truth>(opt.id);
     meas_w_ = dds_.writer<Topic::measurements>(opt.id);
@@ -120,6 +127,15 @@ class AgentNode {
   }
 
   int run() {
+    // One process per agent: a second one started with an id already alive refuses to fly,
+    // before it publishes anything.
+    if (const auto older = claimant(true)) {
+      spdlog::error("agent {}: refusing to run: agent {} is already alive (participant {} on domain {}, {}). If that "
+                    "process has died, discovery forgets it when its lease expires (20 s after its last announcement); "
+                    "start this one then",
+                    opt_.id, opt_.id, older->guid, opt_.domain, older->user_data.empty() ? "no start time" : older->user_data);
+      return kExitRefused;
+    }
     const double hz = s_.rates.control_hz;
     const std::int64_t k_end = k_end_;
     spdlog::info("agent {} ({}), {} neighbours, {} clock, {} steps at {} Hz", opt_.id,
@@ -162,6 +178,32 @@ class AgentNode {
   }
 
  private:
+  /// Another participant named like this agent's (bsw_agent_<id>) that started before it: its
+  /// USER_DATA says when (started_ns=..., wall clock; an equal time goes to the smaller GUID; one
+  /// that does not say counts as earlier). With `wait`, first gives discovery kClaimWait_ms to
+  /// announce it: every participant of the project's profile announces itself each second
+  /// (bearingswarm_qos.xml). Without, claimants found in flight are logged, once each.
+  std::optional<Peer> claimant(bool wait) {
+    if (wait) wait_until(Clock::now() + std::chrono::milliseconds(kClaimWait_ms));
+    const std::string me = dds_.guid();
+    for (const Peer& p : dds_.peers_named(name_)) {
+      long long theirs = 0;
+      const bool dated = std::sscanf(p.user_data.c_str(), "started_ns=%lld", &theirs) == 1;
+      if (!dated || theirs < started_ns_ || (theirs == started_ns_ && p.guid < me)) {
+        if (!wait && warned_.insert(p.guid).second) {
+          spdlog::error("agent {}: an earlier process claims agent {} too (participant {}): two processes fly this id",
+                        opt_.id, opt_.id, p.guid);
+        }
+        return p;
+      }
+      if (warned_.insert(p.guid).second) {
+        spdlog::warn("agent {}: another process claims agent {} (participant {}); it started later and refuses to fly",
+                     opt_.id, opt_.id, p.guid);
+      }
+    }
+    return std::nullopt;
+  }
+
   /// The header check of a sample claimed by agent `owner` (the topic's), against this agent's
   /// step window and clock (bsw/sample_check.hpp). Called by the listeners.
   std::optional<Reject> check_header(std::uint64_t sender, std::uint64_t step, double stamp, int owner) const {
@@ -250,6 +292,7 @@ class AgentNode {
 
   void maybe_status() {
     if (Clock::now() - status_t0_ >= std::chrono::duration<double>(kStatusPeriod_s)) {
+      claimant(false);  // logs a claimant of this id that discovery announced since
       publish_status(last_health_, lockstep_ ? tick_time(k_, s_.rates.control_hz) : unix_now_s());
     }
   }
@@ -447,6 +490,9 @@ class AgentNode {
   const Scenario& s_;
   AgentRuntime rt_;
   bool lockstep_;
+  std::string name_;             // the participant's: bsw_agent_<id>
+  long long started_ns_;         // this process's start [ns since the Unix epoch], announced
+  std::set<std::string> warned_;  // claimants of this id already logged
   Writer<v1::AgentState> state_w_;
   Writer<v1::SimTruth> truth_w_;
   Writer<v1::Measurements> meas_w_;

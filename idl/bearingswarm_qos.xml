@@ -39,6 +39,16 @@
     <participant profile_name="bsw.participant">
       <rtps>
         <name>bearingswarm</name>
+        <builtin>
+          <discovery_config>
+            <!-- Every participant announces itself once a second (Fast DDS's default: 3 s), so
+                 that an agent that starts learns within 1 s of every participant alive, one
+                 that claims its id included (bsw_agent waits 1.5 s before it flies). Peers
+                 forget a participant 20 s after its last announcement (Fast DDS's default). -->
+            <leaseDuration><sec>20</sec></leaseDuration>
+            <leaseAnnouncement><sec>1</sec></leaseAnnouncement>
+          </discovery_config>
+        </builtin>
       </rtps>
     </participant>
 

@@ -27,7 +27,7 @@ int main(int argc, char** argv) {
   if (!bsw::dds::check_qos_file(qos_file)) return bsw::kExitRefused;
   namespace v1 = bearingswarm::v1;
   try {
-    bsw::dds::Participant p(bsw::dds::ParticipantOptions{domain, qos_file, "bsw_command"});
+    bsw::dds::Participant p(bsw::dds::ParticipantOptions{domain, qos_file, "bsw_command", bsw::dds::Timing::realtime, {}});
     auto w = p.writer<bsw::dds::Topic::command>(bsw::dds::kSwarmWide);
     v1::SwarmCommand c;
     if (seq == 0) {

@@ -31,7 +31,9 @@ struct NodeOptions : ProcessOptions {
   LinkOverrides link;     ///< the same in every process of a run
 
   Timing timing() const { return clock == "sim" ? Timing::lockstep : Timing::realtime; }
-  ParticipantOptions participant(const std::string& name) const { return {domain, qos_file, name, timing()}; }
+  ParticipantOptions participant(const std::string& name, const std::string& user_data = {}) const {
+    return {domain, qos_file, name, timing(), user_data};
+  }
 };
 
 /// --scenario, --domain, --qos-file, --clock, --duration, --log-level, --start-at, --link-*.

@@ -1,8 +1,12 @@
 #include "dds/participant.hpp"
 
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <fastdds/dds/domain/DomainParticipantListener.hpp>
 #include <fastrtps/types/TypeObjectFactory.h>
 #include <spdlog/spdlog.h>
+
+#include <mutex>
+#include <sstream>
 
 #include "dds/transport.hpp"
 
@@ -55,13 +59,42 @@ bool contains_container_of_constructed(const xt::TypeIdentifier* id, int depth) 
 
 }  // namespace
 
+/// Keeps the peers that discovery reports, for peers_named().
+class Participant::Discovery : public DomainParticipantListener {
+ public:
+  void on_participant_discovery(DomainParticipant*, eprosima::fastrtps::rtps::ParticipantDiscoveryInfo&& info) override {
+    using Status = eprosima::fastrtps::rtps::ParticipantDiscoveryInfo::DISCOVERY_STATUS;
+    std::ostringstream guid;
+    guid << info.info.m_guid.guidPrefix;
+    std::lock_guard<std::mutex> lock(m_);
+    if (info.status == Status::DISCOVERED_PARTICIPANT || info.status == Status::CHANGED_QOS_PARTICIPANT) {
+      const auto& data = info.info.m_userData;
+      peers_[guid.str()] = Peer{info.info.m_participantName.to_string(), std::string(data.begin(), data.end()), guid.str()};
+    } else {
+      peers_.erase(guid.str());  // removed, dropped (lease expired) or ignored
+    }
+  }
+  std::vector<Peer> named(const std::string& name) const {
+    std::lock_guard<std::mutex> lock(m_);
+    std::vector<Peer> out;
+    for (const auto& [guid, p] : peers_) {
+      if (p.name == name) out.push_back(p);
+    }
+    return out;
+  }
+
+ private:
+  mutable std::mutex m_;
+  std::map<std::string, Peer> peers_;
+};
+
 bool announces_type_object(const std::string& type_name) {
   const auto* factory = xt::TypeObjectFactory::get_instance();
   const xt::TypeIdentifier* id = factory->get_type_identifier(type_name, true);
   return id != nullptr && !contains_container_of_constructed(id, 0);
 }
 
-Participant::Participant(const ParticipantOptions& opt) : timing_(opt.timing) {
+Participant::Participant(const ParticipantOptions& opt) : timing_(opt.timing), discovery_(std::make_unique<Discovery>()) {
   auto* factory = DomainParticipantFactory::get_instance();
   // Profiles must be loaded before any QoS is read: Fast DDS 2.9 loads XML profiles lazily, and
   // a QoS read before that holds the built-in defaults.
@@ -74,7 +107,9 @@ Participant::Participant(const ParticipantOptions& opt) : timing_(opt.timing) {
   }
   qos.name(opt.name);
   if (use_shm_first_transports(qos)) spdlog::debug("transports: shared memory, then UDPv4 for the peers it does not reach");
-  participant_ = factory->create_participant(opt.domain, qos);
+  qos.user_data().setValue(std::vector<eprosima::fastrtps::rtps::octet>(opt.user_data.begin(), opt.user_data.end()));
+  // The listener only hears discovery: no status goes to it (each reader has its own listener).
+  participant_ = factory->create_participant(opt.domain, qos, discovery_.get(), StatusMask::none());
   if (participant_ == nullptr) throw std::runtime_error("cannot create a DDS participant on domain " + std::to_string(opt.domain));
   publisher_ = participant_->create_publisher(PUBLISHER_QOS_DEFAULT);
   subscriber_ = participant_->create_subscriber(SUBSCRIBER_QOS_DEFAULT);
@@ -85,6 +120,14 @@ Participant::~Participant() {
   if (participant_ == nullptr) return;
   participant_->delete_contained_entities();
   DomainParticipantFactory::get_instance()->delete_participant(participant_);
+}
+
+std::vector<Peer> Participant::peers_named(const std::string& name) const { return discovery_->named(name); }
+
+std::string Participant::guid() const {
+  std::ostringstream g;
+  g << participant_->guid().guidPrefix;
+  return g.str();
 }
 
 DdsTopic* Participant::topic(const std::string& name, TypeSupport type) {

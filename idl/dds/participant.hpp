@@ -9,6 +9,7 @@
 #include <memory>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <fastdds/dds/publisher/DataWriter.hpp>
@@ -39,6 +40,14 @@ struct ParticipantOptions {
   std::string qos_file;   ///< the QoS profiles to load (node.hpp: default_qos_file())
   std::string name = "bearingswarm";
   Timing timing = Timing::realtime;  ///< picks each endpoint's profile from the registry
+  std::string user_data;  ///< announced with the participant (USER_DATA), read by peers()
+};
+
+/// Another participant on the domain, as discovery announced it.
+struct Peer {
+  std::string name;       ///< its participant name
+  std::string user_data;  ///< its USER_DATA, as text
+  std::string guid;       ///< its GUID prefix, printed
 };
 
 template <class T> class Writer;
@@ -72,6 +81,11 @@ class Participant {
                                    std::function<void(const Reader<WireType<K>>&)> on_data = {});
 
   eprosima::fastdds::dds::DomainParticipant* get() const { return participant_; }
+  /// The other participants that discovery has announced and not yet seen leave (removed, or
+  /// dropped when their lease expired: Fast DDS's default lease is 20 s), named `name`.
+  std::vector<Peer> peers_named(const std::string& name) const;
+  /// This participant's GUID prefix, printed as Peer::guid is.
+  std::string guid() const;
   Timing timing() const { return timing_; }
 
  private:
@@ -81,7 +95,9 @@ class Participant {
                                                   eprosima::fastdds::dds::DataReaderListener* listener);
 
   class Listener;
+  class Discovery;
   Timing timing_;
+  std::unique_ptr<Discovery> discovery_;  // outlives participant_, whose listener it is
   eprosima::fastdds::dds::DomainParticipant* participant_ = nullptr;
   eprosima::fastdds::dds::Publisher* publisher_ = nullptr;
   eprosima::fastdds::dds::Subscriber* subscriber_ = nullptr;

@@ -40,7 +40,7 @@ int main(int argc, char** argv) {
     return 2;
   }
   bsw::install_shutdown_handlers();
-  bsw::dds::Participant p(bsw::dds::ParticipantOptions{domain, qos_file, ping ? "bsw_ping" : "bsw_pong"});
+  bsw::dds::Participant p(bsw::dds::ParticipantOptions{domain, qos_file, ping ? "bsw_ping" : "bsw_pong", bsw::dds::Timing::realtime, {}});
   std::mutex m;
   std::condition_variable cv;
   std::uint64_t echoed = 0;

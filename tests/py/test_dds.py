@@ -565,7 +565,8 @@ class TestRogueSamples:
     reference topic and on the command topic, into running swarms. Every receiver (agent 1's
     neighbours, agent 1 itself, the leader process, the monitor) rejects and counts each cause and
     logs it once; nothing reaches a controller: under the simulated clock the run is the
-    in-process run, bit for bit, and in real time the square passes every phase."""
+    in-process run, bit for bit, and in real time the square passes every phase. A second process
+    started for agent 2 while it flies refuses to run and says why."""
 
     SIM_SECONDS = 20
     RT_SECONDS = 45
@@ -587,11 +588,17 @@ class TestRogueSamples:
                                                   "--qos-file", build_dir / "share" / "bearingswarm" / "bearingswarm_qos.xml",
                                                   "--target", 1, "--leader", 1, "--seconds", attack,
                                                   *(["--not-before", 10] if clock == "real" else [])])
+            # A second process for agent 2, started once the first one flies: it must refuse.
+            wait_until(lambda: re.search(r"^\S+ \S+ agent 2 \(leader\)", text_of(d / clock / "logs" / "agent_2.log"), re.M),
+                       120, "agent 2 flying", process=swarm)
+            dup = launcher.run(f"duplicate_{clock}", [build_dir / "agent" / "bsw_agent", "--id", 2, "--domain", domain,
+                                                      "--scenario", scenario, "--clock", clock], timeout=60)
             rc = swarm.wait(timeout=600)
             r.wait(timeout=60)
             print("\n".join(swarm.output().rstrip("\n").split("\n")[-9:]))
             print(r.output())
-            found[clock] = dict(rc=rc, rogue_rc=r.returncode, rogue=r.output(), out=d / clock)
+            found[clock] = dict(rc=rc, rogue_rc=r.returncode, rogue=r.output(), out=d / clock,
+                                dup_rc=dup.returncode, dup=dup.output())
         inproc = launcher.run("rogue_inproc", [build_dir / "sim" / "bsw_simulate", SQUARE, "--duration", self.SIM_SECONDS,
                                                "--out", d / "inproc", "-q"], timeout=120)
         found["inproc"] = dict(rc=inproc.returncode, out=d / "inproc")
@@ -640,6 +647,13 @@ class TestRogueSamples:
 
     def test_lockstep_edges_csv_is_the_in_process_run_byte_for_byte(self, runs):
         assert first_difference(runs["sim"]["out"] / "edges.csv", runs["inproc"]["out"] / "edges.csv") is None
+
+    @pytest.mark.parametrize("clock", ["sim", "real"])
+    def test_a_second_process_for_an_alive_agent_refuses_to_run_and_says_why(self, runs, clock):
+        assert runs[clock]["dup_rc"] == 2, runs[clock]["dup"]
+        assert re.search(r"refusing to run: agent 2 is already alive \(participant [0-9a-f.]+ on domain", runs[clock]["dup"])
+        # ... and the first one heard of it and flew on (the runs above are unchanged by it).
+        assert "another process claims agent 2" in text_of(runs[clock]["out"] / "logs" / "agent_2.log")
 
     def test_real_time_square_passes_every_phase(self, runs):
         assert runs["real"]["rc"] == 0
