@@ -34,6 +34,13 @@ if(BSW_SANITIZE)
   target_link_options(bsw_flags INTERFACE -fsanitize=address,undefined)
 endif()
 
+# The scenario loader's fuzz target (tests/fuzz.sh: clang with BSW_SANITIZE, no DDS): the core
+# gets libFuzzer's coverage instrumentation, and any undefined behaviour stops the run.
+option(BSW_FUZZ "Build the libFuzzer target of the scenario loader (clang only)" OFF)
+if(BSW_FUZZ)
+  target_compile_options(bsw_flags INTERFACE -fsanitize=fuzzer-no-link -fno-sanitize-recover=all)
+endif()
+
 option(BSW_WITH_DDS "Build the DDS processes (agent, leader, monitor); needs Fast DDS and fastddsgen" ON)
 
 add_subdirectory(common)
@@ -47,4 +54,7 @@ endif()
 
 if(BUILD_TESTING)
   add_subdirectory(tests)
+endif()
+if(BSW_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()

@@ -6,6 +6,7 @@ set -euo pipefail
 packages=(
   build-essential cmake pkg-config      # gcc 12, CMake 3.25
   clang                                 # clang 14: the core's tests are built with it too (core.clang_build)
+  libclang-rt-14-dev                    # its sanitizer and libFuzzer runtimes (core.fuzz_scenario)
   libeigen3-dev libyaml-cpp-dev libspdlog-dev libcli11-dev catch2
   libfastrtps-dev libfastcdr-dev fastddsgen fastdds-tools   # Fast DDS 2.9 and its IDL generator
   cyclonedds-dev cyclonedds-tools                           # another vendor's DDS, for the interop test

@@ -28,6 +28,14 @@ if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
                        PASS_REGULAR_EXPRESSION "golden initial states pass under clang")
 endif()
 
+# The scenario loader fuzzed with libFuzzer under ASan and UBSan (clang; into fuzz/ of this build
+# folder), for BSW_FUZZ_SECONDS (60 by default), seeded with every shipped scenario.
+find_program(BSW_FUZZ_CLANGXX NAMES clang++ clang++-14)
+set(BSW_FUZZ_SECONDS 60 CACHE STRING "How long core.fuzz_scenario fuzzes the scenario loader [s]")
+add_test(NAME core.fuzz_scenario COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/fuzz.sh
+         ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR}/fuzz-core ${BSW_FUZZ_CLANGXX} ${BSW_FUZZ_SECONDS})
+set_tests_properties(core.fuzz_scenario PROPERTIES TIMEOUT 1800 RUN_SERIAL TRUE PASS_REGULAR_EXPRESSION "fuzz: no finding")
+
 # The executables, the report and the multi-process runs: a Python harness (tests/py) on Debian's
 # python3-pytest, run by Debian's interpreter (the one with matplotlib, numpy and PIL; another
 # python3 may come first on PATH). -B: no __pycache__ in the source tree.

@@ -260,6 +260,15 @@ TEST_CASE("Refused: other malformed input", "[scenario][refuse]") {
   CHECK_THROWS_WITH(load_scenario("/nonexistent/x.yaml"), Catch::Contains("/nonexistent/x.yaml: cannot open"));
 }
 
+TEST_CASE("Refused with a message, not an escaped yaml-cpp exception: what the fuzzer found", "[scenario][refuse][fuzz]") {
+  // core.fuzz_scenario's first two findings: a list as a mapping key, a seed that is an integer
+  // but not a uint64 (yaml-cpp's bad conversion used to leave the loader).
+  refused(square_with("  - {id: 1, role: leader, target: [0.0, 0.0, 0.0]}", "  - {id: 1, role: leader, [0.0, 0.0, 1.0]}"),
+          {"agents[0]", "a key must be a name"});
+  refused(square_with("seed: 2022", "seed: 1e30"), {"seed", "expected an integer from 0 to 18446744073709551615"});
+  refused(square_with("seed: 2022", "seed: 1.0e3"), {"seed", "written in digits"});
+}
+
 TEST_CASE("The feed-forward loop of (22): a lag beyond k_v / k_p is refused", "[scenario][refuse]") {
   // At 2 Hz the lag of the square's loop is 0.5 s / 0.25 = 2 s; with k_v = 0.5, k_p = 2 the limit
   // is 0.25 s.

@@ -31,7 +31,8 @@ class Reader {
   void keys(const YAML::Node& map, const std::string& path, std::initializer_list<const char*> allowed) const {
     if (!map.IsMap()) fail(path, "expected a mapping");
     for (const auto& kv : map) {
-      const std::string k = kv.first.as<std::string>();
+      if (!kv.first.IsScalar()) fail(path, "a key must be a name, not a list or a mapping");
+      const std::string k = kv.first.Scalar();
       if (std::none_of(allowed.begin(), allowed.end(), [&](const char* a) { return k == a; })) {
         std::string list;
         for (const char* a : allowed) list += std::string(list.empty() ? "" : ", ") + a;
@@ -179,7 +180,11 @@ void read_header(const Reader& rd, const YAML::Node& root, Scenario& s) {
   if (root["seed"]) {
     const double seed = rd.number(root["seed"], "seed");
     if (seed < 0 || seed != std::floor(seed)) rd.fail("seed", "expected a non-negative integer");
-    s.seed = root["seed"].as<std::uint64_t>();
+    try {
+      s.seed = root["seed"].as<std::uint64_t>();
+    } catch (const YAML::Exception&) {
+      rd.fail("seed", "expected an integer from 0 to 18446744073709551615, written in digits");
+    }
   }
   s.duration_s = rd.positive(root["duration"], "duration");
   if (root["dynamics"]) {
