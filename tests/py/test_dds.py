@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from harness import (RUN_SQUARE, SQUARE, NetworkNamespace, discovery_port, first_difference, assert_no_leftovers, processes_on_domain, read_run, read_summary, run_square,
+from harness import (RUN_SQUARE, SQUARE, NetworkNamespace, discovery_port, shared_memory_files, first_difference, assert_no_leftovers, processes_on_domain, read_run, read_summary, run_square,
                      square_200hz, stop_and_check_shared_memory, text_of, udp_port_bound, wait_until)
 
 import bsw_runfolder
@@ -659,6 +659,50 @@ class TestRogueSamples:
         assert runs["real"]["rc"] == 0
         final = read_summary(runs["real"]["out"])["final"]["max_bearing_error_end"]
         assert final is not None and final < 1e-2
+
+    def test_no_process_killed_no_shared_memory_left(self, runs):
+        assert_no_leftovers(runs["leftovers"])
+
+
+# ------------------------------------------------------------------------------------------
+
+class TestStaleSharedMemory:
+    """A run killed whole with SIGKILL (the script too, so nothing cleans up) leaves Fast DDS's
+    shared-memory files of its domain in /dev/shm; the next run on the same domain, in either
+    clock, flies as if they were not there."""
+
+    @pytest.fixture(scope="class")
+    def runs(self, launcher, build_dir, domain, workdir):
+        d = workdir / "stale"
+        d.mkdir()
+        crashed = run_square(launcher, "stale_crash", build_dir, domain, "--clock", "sim", "--duration", 100,
+                             "--out", d / "crash", "--no-report")
+        wait_until(lambda: "alive 4/4" in text_of(d / "crash" / "logs" / "monitor.err"), timeout=120,
+                   what="the square to fly", process=crashed, interval=0.1)
+        crashed.signal_group(signal.SIGKILL)
+        crashed.popen.wait(timeout=30)
+        wait_until(lambda: not processes_on_domain(domain), timeout=30, what="the killed run's processes to be gone")
+        stale = shared_memory_files(domain)
+        found = dict(stale=stale)
+        for clock, scenario, seconds in (("sim", SQUARE, 5), ("real", square_200hz(d / "square200.yaml"), 8)):
+            p = run_square(launcher, f"stale_next_{clock}", build_dir, domain, "--scenario", scenario, "--clock", clock,
+                           "--duration", seconds, "--out", d / clock, "--no-report")
+            p.wait(timeout=240)
+            steps = [int(m) for i in (1, 2, 3, 4) for m in
+                     re.findall(r"stopped at step (\d+)", text_of(d / clock / "logs" / f"agent_{i}.log"))]
+            found[clock] = dict(summary=read_summary(d / clock), steps=steps,
+                                expect=seconds * read_summary(d / clock)["resolved_scenario"]["rates"]["control_hz"])
+        found["leftovers"] = stop_and_check_shared_memory(launcher, domain)
+        return found
+
+    def test_the_killed_run_left_its_shared_memory_behind(self, runs):
+        assert len(runs["stale"]) >= 8, runs["stale"]
+
+    @pytest.mark.parametrize("clock", ["sim", "real"])
+    def test_the_next_run_on_the_domain_completes_with_every_agent(self, runs, clock):
+        r = runs[clock]
+        assert r["summary"]["outcome"] == "completed"
+        assert r["steps"] == [r["expect"]] * 4
 
     def test_no_process_killed_no_shared_memory_left(self, runs):
         assert_no_leftovers(runs["leftovers"])
