@@ -566,7 +566,7 @@ int main(int argc, char** argv) {
   app.add_option("--sync-wait", opt.sync_wait,
                  "Real time: wait up to this fraction of a period for the neighbours' data of the same step (0: use what is there)")
       ->check(CLI::Range(0.0, 0.9));
-  CLI11_PARSE(app, argc, argv);
+  BSW_CLI_PARSE(app, argc, argv);
   bsw::Scenario s;
   if (!start_node(opt, &s)) return kExitRefused;
   const int index = s.index_of(opt.id);

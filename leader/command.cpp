@@ -23,7 +23,7 @@ int main(int argc, char** argv) {
   app.add_option("--wait", wait_s, "How long to wait for the swarm's readers to match and acknowledge [s]")->check(CLI::PositiveNumber);
   app.add_option("--readers", readers, "Wait until this many readers (agents and the leader process) have matched")->check(CLI::PositiveNumber);
   bsw::dds::add_qos_option(app, qos_file);
-  CLI11_PARSE(app, argc, argv);
+  BSW_CLI_PARSE(app, argc, argv);
   if (!bsw::dds::check_qos_file(qos_file)) return bsw::kExitRefused;
   namespace v1 = bearingswarm::v1;
   try {

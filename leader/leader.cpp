@@ -222,7 +222,7 @@ int main(int argc, char** argv) {
                       "Run for this long [s] instead of the scenario's duration");
   add_rt_priority_option(app, opt.rt_priority);
   app.add_option("--window", opt.window, "Simulated clock: how many steps ahead of the slowest leader agent to publish")->check(CLI::Range(1, 8));
-  CLI11_PARSE(app, argc, argv);
+  BSW_CLI_PARSE(app, argc, argv);
   bsw::Scenario s;
   if (!start_node(opt, &s)) return kExitRefused;
   return run_guarded("leader", [&] { return LeaderNode(opt, s).run(); });

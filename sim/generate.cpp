@@ -16,6 +16,7 @@
 
 #include "bsw/analysis.hpp"
 #include "bsw/bearing.hpp"
+#include "bsw/process.hpp"
 #include "bsw/rng.hpp"
 #include "bsw/run_folder.hpp"
 #include "bsw/scenario.hpp"
@@ -116,7 +117,7 @@ int main(int argc, char** argv) {
   app.add_option("--seed", c.seed, "Seed of the jitter and of the initial positions");
   app.add_option("--name", c.name, "Scenario name (default lattice_<n>)");
   app.add_option("--out", c.out, "Output file (default: standard output)");
-  CLI11_PARSE(app, argc, argv);
+  BSW_CLI_PARSE(app, argc, argv);
   if (c.name.empty()) c.name = "lattice_" + std::to_string(c.n);
   const bsw::FormationGains gains;  // Table 1's k_p, k_v
 

@@ -57,7 +57,7 @@ int main(int argc, char** argv) {
   bsw::LinkOverrides link;
   bsw::add_link_options(app, link);
   bsw::add_log_level_option(app, log_level);
-  CLI11_PARSE(app, argc, argv);
+  BSW_CLI_PARSE(app, argc, argv);
   bsw::set_up_logging(log_level);
 
   std::optional<bsw::Scenario> loaded = bsw::load_scenario_or_report(scenario_path);

@@ -34,7 +34,7 @@ int main(int argc, char** argv) {
   app.add_option("--profile", profile, "QoS profile of both topics")->capture_default_str();
   app.add_option("--qos-file", qos_file, "QoS profile file")->check(CLI::ExistingFile)->capture_default_str();
   app.add_option("--timeout", timeout_s, "Give up after [s]");
-  CLI11_PARSE(app, argc, argv);
+  BSW_CLI_PARSE(app, argc, argv);
   if (ping == pong) {
     std::fprintf(stderr, "give exactly one of --ping or --pong\n");
     return 2;

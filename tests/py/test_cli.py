@@ -44,9 +44,33 @@ def test_a_bad_scenario_exits_2_naming_file_field_and_reason(launcher, sim, sour
     assert "bad.yaml: adjacency.matrix[0][1]: asymmetric" in p.output()
 
 
-def test_a_missing_file_is_refused(launcher, sim):
+def test_a_missing_file_is_refused_with_exit_2(launcher, sim):
     p = launcher.run("missing", [sim, "/nonexistent.yaml"], timeout=30)
-    assert p.returncode != 0
+    assert p.returncode == 2
+    assert "/nonexistent.yaml" in p.output()
+
+
+# Every shipped executable, with the arguments it needs besides the bad one.
+SHIPPED = {"sim/bsw_simulate": ["SQUARE"], "sim/bsw_generate": ["--n", "8"], "agent/bsw_agent": ["--id", "1", "--scenario", "SQUARE"],
+           "leader/bsw_leader": ["--scenario", "SQUARE"], "leader/bsw_command": ["hold"],
+           "monitor/bsw_monitor": ["--scenario", "SQUARE"]}
+
+
+@pytest.mark.parametrize("exe", sorted(SHIPPED))
+def test_an_unknown_option_is_refused_with_exit_2_and_named(launcher, build_dir, source_dir, exe):
+    # README, "Exit statuses": 2 for every refused option (CLI11's own codes are 105, 106, ...).
+    args = [str(source_dir / "scenarios" / "square.yaml") if a == "SQUARE" else a for a in SHIPPED[exe]]
+    p = launcher.run(f"badopt_{exe.split('/')[1]}", [build_dir / exe, *args, "--no-such-option"], timeout=30)
+    assert p.returncode == 2, p.output()
+    assert "--no-such-option" in p.output()
+
+
+@pytest.mark.parametrize("exe", ["agent/bsw_agent", "leader/bsw_leader", "monitor/bsw_monitor"])
+def test_a_scenario_that_does_not_exist_is_refused_with_exit_2(launcher, build_dir, exe):
+    extra = ["--id", "1"] if exe == "agent/bsw_agent" else []
+    p = launcher.run(f"noscenario_{exe.split('/')[1]}", [build_dir / exe, *extra, "--scenario", "/nonexistent.yaml"],
+                     timeout=30)
+    assert p.returncode == 2, p.output()
     assert "/nonexistent.yaml" in p.output()
 
 

@@ -19,6 +19,19 @@ namespace bsw {
 inline constexpr int kExitRefused = 2;       ///< bad input: a scenario, an option, a file
 inline constexpr int kExitRuntimeError = 3;  ///< the run could not be carried out
 
+/// CLI11's exit for a parse outcome, with the project's statuses: --help 0, and every refused
+/// option (unknown, missing, out of range, a file that does not exist) kExitRefused rather than
+/// CLI11's own codes (105, 106, ...). CLI11 prints its message as usual.
+inline int cli_exit(const CLI::App& app, const CLI::ParseError& e) { return app.exit(e) == 0 ? 0 : kExitRefused; }
+
+/// CLI11_PARSE with cli_exit's statuses: use it in main().
+#define BSW_CLI_PARSE(app, argc, argv)           \
+  try {                                          \
+    (app).parse((argc), (argv));                 \
+  } catch (const CLI::ParseError& parse_error) { \
+    return ::bsw::cli_exit((app), parse_error);  \
+  }
+
 /// The options of a process that runs a scenario's loop.
 struct ProcessOptions {
   std::string scenario;
