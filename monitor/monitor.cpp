@@ -38,6 +38,9 @@ struct Options : NodeOptions {
   bool quiet = false;
 };
 
+/// Real time: more than this fraction of an agent's control deadlines missed is an overload.
+constexpr double kOverloaded = 0.01;
+
 double now_s() { return std::chrono::duration<double>(Clock::now().time_since_epoch()).count(); }
 
 SwarmTracker::Report to_report(v1::LoopHealth h) {
@@ -76,6 +79,8 @@ class MonitorNode {
           newest_status_[i] = std::max(newest_status_[i], static_cast<std::int64_t>(st.step()));
           tracker_.on_status(i, static_cast<std::int64_t>(st.step()), to_report(st.health()), now);
           loop_rate_[i] = st.loop_rate_hz();
+          missed_[i] = std::max(missed_[i], st.missed_deadlines());
+          status_step_[i] = std::max(status_step_[i], st.step());
         });
       }));
     }
@@ -116,6 +121,7 @@ class MonitorNode {
     if (!opt_.quiet) std::fputc('\n', stderr);
     if (writer_) writer_->finish(summary);
     std::fputs(summary_table(summary).c_str(), stdout);
+    if (!lockstep_) report_deadlines();
     if (writer_) std::printf("run folder: %s\n", opt_.out.c_str());
     if (write_failures_ > 0) std::printf("summary topic: %llu failed writes\n", static_cast<unsigned long long>(write_failures_));
     {
@@ -187,15 +193,46 @@ class MonitorNode {
     }
   }
 
+  /// Real time: the agents' missed control deadlines over the run, from their status, and a clear
+  /// warning when more than kOverloaded of them were missed: the machine did not hold the
+  /// control rate.
+  void report_deadlines() {
+    std::uint64_t missed = 0, steps = 0;
+    double worst = 0.0;
+    int worst_id = 0;
+    {
+      std::lock_guard<std::mutex> lock(m_);
+      for (size_t i = 0; i < n_; ++i) {
+        missed += missed_[i];
+        steps += status_step_[i];
+        const double f = status_step_[i] > 0 ? static_cast<double>(missed_[i]) / static_cast<double>(status_step_[i]) : 0.0;
+        if (f > worst) worst = f, worst_id = s_.agents[i].id;
+      }
+    }
+    const double fraction = steps > 0 ? static_cast<double>(missed) / static_cast<double>(steps) : 0.0;
+    std::printf("missed deadlines %llu of %llu agent steps (%.2f %%)\n", static_cast<unsigned long long>(missed),
+                static_cast<unsigned long long>(steps), 100.0 * fraction);
+    if (worst > kOverloaded) {
+      std::printf("WARNING: OVERLOADED: agent %d missed %.1f %% of its %.0f Hz deadlines (more than %.0f %%): this machine did "
+                  "not hold the control rate for these processes, and the errors above are worse for it. Lower "
+                  "rates.control_hz, run fewer processes per host, or use --rt-priority (SCHED_FIFO; README, \"Clocks\")\n",
+                  worst_id, 100.0 * worst, s_.rates.control_hz, 100.0 * kOverloaded);
+    }
+  }
+
   void show() {
     if (opt_.quiet) return;
     std::string rates;
     size_t alive = 0;
     std::uint32_t phase = 0;
+    double worst = 0.0;  // the largest fraction of deadlines an agent missed so far (real time)
     {
       std::lock_guard<std::mutex> lock(m_);
       alive = tracker_.alive_count(now_s());
       phase = phase_;
+      for (size_t i = 0; i < n_; ++i) {
+        if (status_step_[i] > 0) worst = std::max(worst, static_cast<double>(missed_[i]) / static_cast<double>(status_step_[i]));
+      }
       for (size_t i = 0; i < n_ && rates.size() < 60; ++i) {
         rates += (rates.empty() ? "" : " ") + (loop_rate_[i] >= 0 ? std::to_string(std::lround(loop_rate_[i])) : std::string("-"));
       }
@@ -203,9 +240,10 @@ class MonitorNode {
     const auto& ph = s_.schedule.phases[std::min<size_t>(phase, s_.schedule.phases.size() - 1)];
     const bool tty = isatty(fileno(stderr)) != 0;
     const double t = recorder_->recorded() ? ticks_.time(recorder_->last_tick()) : 0.0;
-    std::fprintf(stderr, "%st=%8.2f s  alive %zu/%zu  loop Hz [%s]  max bearing %.2e  max attitude %.2e  phase %s%s",
+    const std::string overload = worst > kOverloaded ? fmt::format("  OVERLOADED: {:.1f} % deadlines missed", 100.0 * worst) : "";
+    std::fprintf(stderr, "%st=%8.2f s  alive %zu/%zu  loop Hz [%s]  max bearing %.2e  max attitude %.2e  phase %s%s%s",
                  tty ? "\r" : "", t, alive, n_, rates.c_str(), recorder_->last_max_bearing(), recorder_->last_max_attitude(),
-                 ph.name.c_str(), tty ? "   " : "\n");
+                 ph.name.c_str(), overload.c_str(), tty ? "   " : "\n");
   }
 
   void publish_summary() {
@@ -238,6 +276,8 @@ class MonitorNode {
   std::int64_t newest_ref_ = -1;
   SwarmTracker tracker_;
   std::vector<double> loop_rate_;
+  std::vector<std::uint64_t> missed_ = std::vector<std::uint64_t>(n_, 0);       // from each agent's status
+  std::vector<std::uint64_t> status_step_ = std::vector<std::uint64_t>(n_, 0);
   std::uint32_t phase_ = 0;
   std::optional<RunFolderWriter> writer_;
   std::optional<RunRecorder> recorder_;  // the monitor's thread only

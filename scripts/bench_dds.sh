@@ -11,7 +11,8 @@
 #      own pair (UDPv4+SHM: every same-host sample sent over both), with UDPv4 only and with
 #      shared memory only: the agents' CPU and the machine's UDP datagrams per second, 20 to 30 s
 #      into the run.
-# RT_PRIORITY=N runs the real-time loops under SCHED_FIFO priority N (run_square.sh --rt-priority).
+# RT_PRIORITY=N runs the real-time loops under SCHED_FIFO priority N (run_square.sh --rt-priority;
+# without it the benchmarks use normal scheduling, --rt-priority 0).
 #   scripts/bench_dds.sh [latency|realtime500|lockstep|scale|transport ...]   (default: all five)
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
@@ -34,7 +35,7 @@ for c in $cases; do
       pong=$!
       ( sleep 5; "$build/tests/bench/bsw_pingpong" --ping --domain 91 --count 20000 --period-us 1000 > "$tmp/ping.log" 2>&1 ) &
       ping=$!
-      run_square --clock real ${RT_PRIORITY:+--rt-priority $RT_PRIORITY} --duration 30 --domain 92 --out "$tmp/lat" > "$tmp/lat.log" 2>&1 || true
+      run_square --clock real --rt-priority "${RT_PRIORITY:-0}" --duration 30 --domain 92 --out "$tmp/lat" > "$tmp/lat.log" 2>&1 || true
       wait $ping || true
       kill $pong 2>/dev/null || true
       wait $pong 2>/dev/null || true
@@ -44,7 +45,7 @@ for c in $cases; do
     realtime500)
       echo "== real time: square at 500 Hz for 60 s"
       sed 's/^rates: .*/rates: {control_hz: 500, integration_hz: 500, log_hz: 100}/' "$root/scenarios/square.yaml" > "$tmp/square500.yaml"
-      rc=0; run_square --scenario "$tmp/square500.yaml" --clock real ${RT_PRIORITY:+--rt-priority $RT_PRIORITY} --duration 60 --out "$tmp/rt500" > "$tmp/rt500.log" 2>&1 || rc=$?
+      rc=0; run_square --scenario "$tmp/square500.yaml" --clock real --rt-priority "${RT_PRIORITY:-0}" --duration 60 --out "$tmp/rt500" > "$tmp/rt500.log" 2>&1 || rc=$?
       echo "  missed deadlines: $(missed "$tmp/rt500"); run exit $rc; $(grep -E '^final' "$tmp/rt500/logs/monitor.log")"
       ;;
     lockstep)
@@ -60,7 +61,7 @@ for c in $cases; do
       # error decays with the attitude sync's ~17 s time constant), and real time adds data age.
       echo "== scale: generated 32-agent formation, 50 Hz, real time, 150 s"
       "$build/sim/bsw_generate" --n 32 --control-hz 50 --log-hz 10 --duration 150 --out "$tmp/l32.yaml" > /dev/null 2>&1
-      rc=0; run_square --scenario "$tmp/l32.yaml" --clock real ${RT_PRIORITY:+--rt-priority $RT_PRIORITY} --out "$tmp/s32" > "$tmp/s32.log" 2>&1 || rc=$?
+      rc=0; run_square --scenario "$tmp/l32.yaml" --clock real --rt-priority "${RT_PRIORITY:-0}" --out "$tmp/s32" > "$tmp/s32.log" 2>&1 || rc=$?
       disc=$(cat "$tmp"/s32/logs/agent_*.log | awk '/neighbours discovered after/ { x = $(NF - 1) + 0; if (x > m) m = x } END { printf "%.2f", m }')
       echo "  slowest discovery ${disc} s; missed deadlines: $(missed "$tmp/s32"); run exit $rc (0: every phase passed)"
       grep -E '^(rotation|final)' "$tmp/s32/logs/monitor.log" | sed 's/^/  /'
@@ -88,7 +89,7 @@ for c in $cases; do
       }
       hz=$(getconf CLK_TCK)
       for v in default UDPv4+SHM UDPv4 SHM; do
-        run_square --clock real ${RT_PRIORITY:+--rt-priority $RT_PRIORITY} --duration 40 --domain 93 --qos-file "$tmp/$v.xml" \
+        run_square --clock real --rt-priority "${RT_PRIORITY:-0}" --duration 40 --domain 93 --qos-file "$tmp/$v.xml" \
           --out "$tmp/tr_$v" > "$tmp/tr_$v.log" 2>&1 &
         sq=$!
         sleep 24  # 4 s to the common start, then 20 s of flight

@@ -19,8 +19,9 @@
 #   --scenario FILE  another scenario (default scenarios/square.yaml)
 #   --qos-file FILE  another QoS profile file for every process (default: the build's copy of
 #                    idl/bearingswarm_qos.xml, build/share/bearingswarm)
-#   --rt-priority N  real time: agents' and leader's loops under SCHED_FIFO priority N (needs root
-#                    or CAP_SYS_NICE; default 0, normal scheduling)
+#   --rt-priority N  real time: agents' and leader's loops under SCHED_FIFO priority N, the monitor
+#                    at N + 1 (needs root or CAP_SYS_NICE). Default: 50 where SCHED_FIFO is
+#                    allowed, else normal scheduling (and the script says so); 0: normal scheduling
 #   --start-delay S  real time: every process starts its loop S seconds after launch, at one
 #                    common instant (default 4 + N²/40 s for N agents, time to discover each
 #                    other: simple discovery's work grows with the square of the processes, and
@@ -34,7 +35,7 @@ set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 build=${BUILD_DIR:-$root/build}
 scenario=$root/scenarios/square.yaml
-clock=sim duration="" out="" domain=$(( 10 + $$ % 200 )) rt_priority=0 start_delay="" report=1 qos_file="" link=()
+clock=sim duration="" out="" domain=$(( 10 + $$ % 200 )) rt_priority=auto start_delay="" report=1 qos_file="" link=()
 while [ $# -gt 0 ]; do
   case $1 in
     --out) out=$2; shift 2 ;;
@@ -52,6 +53,19 @@ while [ $# -gt 0 ]; do
   esac
 done
 case $clock in sim|real) ;; *) echo "run_square.sh: --clock must be sim or real" >&2; exit 2 ;; esac
+[[ "$rt_priority" =~ ^(auto|[0-9]+)$ ]] || { echo "run_square.sh: --rt-priority must be a number (0: normal scheduling)" >&2; exit 2; }
+# Real time on one host: the loops under SCHED_FIFO where that is allowed (README, "Clocks",
+# "Overload"); the simulated clock does not need it.
+if [ "$rt_priority" = auto ]; then
+  rt_priority=0
+  if [ "$clock" = real ]; then
+    if chrt -f 51 true 2> /dev/null; then
+      rt_priority=50
+    else
+      echo "run_square.sh: SCHED_FIFO is not allowed here (root or CAP_SYS_NICE): the loops run with normal scheduling" >&2
+    fi
+  fi
+fi
 [ -f "$scenario" ] || { echo "run_square.sh: $scenario: no such file" >&2; exit 2; }
 [ -n "$out" ] || out=$root/runs/square-$clock-$(date +%Y%m%d-%H%M%S)
 

@@ -706,3 +706,47 @@ class TestStaleSharedMemory:
 
     def test_no_process_killed_no_shared_memory_left(self, runs):
         assert_no_leftovers(runs["leftovers"])
+
+
+# ------------------------------------------------------------------------------------------
+
+class TestOverload:
+    """One host under load (README, "Overload"): beside two CPU hogs, the square at 200 Hz in real
+    time (run_square.sh's default scheduling: SCHED_FIFO where allowed) passes every phase without
+    an overload warning; the 1 kHz square with normal scheduling beside the same hogs cannot keep
+    its deadlines, and the monitor says so plainly."""
+
+    @pytest.fixture(scope="class")
+    def runs(self, launcher, build_dir, domain, workdir):
+        d = workdir / "overload"
+        d.mkdir()
+        found = {}
+        cases = (("held", square_200hz(d / "square200.yaml"), 45, []), ("overloaded", SQUARE, 15, ["--rt-priority", 0]))
+        for name, scenario, seconds, extra in cases:
+            hogs = [launcher.start(f"hog_{name}_{i}", ["sh", "-c", "while :; do :; done"]) for i in range(2)]
+            p = run_square(launcher, f"overload_{name}", build_dir, domain, "--scenario", scenario, "--clock", "real",
+                           "--duration", seconds, "--out", d / name, "--no-report", *extra)
+            rc = p.wait(timeout=400)
+            for h in hogs:
+                h.signal_group(signal.SIGKILL)
+                h.popen.wait(timeout=30)
+            monitor = text_of(d / name / "logs" / "monitor.log")
+            print(f"{name}: exit {rc}; " + "; ".join(re.findall(r"^(missed deadlines .*|WARNING: OVERLOADED.{0,60})$", monitor, re.M)))
+            found[name] = dict(rc=rc, monitor=monitor, live=text_of(d / name / "logs" / "monitor.err"), log=p.output())
+        found["leftovers"] = stop_and_check_shared_memory(launcher, domain)
+        return found
+
+    def test_beside_two_hogs_the_200_hz_square_passes_every_phase(self, runs):
+        assert runs["held"]["rc"] == 0, runs["held"]["monitor"]
+
+    def test_and_no_overload_is_reported(self, runs):
+        missed = re.search(r"^missed deadlines (\d+) of (\d+) agent steps", runs["held"]["monitor"], re.M)
+        assert missed and int(missed.group(2)) == 4 * 45 * 200
+        assert "OVERLOADED" not in runs["held"]["monitor"]
+
+    def test_the_1_khz_square_beside_two_hogs_is_reported_overloaded_at_the_end_and_live(self, runs):
+        assert re.search(r"^WARNING: OVERLOADED: agent \d+ missed [0-9.]+ % of its 1000 Hz deadlines", runs["overloaded"]["monitor"], re.M)
+        assert "OVERLOADED: " in runs["overloaded"]["live"]
+
+    def test_no_process_killed_no_shared_memory_left(self, runs):
+        assert_no_leftovers(runs["leftovers"])
