@@ -4,9 +4,9 @@
 //
 // Why: Fast DDS 2.9 sends every sample to a same-host peer twice, once over each transport (each
 // transport selects its own locators of the peer; nothing removes the UDP ones when a shared-
-// memory one is usable). On the 4-agent square at 1 kHz that is 60 000 UDP datagrams a second
-// that every receiver then discards as duplicates, a third of an agent's CPU (README, "QoS
-// profiles"; scripts/bench_dds.sh transport measures it).
+// memory one is usable). On the 4-agent square at 1 kHz that is 30 000 UDP datagrams a second
+// that every receiver then discards as duplicates: the agents used 14.7 s of CPU per 10 s with
+// Fast DDS's pair, 7.6 s with these (README, "QoS profiles"; scripts/bench_dds.sh transport).
 //
 // Peers on other hosts announce no usable shared-memory locator (Fast DDS drops a shared-memory
 // locator of another host when it reads the peer's discovery data), so they are reached over UDP
