@@ -13,14 +13,15 @@
 #      into the run.
 # RT_PRIORITY=N runs the real-time loops under SCHED_FIFO priority N (run_square.sh --rt-priority;
 # without it the benchmarks use normal scheduling, --rt-priority 0).
-#   scripts/bench_dds.sh [latency|realtime500|lockstep|scale|transport ...]   (default: all five)
+#   6. stop: each executable mid-run, then SIGINT or SIGTERM: the time until it exited.
+#   scripts/bench_dds.sh [latency|realtime500|lockstep|scale|transport|stop ...]   (default: all six)
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 build=${BUILD_DIR:-$root/build}
 "$root/scripts/build.sh"
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
-cases=${*:-latency realtime500 lockstep scale transport}
+cases=${*:-latency realtime500 lockstep scale transport stop}
 run_square() { BUILD_DIR=$build "$root/scripts/run_square.sh" --no-report "$@"; }
 missed() {  # total missed deadlines and steps over the agents' logs of a run folder
   cat "$1"/logs/agent_*.log | awk '/^missed deadlines/ { m += $3; s += $5 } END { printf "%d of %d steps (%.3f %%)", m, s, s ? 100 * m / s : 0 }'
@@ -96,6 +97,26 @@ for c in $cases; do
         u0=$(udp_out); c0=$(agents_cpu 93); sleep 10; u1=$(udp_out); c1=$(agents_cpu 93)
         rc=0; wait $sq || rc=$?
         printf '  %-10s agents CPU %5.2f s in 10 s, UDP datagrams sent %6d/s; run exit %d\n' "$v" "$(echo "($c1 - $c0) / $hz" | bc -l)" $(( (u1 - u0) / 10 )) $rc
+      done
+      ;;
+    stop)
+      echo "== stop: each executable mid-run, alone on its domain, then SIGINT or SIGTERM: seconds until it exited (and its status)"
+      for sig in INT TERM; do
+        line="  SIG$sig:"
+        for exe in agent leader monitor simulate; do
+          case $exe in
+            agent) argv=("$build/agent/bsw_agent" --id 3 --scenario "$root/scenarios/square.yaml" --clock real --domain 94) ;;
+            leader) argv=("$build/leader/bsw_leader" --scenario "$root/scenarios/square.yaml" --clock real --domain 94) ;;
+            monitor) argv=("$build/monitor/bsw_monitor" --scenario "$root/scenarios/square.yaml" --clock real --domain 94 --out "$tmp/stop_mon") ;;
+            simulate) argv=("$build/sim/bsw_simulate" "$root/scenarios/square.yaml" -q --duration 100000 --out "$tmp/stop_sim") ;;
+          esac
+          "${argv[@]}" > "$tmp/stop_$exe.log" 2>&1 &
+          p=$!
+          sleep 3  # well into its run (the agent waits for neighbours that never come: its loop's wait)
+          t0=$(date +%s.%N); kill -"$sig" $p; rc=0; wait $p || rc=$?; t1=$(date +%s.%N)
+          line+=$(printf ' %s %.3f s (exit %d);' "$exe" "$(echo "$t1 - $t0" | bc -l)" $rc)
+        done
+        echo "$line"
       done
       ;;
     *) echo "unknown case $c" >&2; exit 2 ;;
