@@ -713,19 +713,32 @@ class TestStaleSharedMemory:
 class TestOverload:
     """One host under load (README, "Overload"): beside two CPU hogs, the square at 200 Hz in real
     time (run_square.sh's default scheduling: SCHED_FIFO where allowed) passes every phase without
-    an overload warning; the 1 kHz square with normal scheduling beside the same hogs cannot keep
-    its deadlines, and the monitor says so plainly."""
+    an overload warning; the 1 kHz square with normal scheduling, with two real-time hogs above it
+    for 3 s, cannot keep its deadlines, and the monitor says so plainly."""
+
+    # The hogs: at normal priority beside the 200 Hz square, for the whole run; beside the 1 kHz
+    # square under SCHED_FIFO (as root) for 3 s of its flight, which no loop at normal priority
+    # keeps its deadlines through (the kernel leaves normal tasks 5 % of each second). At normal
+    # priority, or at nice -19, two hogs cost the 1 kHz square anywhere from 0.9 % to 97 % of its
+    # deadlines here: not a reliable overload.
+    HOG = ["sh", "-c", "while :; do :; done"]
 
     @pytest.fixture(scope="class")
     def runs(self, launcher, build_dir, domain, workdir):
+        if os.geteuid() != 0:
+            pytest.skip("needs root: the overloading hogs run under SCHED_FIFO")
         d = workdir / "overload"
         d.mkdir()
         found = {}
         cases = (("held", square_200hz(d / "square200.yaml"), 45, []), ("overloaded", SQUARE, 15, ["--rt-priority", 0]))
         for name, scenario, seconds, extra in cases:
-            hogs = [launcher.start(f"hog_{name}_{i}", ["sh", "-c", "while :; do :; done"]) for i in range(2)]
+            hogs = [launcher.start(f"hog_{name}_{i}", self.HOG) for i in range(2)] if name == "held" else []
             p = run_square(launcher, f"overload_{name}", build_dir, domain, "--scenario", scenario, "--clock", "real",
                            "--duration", seconds, "--out", d / name, "--no-report", *extra)
+            if name == "overloaded":
+                wait_until(lambda: "alive 4/4" in text_of(d / name / "logs" / "monitor.err"), timeout=120,
+                           what="the square to fly", process=p, interval=0.1)
+                hogs = [launcher.start(f"hog_{name}_{i}", ["timeout", "3", "chrt", "-f", "1", *self.HOG]) for i in range(2)]
             rc = p.wait(timeout=400)
             for h in hogs:
                 h.signal_group(signal.SIGKILL)

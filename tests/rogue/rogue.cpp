@@ -97,6 +97,11 @@ class Rogue {
       }
       std::this_thread::sleep_for(period);
     }
+    // Reliable readers (lockstep) must get every rogue sample before this participant goes: the
+    // test counts them (dds.rogue_samples).
+    for (const bool acked : {state_w_.flush(5.0), truth_w_.flush(5.0), ref_w_.flush(5.0), cmd_w_.flush(5.0)}) {
+      if (!acked) spdlog::warn("rogue: not every reader acknowledged every sample within 5 s");
+    }
     for (const auto& [name, n] : {std::pair{"state", sent_state_}, {"truth", sent_truth_}, {"status", sent_status_},
                                   {"reference", sent_ref_}, {"command", sent_cmd_}}) {
       std::printf("rogue: %s sent %llu\n", name, static_cast<unsigned long long>(n));
