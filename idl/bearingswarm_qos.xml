@@ -12,7 +12,10 @@
                  keep-last reader drops its oldest sample when a burst overfills it, and a
                  stranger's burst on a neighbour's topic (dds.rogue_samples) could then push out
                  the honest sample its agent waits for. Writers keep 4096, so that a reliable
-                 reader that falls behind (the monitor) can still be repaired.
+                 reader that falls behind (the monitor) can still be repaired, and send a
+                 heartbeat every 0.5 s (Fast DDS's default: 3 s): a lost datagram is repaired
+                 only after one, and until then the lockstep waits for it, and the monitor
+                 hears nothing more of that agent (it judges an agent silent after 2 s).
   bsw.realtime   real time, high-rate data (state, truth, measurements): best-effort, keep-last 1
                  (only the newest sample matters) and automatic liveliness with a 1 s lease.
                  No DEADLINE policy: Fast DDS re-arms a deadline timer on every write, through its
@@ -54,6 +57,7 @@
 
     <data_writer profile_name="bsw.lockstep">
       <topic><historyQos><kind>KEEP_LAST</kind><depth>4096</depth></historyQos></topic>
+      <times><heartbeatPeriod><sec>0</sec><nanosec>500000000</nanosec></heartbeatPeriod></times>
       <qos>
         <reliability><kind>RELIABLE</kind></reliability>
         <durability><kind>TRANSIENT_LOCAL</kind></durability>

@@ -73,6 +73,7 @@ bool use_shm_first_transports(eprosima::fastdds::dds::DomainParticipantQos& qos)
   auto shm = std::make_shared<fdds::SharedMemTransportDescriptor>();
   shm->segment_size(std::max(t.send_socket_buffer_size, t.listen_socket_buffer_size) * 2);
   shm->max_message_size(udp->max_message_size());
+  shm->port_queue_capacity(kShmPortQueue);
   t.use_builtin_transports = false;
   t.user_transports.push_back(shm);  // registered first: selects before UDP does
   t.user_transports.push_back(std::make_shared<ShmFirstUdpDescriptor>(udp));

@@ -238,8 +238,17 @@ class TestNeighboursOnly:
             p.wait(timeout=300)
             # The scenario as the run resolved it (summary.json): rates, agents and the graph.
             summary = read_summary(d / f"run_{n}")
-            found[n] = (dict(summary["resolved_scenario"], edges=summary["graph"]["edges"]), d / f"run_{n}")
+            found[n] = (dict(summary["resolved_scenario"], edges=summary["graph"]["edges"], outcome=summary["outcome"],
+                             losses=summary["losses"]), d / f"run_{n}")
         return dict(lattices=found, leftovers=stop_and_check_shared_memory(launcher, domain))
+
+    @pytest.mark.parametrize("n", [8, 27])
+    def test_the_lockstep_flew_every_step_with_nobody_lost(self, lattices, n):
+        # A second of flight judges no formation (its phases fail their thresholds); the run
+        # must end completed, not lost: a datagram lost on a full shared-memory port and repaired
+        # late once stalled the 27-agent lockstep for long enough to read agents as silent.
+        scenario, _ = lattices["lattices"][n]
+        assert (scenario["outcome"], scenario["losses"]) == ("completed", [])
 
     @pytest.mark.parametrize("n", [8, 27])
     def test_every_agent_heard_exactly_its_neighbours_nothing_foreign(self, lattices, n):
