@@ -18,6 +18,7 @@
 #include <spdlog/spdlog.h>
 
 #include "bsw/agent_runtime.hpp"
+#include "bsw/airframe_record.hpp"
 #include "bsw/reference.hpp"
 #include "bsw/rng.hpp"
 #include "bsw/run_policy.hpp"
@@ -36,8 +37,15 @@ using Clock = std::chrono::steady_clock;
 /// period of the participant profile, 1 s, and half of one more).
 constexpr int kClaimWait_ms = 1500;
 
+/// Lockstep, --rejoin: neighbours further ahead than this have not waited for this agent.
+constexpr std::int64_t kRejoinBehind = 64;
+
+double steady_s() { return std::chrono::duration<double>(Clock::now().time_since_epoch()).count(); }
+
 struct Options : NodeOptions {
   int id = 0;
+  std::string airframe_file;  ///< the airframe record (bsw/airframe_record.hpp), kept while flying
+  bool rejoin = false;        ///< replace a lost process of this id (README, "Faults")
   double land_settle_s = kLandSettle_s;
   double sync_wait = 0.5;
 };
@@ -50,10 +58,17 @@ struct Inbox {
     Clock::time_point truth_rx{}, msg_rx{};
     double msg_stamp = 0.0;    // sender's system clock at publish (real time)
     double truth_stamp = 0.0;  // the same for the newest truth
+    std::int64_t newest = -1;  // the newest step of its truth, state or status that arrived
+    bool stopped = false;      // its newest status says it stopped before the run's end
+    bool finished = false;     // it says it stopped at the run's end, or landed
+    bool status_heard = false; // a status of it has arrived
+    bool lost = false;         // silent for kLivenessTimeout_s or stopped, and not back (watch_neighbours)
+    double lost_wall = 0.0;    // when it was found lost [s, steady clock]
   };
   std::mutex m;
   std::condition_variable cv;
   std::vector<Slot> slots;                        // one per neighbour, in AgentRuntime order
+  Liveness live{0};                               // per neighbour: truth, state or status heard
   std::map<std::uint64_t, LeaderReference> ref;   // leaders only
   Clock::time_point ref_rx{};
   std::optional<v1::SwarmCommand> command;        // the newest
@@ -61,16 +76,18 @@ struct Inbox {
 
 class AgentNode {
  public:
-  AgentNode(const Options& opt, const Scenario& s, int index)
-      : opt_(opt), s_(s), rt_(s, index, initial_states(s)[static_cast<size_t>(index)]),
+  AgentNode(const Options& opt, const Scenario& s, int index, const RigidBodyState& initial)
+      : opt_(opt), s_(s), rt_(s, index, initial),
         lockstep_(opt.timing() == Timing::lockstep), name_("bsw_agent_" + std::to_string(opt.id)),
         started_ns_(std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch()).count()),
+        gate_("agent " + std::to_string(opt.id), opt, s),
         dds_(opt.participant(name_, "started_ns=" + std::to_string(started_ns_))) {
     state_w_ = dds_.writer<Topic::state>(opt.id);
     truth_w_ = dds_.writer<Topic::truth>(opt.id);
     meas_w_ = dds_.writer<Topic::measurements>(opt.id);
     status_w_ = dds_.writer<Topic::status>(opt.id);
     inbox_.slots.resize(rt_.neighbors().size());
+    inbox_.live = Liveness(rt_.neighbors().size());
     received_.assign(rt_.neighbors().size(), 0);
     last_used_stamp_.assign(rt_.neighbors().size(), 0.0);
     // Agent i subscribes only to its neighbours' topics: traffic follows the graph's edges.
@@ -80,8 +97,9 @@ class AgentNode {
         std::lock_guard<std::mutex> lock(inbox_.m);
         r.take_each([&](const v1::SimTruth& t) {
           const RigidBodyState x = from_truth(t);
-          if (!accept(Topic::truth, jid, check_header(t.agent_id(), t.step(), t.stamp_s(), jid), check_value(x))) return;
+          if (!gate_.accept(Topic::truth, jid, header(t.agent_id(), t.step(), t.stamp_s(), jid), check_value(x))) return;
           ++received_[k];
+          heard(k, static_cast<std::int64_t>(t.step()));
           inbox_.slots[k].truth[t.step()] = x;
           inbox_.slots[k].truth_stamp = t.stamp_s();
           inbox_.slots[k].truth_rx = Clock::now();
@@ -92,13 +110,27 @@ class AgentNode {
         std::lock_guard<std::mutex> lock(inbox_.m);
         r.take_each([&](const v1::AgentState& st) {
           const NeighborBroadcast b = from_state(st);
-          if (!accept(Topic::state, jid, check_header(st.agent_id(), st.step(), st.stamp_s(), jid), check_state(st, b))) return;
+          if (!gate_.accept(Topic::state, jid, header(st.agent_id(), st.step(), st.stamp_s(), jid), check_state(st, b))) return;
           ++received_[k];
+          heard(k, static_cast<std::int64_t>(st.step()));
           if (!lockstep_) inbox_.slots[k].msg_stamp = st.stamp_s(), arrival_.add(unix_now_s() - st.stamp_s());
           inbox_.slots[k].msg[st.step()] = b;
           inbox_.slots[k].msg_rx = Clock::now();
         });
         wake_if_ready();
+      }));
+      // Its status says it is alive while it waits (a lockstep) and sends nothing else.
+      status_r_.push_back(dds_.reader<Topic::status>(jid, [this, k, jid](const Reader<v1::AgentStatus>& r) {
+        std::lock_guard<std::mutex> lock(inbox_.m);
+        r.take_each([&](const v1::AgentStatus& st) {
+          if (!gate_.accept(Topic::status, jid, header(st.agent_id(), st.step(), st.stamp_s(), jid), check_status(st))) return;
+          inbox_.slots[k].status_heard = true;
+          // One that stopped at the run's end (or landed) has finished, not stopped early.
+          const bool ended = st.health() == v1::HEALTH_LANDED || static_cast<std::int64_t>(st.step()) >= gate_.k_end();
+          inbox_.slots[k].stopped = st.health() == v1::HEALTH_STOPPED && !ended;
+          if (ended && st.health() != v1::HEALTH_OK) inbox_.slots[k].finished = true;
+          if (!inbox_.slots[k].stopped) heard(k, static_cast<std::int64_t>(st.step()));
+        });
       }));
     }
     if (rt_.role() == Role::leader) {
@@ -106,7 +138,7 @@ class AgentNode {
         std::lock_guard<std::mutex> lock(inbox_.m);
         r.take_each([&](const v1::LeaderReference& ref) {
           const LeaderReference x = from_reference(ref);
-          if (!accept(Topic::reference, opt_.id, check_header(ref.leader_id(), ref.step(), ref.stamp_s(), opt_.id),
+          if (!gate_.accept(Topic::reference, opt_.id, header(ref.leader_id(), ref.step(), ref.stamp_s(), opt_.id),
                       check_value(x, ref.scale()))) {
             return;
           }
@@ -119,30 +151,46 @@ class AgentNode {
     cmd_r_ = dds_.reader<Topic::command>(kSwarmWide, [this](const Reader<v1::SwarmCommand>& r) {
       std::lock_guard<std::mutex> lock(inbox_.m);
       r.take_each([&](const v1::SwarmCommand& c) {
-        if (!accept(Topic::command, kSwarmWide, std::nullopt, check_command(c))) return;
+        if (!gate_.accept(Topic::command, kSwarmWide, std::nullopt, check_command(c))) return;
         if (!inbox_.command || c.sequence_number() > inbox_.command->sequence_number()) inbox_.command = c;
       });
       inbox_.cv.notify_all();
     });
+    if (opt.rejoin) {
+      // The process it replaces, if it is alive after all, says so on its own status topic.
+      own_status_r_ = dds_.reader<Topic::status>(opt.id, [this](const Reader<v1::AgentStatus>& r) {
+        r.take_each([&](const v1::AgentStatus&) { own_status_heard_.fetch_add(1, std::memory_order_relaxed); });
+      });
+    }
   }
 
   int run() {
     // One process per agent: a second one started with an id already alive refuses to fly,
-    // before it publishes anything.
-    if (const auto older = claimant(true)) {
+    // before it publishes anything. A replacement (--rejoin) is started while discovery still
+    // remembers the dead participant (its lease is 20 s): it refuses only if the one it would
+    // replace is heard, its status (published every 0.5 s) arriving during the claim wait.
+    std::optional<Peer> older = claimant(true);
+    if (older && opt_.rejoin && own_status_heard_.load() == 0) {
+      spdlog::warn("agent {}: participant {} still claims agent {} but nothing of it was heard for {:.1f} s: replacing it",
+                   opt_.id, older->guid, opt_.id, kClaimWait_ms / 1000.0);
+      older.reset();
+    }
+    if (older) {
       spdlog::error("agent {}: refusing to run: agent {} is already alive (participant {} on domain {}, {}). If that "
-                    "process has died, discovery forgets it when its lease expires (20 s after its last announcement); "
-                    "start this one then",
+                    "process has died, start this one with --rejoin once its neighbours have found it lost (2 s), "
+                    "or without it once discovery forgets it (20 s after its last announcement)",
                     opt_.id, opt_.id, older->guid, opt_.domain, older->user_data.empty() ? "no start time" : older->user_data);
       return kExitRefused;
     }
     const double hz = s_.rates.control_hz;
-    const std::int64_t k_end = k_end_;
+    const std::int64_t k_end = gate_.k_end();
     spdlog::info("agent {} ({}), {} neighbours, {} clock, {} steps at {} Hz", opt_.id,
                  rt_.role() == Role::leader ? "leader" : "follower", rt_.neighbors().size(), opt_.clock, k_end, hz);
     const int rc = lockstep_ ? run_lockstep(k_end) : run_realtime(k_end);
+    if (rc == kExitRefused) return rc;  // it never flew (--rejoin with nothing to rejoin)
     // The last status says how the loop ended: at rest after a LAND, or stopped.
     publish(last_health_ = land_seen_ ? v1::HEALTH_LANDED : v1::HEALTH_STOPPED, true);
+    keep_record();
     // Let reliable readers (the monitor) receive the last samples before the writers go away.
     truth_w_.flush(2.0);
     state_w_.flush(2.0);
@@ -155,9 +203,16 @@ class AgentNode {
     {
       std::lock_guard<std::mutex> lock(inbox_.m);
       std::printf("received {%s} foreign %llu\n", from.c_str(),
-                  static_cast<unsigned long long>(rejects_.count(Reject::wrong_sender)));
+                  static_cast<unsigned long long>(gate_.rejected().count(Reject::wrong_sender)));
       // Every sample the check refused, by cause (bsw/sample_check.hpp).
-      std::printf("rejected %s\n", rejects_.describe().c_str());
+      std::printf("rejected %s\n", gate_.rejected().describe().c_str());
+    }
+    // Neighbours lost and back (watch_neighbours), in order.
+    {
+      std::lock_guard<std::mutex> lock(inbox_.m);
+      std::printf("neighbours lost %s\n", neighbour_events_.empty() ? "none" : neighbour_events_.c_str());
+      // Steps flown without every neighbour (degraded or held, StepStatus), and held.
+      std::printf("steps degraded %lld held %lld\n", static_cast<long long>(degraded_), static_cast<long long>(held_));
     }
     // A failed write is data lost at the source: counted, and said.
     std::printf("write failures %llu\n", static_cast<unsigned long long>(write_failures_));
@@ -204,31 +259,61 @@ class AgentNode {
     return std::nullopt;
   }
 
-  /// The header check of a sample claimed by agent `owner` (the topic's), against this agent's
-  /// step window and clock (bsw/sample_check.hpp). Called by the listeners.
-  std::optional<Reject> check_header(std::uint64_t sender, std::uint64_t step, double stamp, int owner) const {
-    const double hz = s_.rates.control_hz;
-    const double now = lockstep_ ? 0.0 : unix_now_s();
-    const StepWindow w = receiver_window(lockstep_, k_now_.load(std::memory_order_relaxed), hz, k_end_, opt_.start_at, now);
-    return bsw::check_header(sender, step, stamp, owner, w, StampRule{lockstep_, hz, now});
+  /// The header check of a sample claimed by agent `owner`, against this agent's own step. A
+  /// lockstep --rejoin process receives the neighbours' histories, thousands of honest steps
+  /// behind: its window is the whole run ([0, k_end]).
+  std::optional<Reject> header(std::uint64_t sender, std::uint64_t step, double stamp, int owner) const {
+    return gate_.header(sender, step, stamp, owner, opt_.rejoin && lockstep_ ? -1 : k_now_.load(std::memory_order_relaxed));
   }
 
-  /// Whether a sample passed both checks; a rejected one is counted by cause, and the first of
-  /// each cause is logged with the topic it came on. Call with inbox_.m held.
-  bool accept(Topic topic, int owner, std::optional<Reject> header, std::optional<Reject> value) {
-    const std::optional<Reject> r = header ? header : value;
-    if (!r) return true;
-    if (rejects_.add(*r)) {
-      spdlog::warn("agent {}: rejected a sample on {}: {} (the first of its cause; every one is counted, none is used)",
-                   opt_.id, topic_name(topic, owner), reject_name(*r));
+  /// Something of neighbour n arrived: it is alive and has reached `step`. Call with inbox_.m held.
+  void heard(size_t n, std::int64_t step) {
+    inbox_.live.heard(n, steady_s());
+    inbox_.slots[n].newest = std::max(inbox_.slots[n].newest, step);
+  }
+
+  /// The neighbours' liveness, by the run policy's one rule (run_policy.hpp, "alive"): a
+  /// neighbour silent for kLivenessTimeout_s, or whose status says it stopped, is lost, and this
+  /// agent flies on without it. Its data stops reaching the links, which stop giving it to the
+  /// controller max_age_periods later (link.hpp): (22) and (34) then run over the rest, or the
+  /// follower holds (control.hpp). A lockstep no longer waits for a lost neighbour; it waits for
+  /// it again from the first step whose data of it has arrived by the time this agent takes that
+  /// step (a process that replaces it, bsw_agent --rejoin, joins ahead of the swarm for that).
+  /// In real time a neighbour heard again is back. Call with inbox_.m held, once a step and while
+  /// waiting.
+  void watch_neighbours() {
+    const double now = steady_s();
+    inbox_.live.poll(now);
+    for (size_t n = 0; n < inbox_.slots.size(); ++n) {
+      Inbox::Slot& slot = inbox_.slots[n];
+      const int jid = s_.agents[static_cast<size_t>(rt_.neighbors()[n])].id;
+      const bool alive = inbox_.live.alive(n, now) && !slot.stopped;
+      if (slot.finished) continue;  // done flying: nothing to wait for, nothing lost
+      if (!slot.lost && inbox_.live.ever_heard(n) && !alive) {
+        slot.lost = true;
+        slot.lost_wall = now;
+        if (slot.stopped) {
+          spdlog::warn("agent {}: neighbour {} stopped (its status) at step {} of this agent: flying on without it", opt_.id, jid, k_);
+        } else {
+          spdlog::warn("agent {}: neighbour {} lost at step {}: nothing heard for {:.1f} s; flying on without it", opt_.id, jid, k_,
+                       now - inbox_.live.last_heard(n));
+        }
+        neighbour_events_ += fmt::format("{}{} {} at step {}", neighbour_events_.empty() ? "" : ", ", jid,
+                                         slot.stopped ? "stopped" : "lost", k_);
+      } else if (slot.lost && alive && (!lockstep_ || (slot.truth.count(static_cast<std::uint64_t>(k_)) > 0 &&
+                                                        slot.msg.count(static_cast<std::uint64_t>(k_)) > 0))) {
+        slot.lost = false;
+        spdlog::info("agent {}: neighbour {} is back at step {} (its newest step {}), {:.2f} s after it was found lost",
+                     opt_.id, jid, k_, slot.newest, now - slot.lost_wall);
+        neighbour_events_ += fmt::format(", {} back at step {}", jid, k_);
+      }
     }
-    return false;
   }
 
   /// Lockstep: everything step `step` needs has arrived. Call with inbox_.m held.
   bool ready(std::uint64_t step) const {
     for (const auto& slot : inbox_.slots) {
-      if (!slot.truth.count(step) || !slot.msg.count(step)) return false;
+      if (!slot.lost && (!slot.truth.count(step) || !slot.msg.count(step))) return false;
     }
     return rt_.role() != Role::leader || inbox_.ref.count(step) > 0;
   }
@@ -237,6 +322,7 @@ class AgentNode {
   /// later. Call with inbox_.m held.
   bool has_step(std::uint64_t step) const {
     for (const auto& slot : inbox_.slots) {
+      if (slot.lost) continue;  // not waited for
       if (slot.truth.empty() || slot.msg.empty() || slot.truth.rbegin()->first < step || slot.msg.rbegin()->first < step) return false;
     }
     return rt_.role() != Role::leader || (!inbox_.ref.empty() && inbox_.ref.rbegin()->first >= step);
@@ -290,9 +376,24 @@ class AgentNode {
     max_age_ = 0.0;
   }
 
+  /// The airframe record (--airframe-file), at the status period and at the end. A failure is
+  /// said once and the flight goes on: the record only matters if this process dies.
+  void keep_record() {
+    if (opt_.airframe_file.empty()) return;
+    try {
+      write_record_file(opt_.airframe_file, AirframeRecord{opt_.id, k_, rt_.truth()});
+    } catch (const std::exception& e) {
+      if (!record_failed_) spdlog::warn("agent {}: {} (the flight goes on)", opt_.id, e.what());
+      record_failed_ = true;
+    }
+  }
+
   void maybe_status() {
     if (Clock::now() - status_t0_ >= std::chrono::duration<double>(kStatusPeriod_s)) {
-      claimant(false);  // logs a claimant of this id that discovery announced since
+      keep_record();
+      // A claimant of this id that discovery announced since is logged; the peer list is read
+      // only when discovery changed it.
+      if (const std::uint64_t c = dds_.peers_changes(); c != peers_seen_) peers_seen_ = c, claimant(false);
       publish_status(last_health_, lockstep_ ? tick_time(k_, s_.rates.control_hz) : unix_now_s());
     }
   }
@@ -318,14 +419,84 @@ class AgentNode {
     publish_measurements();
     const StepStatus st = rt_.last_output().status;
     if (st != StepStatus::ok) ++degraded_;
+    if (st == StepStatus::hold) ++held_;
     last_health_ = to_health(st);
     ++k_;
     k_now_.store(k_, std::memory_order_relaxed);
   }
 
+  /// Lockstep, --rejoin: the swarm flies on without the process this one replaces. Listens until
+  /// a neighbour's status is heard (30 s at most: it comes every 0.5 s, and says the step its
+  /// sender is at, where the history its reliable writers replay first is behind), then joins
+  /// ahead of the newest step heard, so that the neighbours reach that step after its data has
+  /// arrived and wait for it from there on (watch_neighbours). A neighbour not heard by then
+  /// counts as lost. False when nobody was heard: there is nothing to rejoin.
+  bool join_lockstep(std::int64_t k_end) {
+    const auto t0 = Clock::now();
+    std::optional<Clock::time_point> first;
+    std::unique_lock<std::mutex> lock(inbox_.m);
+    for (;;) {
+      std::int64_t newest = -1;
+      bool status = false;
+      for (const auto& slot : inbox_.slots) {
+        newest = std::max(newest, slot.newest);
+        status = status || slot.status_heard;
+      }
+      const auto now = Clock::now();
+      if (status && !first) first = now;
+      // Once one is heard, a little longer: the others' histories are on their way too.
+      if (first && now - *first > std::chrono::milliseconds(300)) {
+        for (auto& slot : inbox_.slots) {
+          if (slot.newest < 0) {
+            slot.lost = true;
+            slot.lost_wall = steady_s();
+          }
+        }
+        jump_ahead_of(newest, k_end);
+        return true;
+      }
+      // Nothing is published before it joins: a step-0 sample would be outside every receiver's
+      // window.
+      if (shutdown_requested() || now - t0 > std::chrono::seconds(30)) return false;
+      inbox_.cv.wait_for(lock, std::chrono::milliseconds(20));
+    }
+  }
+
+  /// Lockstep, --rejoin: joins three quarters of a step window ahead of `newest`, the newest step
+  /// heard from a neighbour (still inside the neighbours' window). The airframe has not flown since it took off again (at rest), so the steps
+  /// skipped change nothing of it. Call with inbox_.m held.
+  void jump_ahead_of(std::int64_t newest, std::int64_t k_end) {
+    const std::int64_t from = k_;
+    k_ = std::min(k_end, newest + step_window_half_width(s_.rates.control_hz) * 3 / 4);
+    k_now_.store(k_, std::memory_order_relaxed);
+    for (auto& slot : inbox_.slots) {
+      slot.truth.erase(slot.truth.begin(), slot.truth.lower_bound(static_cast<std::uint64_t>(k_)));
+      slot.msg.erase(slot.msg.begin(), slot.msg.lower_bound(static_cast<std::uint64_t>(k_)));
+    }
+    spdlog::info("agent {}: rejoining the lockstep at step {} (from step {}; the newest step heard from its neighbours: {})",
+                 opt_.id, k_, from, newest);
+  }
+
+  /// Lockstep, --rejoin: the neighbours flew on while this process joined (they wait for it only
+  /// from the first step whose data of it they hold in time). One more than kRejoinBehind steps
+  /// ahead of it means it is not waited for: it jumps ahead again. A neighbour that waits for it
+  /// is never more than one step ahead, so this never fires once it has rejoined.
+  void rejoin_if_left_behind(std::int64_t k_end) {
+    std::int64_t newest = -1;
+    for (const auto& slot : inbox_.slots) {
+      if (!slot.lost) newest = std::max(newest, slot.newest);
+    }
+    if (newest > k_ + kRejoinBehind) jump_ahead_of(newest, k_end);
+  }
+
   int run_lockstep(std::int64_t k_end) {
     std::int64_t k_stop = k_end;
     LeaderReference ref;
+    if (opt_.rejoin && !join_lockstep(k_end)) {
+      if (shutdown_requested()) return 130;
+      spdlog::error("agent {}: --rejoin: no neighbour heard within 30 s: there is no running swarm to rejoin", opt_.id);
+      return kExitRefused;
+    }
     for (;;) {
       publish(last_health_);
       take_command(&k_stop);
@@ -333,11 +504,18 @@ class AgentNode {
       // Wait for every neighbour's step-k truth and state (and the leader's reference k).
       const auto step = static_cast<std::uint64_t>(k_);
       std::unique_lock<std::mutex> lock(inbox_.m);
+      if (opt_.rejoin) {
+        const std::int64_t before = k_;
+        rejoin_if_left_behind(k_end);
+        if (k_ != before) continue;  // publish the new step first
+      }
       waiting_for_.store(step, std::memory_order_relaxed);
       auto waited = Clock::now();
+      watch_neighbours();
       while (!ready(step)) {
         if (shutdown_requested()) return 130;
         inbox_.cv.wait_for(lock, std::chrono::milliseconds(50));
+        watch_neighbours();
         // Waiting is not silence: the status topic keeps saying this process is alive.
         lock.unlock();
         maybe_status();
@@ -348,11 +526,11 @@ class AgentNode {
           waited = Clock::now();
         }
       }
-      // Step k's data through the links (ready() saw all of it arrive).
+      // Step k's data through the links (ready() saw all of it arrive, but a lost neighbour's).
       for (size_t n = 0; n < inbox_.slots.size(); ++n) {
         auto& slot = inbox_.slots[n];
-        rt_.link(n).deliver_truth(k_, slot.truth[step]);
-        rt_.link(n).deliver_broadcast(k_, slot.msg[step]);
+        if (const auto t = slot.truth.find(step); t != slot.truth.end()) rt_.link(n).deliver_truth(k_, t->second);
+        if (const auto m = slot.msg.find(step); m != slot.msg.end()) rt_.link(n).deliver_broadcast(k_, m->second);
         slot.truth.erase(slot.truth.begin(), slot.truth.upper_bound(step));
         slot.msg.erase(slot.msg.begin(), slot.msg.upper_bound(step));
       }
@@ -398,9 +576,10 @@ class AgentNode {
       spdlog::warn("agent {}: starting after {:.2f} s without every neighbour discovered", opt_.id, waited_s);
     }
     const LoopScheduling scheduling(opt_.rt_priority, "agent " + std::to_string(opt_.id));  // until this returns
-    if (common_start) {
+    if (common_start && Clock::now() < t_start) {
       // Announce step 0 ahead of the start: the first write to a newly matched reader is the slow
-      // one (it maps the reader's shared-memory port), and it should not fall in the loop.
+      // one (it maps the reader's shared-memory port), and it should not fall in the loop. (A
+      // process that joins a swarm in flight, --rejoin, does not: step 0 is long past.)
       publish(last_health_);
     }
     auto next = Clock::now();
@@ -443,6 +622,7 @@ class AgentNode {
         // lockstep, rather than on step k-1's whenever they are a little behind.
         std::unique_lock<std::mutex> lock(inbox_.m);
         inbox_.cv.wait_until(lock, start + sync_wait, [&] { return has_step(static_cast<std::uint64_t>(k_)) || shutdown_requested(); });
+        watch_neighbours();
         // Everything that arrived goes through the links, which decide what step k may use (the
         // one stale rule, link.hpp). Under a common start every airframe's step k is the same
         // instant, so a sample keeps its sender's step; otherwise its sender's stamp is placed on
@@ -493,21 +673,26 @@ class AgentNode {
   std::string name_;             // the participant's: bsw_agent_<id>
   long long started_ns_;         // this process's start [ns since the Unix epoch], announced
   std::set<std::string> warned_;  // claimants of this id already logged
+  std::uint64_t peers_seen_ = 0;  // dds_.peers_changes() when the peers were last read
   Writer<v1::AgentState> state_w_;
   Writer<v1::SimTruth> truth_w_;
   Writer<v1::Measurements> meas_w_;
   Writer<v1::AgentStatus> status_w_;
   std::vector<Reader<v1::SimTruth>> truth_r_;
   std::vector<Reader<v1::AgentState>> state_r_;
+  std::vector<Reader<v1::AgentStatus>> status_r_;
   Reader<v1::LeaderReference> ref_r_;
   Reader<v1::SwarmCommand> cmd_r_;
+  Reader<v1::AgentStatus> own_status_r_;         // --rejoin: the status of the process it replaces
+  std::atomic<std::uint64_t> own_status_heard_{0};
   Inbox inbox_;
+  SampleGate gate_;         // under inbox_.m
   v1::SimTruth truth_msg_;  // samples reused every step
   v1::AgentState state_msg_;
   v1::Measurements meas_msg_;
   v1::AgentStatus status_msg_;
   std::int64_t k_ = 0;
-  std::int64_t missed_ = 0, degraded_ = 0;
+  std::int64_t missed_ = 0, degraded_ = 0, held_ = 0;
   std::int64_t missed_reported_ = 0;  // rate-limited warnings about missed deadlines
   double worst_late_s_ = 0.0;
   Clock::time_point last_miss_report_{};
@@ -516,11 +701,11 @@ class AgentNode {
   std::int64_t status_k0_ = 0;
   v1::LoopHealth last_health_ = v1::HEALTH_OK;
   bool land_seen_ = false;
+  bool record_failed_ = false;
   std::atomic<std::uint64_t> waiting_for_{0};
-  const std::int64_t k_end_ = end_step(opt_.duration > 0 ? opt_.duration : s_.duration_s, s_.rates.control_hz);
   std::atomic<std::int64_t> k_now_{0};   // k_, for the listeners' step window
   std::vector<std::uint64_t> received_;  // accepted truth + state samples per neighbour
-  RejectCounts rejects_;                 // under inbox_.m
+  std::string neighbour_events_;         // "3 lost at step 2040, 3 back at step 5100", under inbox_.m
   std::uint64_t write_failures_ = 0;
   /// Latency and lateness samples [s], for quantiles.
   struct Samples {
@@ -563,6 +748,14 @@ int main(int argc, char** argv) {
                       "Run for this long [s of simulated time] instead of the scenario's duration");
   add_rt_priority_option(app, opt.rt_priority);
   app.add_option("--land-settle", opt.land_settle_s, "After LAND, keep controlling this long [s] before stopping")->check(CLI::NonNegativeNumber);
+  app.add_option("--airframe-file", opt.airframe_file,
+                 "Keep this agent's simulated airframe in FILE (one line, rewritten every 0.5 s and at the end), so that a "
+                 "process that replaces this one (--rejoin) flies it on");
+  app.add_flag("--rejoin", opt.rejoin,
+               "Replace a lost process of this id in a running swarm: the airframe takes off again from --airframe-file, "
+               "at rest and level where it was last seen; under the simulated clock the process joins the lockstep ahead "
+               "of its neighbours")
+      ->needs("--airframe-file");
   app.add_option("--sync-wait", opt.sync_wait,
                  "Real time: wait up to this fraction of a period for the neighbours' data of the same step (0: use what is there)")
       ->check(CLI::Range(0.0, 0.9));
@@ -574,6 +767,21 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "error: %s: agents: no agent with id %d\n", opt.scenario.c_str(), opt.id);
     return kExitRefused;
   }
+  RigidBodyState initial = bsw::initial_states(s)[static_cast<size_t>(index)];
+  if (opt.rejoin) {
+    std::string why;
+    const auto rec = bsw::read_record_file(opt.airframe_file, &why);
+    if (!rec || rec->id != opt.id) {
+      std::fprintf(stderr, "error: --rejoin: %s: %s\n", opt.airframe_file.c_str(),
+                   rec ? ("the record of agent " + std::to_string(rec->id) + ", not of agent " + std::to_string(opt.id)).c_str()
+                       : why.c_str());
+      return kExitRefused;
+    }
+    initial = bsw::replacement_state(rec->x);
+    spdlog::info("agent {}: replacing a lost process: its airframe was last recorded at step {}, at ({:.3f}, {:.3f}, {:.3f}) m; it "
+                 "takes off from there at rest",
+                 opt.id, rec->step, rec->x.p_W.x(), rec->x.p_W.y(), rec->x.p_W.z());
+  }
   const std::string who = "agent " + std::to_string(opt.id);
-  return run_guarded(who.c_str(), [&] { return AgentNode(opt, s, index).run(); });
+  return run_guarded(who.c_str(), [&] { return AgentNode(opt, s, index, initial).run(); });
 }

@@ -3,6 +3,7 @@ add_library(bsw_core
   src/agent_runtime.cpp
   src/analysis.cpp
   src/airframe.cpp
+  src/airframe_record.cpp
   src/bearing.cpp
   src/control.cpp
   src/link.cpp

@@ -51,7 +51,7 @@ class LeaderNode {
                                                      [this, k, id](const Reader<v1::AgentState>& r) {
                                                        std::lock_guard<std::mutex> lock(m_);
                                                        r.take_each([&](const v1::AgentState& st) {
-                                                         if (!accept(Topic::state, id, check_header(st.agent_id(), st.step(), st.stamp_s(), id),
+                                                         if (!gate_.accept(Topic::state, id, header(st.agent_id(), st.step(), st.stamp_s(), id),
                                                                      check_state(st, from_state(st)))) {
                                                            return;
                                                          }
@@ -64,7 +64,7 @@ class LeaderNode {
     cmd_r_ = dds_.reader<Topic::command>(kSwarmWide, [this](const Reader<v1::SwarmCommand>& r) {
       std::lock_guard<std::mutex> lock(m_);
       r.take_each([&](const v1::SwarmCommand& c) {
-        if (accept(Topic::command, kSwarmWide, std::nullopt, check_command(c))) pending_.push_back(c);
+        if (gate_.accept(Topic::command, kSwarmWide, std::nullopt, check_command(c))) pending_.push_back(c);
       });
     });
   }
@@ -72,7 +72,7 @@ class LeaderNode {
   int run() {
     const int rc = fly();
     std::lock_guard<std::mutex> lock(m_);
-    std::printf("rejected %s\n", rejects_.describe().c_str());  // samples the check refused (sample_check.hpp)
+    std::printf("rejected %s\n", gate_.rejected().describe().c_str());  // samples the check refused (sample_check.hpp)
     std::fflush(stdout);
     return rc;
   }
@@ -80,7 +80,7 @@ class LeaderNode {
  private:
   int fly() {
     const double hz = s_.rates.control_hz;
-    const std::int64_t k_end = k_end_;
+    const std::int64_t k_end = gate_.k_end();
     spdlog::info("leader process: {} leader agents, {} clock, {} steps at {} Hz", leaders_.size(), opt_.clock, k_end, hz);
     const auto period = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / hz));
     auto next = Clock::now();
@@ -132,25 +132,10 @@ class LeaderNode {
   }
 
   /// The header check of a leader agent's state: in lockstep around the step this process is
-  /// publishing (its leader agents are at most `window` steps behind it), in real time the common
+  /// publishing (its leader agents are at most a few steps behind it), in real time the common
   /// grid's window (bsw/sample_check.hpp).
-  std::optional<Reject> check_header(std::uint64_t sender, std::uint64_t step, double stamp, int owner) const {
-    const double hz = s_.rates.control_hz;
-    const double now = lockstep_ ? 0.0 : unix_now_s();
-    const StepWindow w = receiver_window(lockstep_, k_now_.load(std::memory_order_relaxed), hz, k_end_, opt_.start_at, now);
-    return bsw::check_header(sender, step, stamp, owner, w, StampRule{lockstep_, hz, now});
-  }
-
-  /// Whether a sample passed both checks; a rejected one is counted, the first of each cause
-  /// logged. Call with m_ held.
-  bool accept(Topic topic, int owner, std::optional<Reject> header, std::optional<Reject> value) {
-    const std::optional<Reject> r = header ? header : value;
-    if (!r) return true;
-    if (rejects_.add(*r)) {
-      spdlog::warn("leader process: rejected a sample on {}: {} (the first of its cause; every one is counted, none is used)",
-                   topic_name(topic, owner), reject_name(*r));
-    }
-    return false;
+  std::optional<Reject> header(std::uint64_t sender, std::uint64_t step, double stamp, int owner) const {
+    return gate_.header(sender, step, stamp, owner, k_now_.load(std::memory_order_relaxed));
   }
 
   struct Leader {
@@ -199,10 +184,9 @@ class LeaderNode {
   std::vector<Leader> leaders_;
   std::vector<Reader<v1::AgentState>> state_r_;
   Reader<v1::SwarmCommand> cmd_r_;
-  const std::int64_t k_end_ = end_step(opt_.duration > 0 ? opt_.duration : s_.duration_s, s_.rates.control_hz);
   std::atomic<std::int64_t> k_now_{0};  // the step being published, for the listeners' window
-  std::mutex m_;                        // guards progress_, stopped_, pending_, rejects_
-  RejectCounts rejects_;
+  std::mutex m_;                        // guards progress_, stopped_, pending_, gate_
+  SampleGate gate_{"leader process", opt_, s_};
   std::condition_variable cv_;
   std::vector<std::int64_t> progress_;
   std::set<size_t> stopped_;

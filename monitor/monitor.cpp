@@ -53,7 +53,6 @@ class MonitorNode {
  public:
   MonitorNode(const Options& opt, const Scenario& s)
       : opt_(opt), s_(s), n_(s.agents.size()), lockstep_(opt.timing() == Timing::lockstep),
-        k_end_(end_step(opt.duration > 0 ? opt.duration : s.duration_s, s.rates.control_hz)),
         ticks_(s, opt.duration > 0 ? opt.duration : s.duration_s, opt.log_hz > 0 ? opt.log_hz : s.rates.log_hz),
         tracker_(s, ticks_, lockstep_), loop_rate_(n_, -1.0),
         dds_(opt.participant("bsw_monitor")) {
@@ -66,7 +65,7 @@ class MonitorNode {
         std::lock_guard<std::mutex> lock(m_);
         r.take_each([&](const v1::SimTruth& t) {
           const RigidBodyState x = from_truth(t);
-          if (!accept(Topic::truth, id, check_header(t.agent_id(), t.step(), t.stamp_s(), id, newest_truth_[i]), check_value(x))) return;
+          if (!gate_.accept(Topic::truth, id, header(t.agent_id(), t.step(), t.stamp_s(), id, newest_truth_[i]), check_value(x))) return;
           newest_truth_[i] = std::max(newest_truth_[i], static_cast<std::int64_t>(t.step()));
           tracker_.on_truth(i, static_cast<std::int64_t>(t.step()), x, now);
         });
@@ -75,12 +74,13 @@ class MonitorNode {
         const double now = now_s();
         std::lock_guard<std::mutex> lock(m_);
         r.take_each([&](const v1::AgentStatus& st) {
-          if (!accept(Topic::status, id, check_header(st.agent_id(), st.step(), st.stamp_s(), id, newest_status_[i]), check_status(st))) return;
+          if (!gate_.accept(Topic::status, id, header(st.agent_id(), st.step(), st.stamp_s(), id, newest_status_[i]), check_status(st))) return;
           newest_status_[i] = std::max(newest_status_[i], static_cast<std::int64_t>(st.step()));
           tracker_.on_status(i, static_cast<std::int64_t>(st.step()), to_report(st.health()), now);
           loop_rate_[i] = st.loop_rate_hz();
           missed_[i] = std::max(missed_[i], st.missed_deadlines());
           status_step_[i] = std::max(status_step_[i], st.step());
+          if (st.health() == v1::HEALTH_STOPPED || st.health() == v1::HEALTH_LANDED) final_seen_[i] = true;
         });
       }));
     }
@@ -88,7 +88,7 @@ class MonitorNode {
     ref_r_ = dds_.reader<Topic::reference>(anchor_id, [this, anchor_id](const Reader<v1::LeaderReference>& r) {
       std::lock_guard<std::mutex> lock(m_);
       r.take_each([&](const v1::LeaderReference& ref) {
-        if (!accept(Topic::reference, anchor_id, check_header(ref.leader_id(), ref.step(), ref.stamp_s(), anchor_id, newest_ref_),
+        if (!gate_.accept(Topic::reference, anchor_id, gate_.header(ref.leader_id(), ref.step(), ref.stamp_s(), anchor_id, newest_ref_),
                     check_value(from_reference(ref), ref.scale()))) {
           return;
         }
@@ -112,10 +112,12 @@ class MonitorNode {
       tracker_.start_at(k0);
     }
     const Outcome outcome = collect();
+    if (outcome != Outcome::interrupted) await_final_status();
     RunSummary& summary = recorder_->finish(outcome, std::chrono::duration<double>(Clock::now() - wall0).count());
     {
       std::lock_guard<std::mutex> lock(m_);
       summary.losses = tracker_.losses();
+      summary.rejected = gate_.rejected();
     }
     publish_summary();
     if (!opt_.quiet) std::fputc('\n', stderr);
@@ -126,35 +128,29 @@ class MonitorNode {
     if (write_failures_ > 0) std::printf("summary topic: %llu failed writes\n", static_cast<unsigned long long>(write_failures_));
     {
       std::lock_guard<std::mutex> lock(m_);
-      std::printf("rejected %s\n", rejects_.describe().c_str());  // samples the check refused (sample_check.hpp)
+      std::printf("rejected %s\n", gate_.rejected().describe().c_str());  // samples the check refused (sample_check.hpp)
     }
     std::fflush(stdout);
     return exit_status(summary);
   }
 
  private:
-  /// The header check of a sample claimed by agent `owner` on a stream whose newest accepted
-  /// step is `newest` (-1: none yet). In lockstep the window is around that step (the monitor
-  /// never gates anyone, so agents may be far ahead of its own sampling; every honest stream
-  /// comes in order, step after step), and any step of the run before the first; in real time it
-  /// is the common grid's (bsw/sample_check.hpp).
-  std::optional<Reject> check_header(std::uint64_t sender, std::uint64_t step, double stamp, int owner, std::int64_t newest) const {
-    const double hz = s_.rates.control_hz;
-    const double now = lockstep_ ? 0.0 : unix_now_s();
-    const StepWindow w = receiver_window(lockstep_, newest, hz, k_end_, opt_.start_at, now);
-    return bsw::check_header(sender, step, stamp, owner, w, StampRule{lockstep_, hz, now});
-  }
-
-  /// Whether a sample passed both checks; a rejected one is counted by cause, the first of each
-  /// cause logged. Call with m_ held.
-  bool accept(Topic topic, int owner, std::optional<Reject> header, std::optional<Reject> value) {
-    const std::optional<Reject> r = header ? header : value;
-    if (!r) return true;
-    if (rejects_.add(*r)) {
-      spdlog::warn("monitor: rejected a sample on {}: {} (the first of its cause; every one is counted, none is used)",
-                   topic_name(topic, owner), reject_name(*r));
+  /// The header check of an agent's truth or status on a stream whose newest accepted step is
+  /// `newest` (gate_). In lockstep a process that replaced a lost one (bsw_agent --rejoin) comes
+  /// back far ahead of its stream's newest step: a step outside that window is accepted when it
+  /// lies in the window of the median of every agent's newest truth step (so that one stranger's
+  /// well-formed sample far ahead cannot move the window of everyone). Call with m_ held.
+  std::optional<Reject> header(std::uint64_t sender, std::uint64_t step, double stamp, int owner, std::int64_t newest) {
+    std::optional<Reject> r = gate_.header(sender, step, stamp, owner, newest);
+    if (r != Reject::step_outside_window || !lockstep_ || newest < 0) return r;
+    median_buf_.clear();
+    for (const std::int64_t k : newest_truth_) {
+      if (k >= 0) median_buf_.push_back(k);
     }
-    return false;
+    if (median_buf_.empty()) return r;
+    const auto mid = median_buf_.begin() + static_cast<std::ptrdiff_t>(median_buf_.size() / 2);
+    std::nth_element(median_buf_.begin(), mid, median_buf_.end());
+    return gate_.header(sender, step, stamp, owner, *mid);
   }
 
   /// Feeds the tracker's samples to the recorder until the run policy ends the run, a signal
@@ -190,6 +186,22 @@ class MonitorNode {
         last_show = Clock::now();
       }
       std::this_thread::sleep_for(std::chrono::milliseconds(lockstep_ ? 5 : 10));
+    }
+  }
+
+  /// The run has ended on the agents' last truth; their final status (how many steps each flew,
+  /// how many deadlines it missed) comes just after it. Waits for it from every agent alive,
+  /// 1 s at most, so that the counts at the end are the whole run's.
+  void await_final_status() {
+    const auto t0 = Clock::now();
+    while (!shutdown_requested() && Clock::now() - t0 < std::chrono::seconds(1)) {
+      {
+        std::lock_guard<std::mutex> lock(m_);
+        bool all = true;
+        for (size_t i = 0; i < n_; ++i) all = all && (final_seen_[i] || !tracker_.alive(i, now_s()));
+        if (all) return;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
     }
   }
 
@@ -267,17 +279,22 @@ class MonitorNode {
   const Scenario& s_;
   size_t n_;
   bool lockstep_;
-  std::int64_t k_end_;    // the run's last control step
   TickSchedule ticks_;
-  std::mutex m_;          // guards tracker_, loop_rate_, phase_, rejects_, newest_* (shared with the listeners)
-  RejectCounts rejects_;
+  std::mutex m_;          // guards tracker_, loop_rate_, phase_, gate_, newest_* (shared with the listeners)
+  // The header check's window is around the newest step accepted on the sample's own stream
+  // (newest_*; -1: none yet, any step of the run): the monitor never gates anyone, so agents may
+  // be far ahead of its sampling, and every honest stream comes in order, step after step. In
+  // real time it is the common grid's (bsw/sample_check.hpp).
+  SampleGate gate_{"monitor", opt_, s_};
   std::vector<std::int64_t> newest_truth_ = std::vector<std::int64_t>(n_, -1);  // newest accepted step per agent
   std::vector<std::int64_t> newest_status_ = std::vector<std::int64_t>(n_, -1);
   std::int64_t newest_ref_ = -1;
+  std::vector<std::int64_t> median_buf_;  // header()'s
   SwarmTracker tracker_;
   std::vector<double> loop_rate_;
   std::vector<std::uint64_t> missed_ = std::vector<std::uint64_t>(n_, 0);       // from each agent's status
   std::vector<std::uint64_t> status_step_ = std::vector<std::uint64_t>(n_, 0);
+  std::vector<bool> final_seen_ = std::vector<bool>(n_, false);                 // its stopped or landed status
   std::uint32_t phase_ = 0;
   std::optional<RunFolderWriter> writer_;
   std::optional<RunRecorder> recorder_;  // the monitor's thread only

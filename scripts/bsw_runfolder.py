@@ -24,7 +24,7 @@ import os
 
 import numpy as np
 
-FORMAT_VERSION = 4              # summary.json's format_version this reader reads
+FORMAT_VERSION = 5              # summary.json's format_version this reader reads
 FILES = ("agents.csv", "edges.csv", "summary.json", "scenario.yaml")   # what a run folder holds
 
 AGENT_COLUMNS = ("t", "agent", "role", "px", "py", "pz", "vx", "vy", "vz", "qw", "qx", "qy", "qz",
@@ -55,6 +55,8 @@ RESOLVED_LAYOUT = {   # the scenario as loaded, defaults applied; angles in radi
                             "attitude_spread_rad": NUMBER, "omega": VECTOR}}]}
 MANOEUVRE_VALUE = {"scale": "to", "altitude": "delta_z", "heading": "delta_rad"}   # kind: its parameter
 
+# summary.json "rejected": the samples the judge refused, by cause (README, "Faults on the links")
+REJECT_CAUSES = ("non_finite", "non_unit_quaternion", "wrong_sender", "step_outside_window", "stamp", "invalid_value")
 SUMMARY_LAYOUT = {
     "scenario": None, "resolved_scenario": RESOLVED_LAYOUT, "source": None, "agents": None, "edges": None, "duration": NUMBER,
     "t_end": NUMBER, "rates": {"control_hz": NUMBER, "integration_hz": NUMBER, "log_hz": NUMBER},
@@ -65,8 +67,9 @@ SUMMARY_LAYOUT = {
                "attitude_sync": {"mu_min": NUMBER, "slow_rate": NUMBER, "lambda_max": NUMBER, "zoh": NUMBER}},
     "graph": {"leaders": None, "edges": [{"i": None, "j": None, "weight": NUMBER, "g_F": None}]},
     "run": {"control_steps": None, "wall_time_s": NUMBER, "interrupted": None},
-    "outcome": None, "losses": [{"agent": None, "step": None, "t": NUMBER, "reason": None, "step_back": None}],
-    "pass": None}
+    "outcome": None, "losses": [{"agent": None, "step": None, "t": NUMBER, "reason": None, "step_back": None,
+                                     "edges": None}],
+    "rejected": {cause: None for cause in REJECT_CAUSES}, "pass": None}
 OUTCOMES = ("completed", "landed", "lost", "interrupted")   # summary.json "outcome" (run policy)
 
 

@@ -503,6 +503,8 @@ def section_run(run):
             ["samples in agents.csv", f"{len(a.times)} (t = {a.times[0]:g} … {a.times[-1]:g} s, "
                                       f"{log_hz:.6g} Hz from the sample times), {a.rows} rows"],
             ["samples in edges.csv", f"{len(e.times)}, {e.rows} rows"]]
+    refused = {cause: n for cause, n in s["rejected"].items() if n}
+    rows.append(["samples the monitor refused", ", ".join(f"{cause} {n}" for cause, n in refused.items()) or "none"])
     return ["", "## Run", ""] + table(["fact", "value"], rows)
 
 

@@ -159,7 +159,10 @@ pids+=("$monitor") names+=(monitor)
 "$build/leader/bsw_leader" "${common[@]}" --rt-priority "$rt_priority" > "$out/logs/leader.log" 2>&1 &
 pids+=($!) names+=("leader process")
 for id in $ids; do
-  "$build/agent/bsw_agent" --id "$id" "${common[@]}" --rt-priority "$rt_priority" > "$out/logs/agent_$id.log" 2>&1 &
+  # Each airframe is kept in its record, so that a process killed in flight can be replaced:
+  #   bsw_agent --id ID --rejoin --airframe-file RUN/logs/agent_ID.airframe (and these options)
+  "$build/agent/bsw_agent" --id "$id" "${common[@]}" --rt-priority "$rt_priority" \
+    --airframe-file "$out/logs/agent_$id.airframe" > "$out/logs/agent_$id.log" 2>&1 &
   pids+=($!) names+=("agent $id")
 done
 

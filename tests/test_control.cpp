@@ -126,7 +126,7 @@ TEST_CASE("Law (22) in the formation frame equals the world-frame law for tilted
   }
 }
 
-TEST_CASE("Missing neighbours: (22) and (34) over the rest with xi_i recomputed, or hold when their bearings are collinear", "[control]") {
+TEST_CASE("Missing neighbours: (22) and (34) over the rest with xi_i recomputed, or the hold when their bearings are collinear", "[control]") {
   // GIVEN a follower with four neighbours whose desired bearings are +x, +y, -x, +z (in F), every
   // agent tilted and turned to a common heading psi, and nonzero relative positions, velocities,
   // accelerations, attitudes and rates for every neighbour, including the ones marked missing
@@ -183,8 +183,9 @@ TEST_CASE("Missing neighbours: (22) and (34) over the rest with xi_i recomputed,
                           sync.kw * (self.omega_B - other[k].omega_B));
       }
       ControllerInputs ci;
-      ci.own = {self.q_WB, self.omega_B};
+      ci.own = {self.q_WB, self.omega_B, self.v_W};
       ci.neighbors = &in;
+      ci.hold = HoldMode::safe;
       const ControllerOutput out = step(p, ci);
       INFO("trial " << trial << ", present " << mask[0] << mask[1] << mask[2] << mask[3]);
       // (34) always runs over the present neighbours, whatever (22) does.
@@ -199,17 +200,45 @@ TEST_CASE("Missing neighbours: (22) and (34) over the rest with xi_i recomputed,
         CHECK((xi_all_W.inverse() * sum_W + expected_W).norm() > 1e-2);
         ++degraded_cases;
       } else {
-        // THEN with collinear (or no) bearings xi_i is singular: no translational command
+        // THEN with collinear (or no) bearings xi_i is singular, and the follower holds: (22)
+        // with the pseudo-inverse where the bearings left see, and in their null space the mean
+        // of k_v (v_j - v_i) + v_dot_j over the neighbours left; with none, -k_v v_i
         CHECK(es.eigenvalues()(0) < 1e-12);
         CHECK(out.status == StepStatus::hold);
-        CHECK(out.accel_torque().accel_F == Vec3::Zero());
-        if (mask[0]) CHECK(sum_W.norm() > 1e-6);  // there was something to ignore
+        const Eigen::SelfAdjointEigenSolver<Mat3> full(xi_W);
+        Mat3 pinv_W = Mat3::Zero(), null_W = Mat3::Zero();
+        for (int e = 0; e < 3; ++e) {
+          const Vec3 v = full.eigenvectors().col(e);
+          if (full.eigenvalues()(e) < 1e-9) {
+            null_W += v * v.transpose();
+          } else {
+            pinv_W += v * v.transpose() / full.eigenvalues()(e);
+          }
+        }
+        Vec3 match_W = Vec3::Zero();
+        int left = 0;
+        for (size_t k = 0; k < 4; ++k) {
+          if (!mask[k]) continue;
+          match_W += fg.kv * (other[k].v_W - self.v_W) + fg.accel_feedforward * a_W[k];
+          ++left;
+        }
+        const Vec3 expected_W = left == 0 ? Vec3(-fg.kv * self.v_W) : Vec3(-(pinv_W * sum_W) + null_W * match_W / left);
+        CHECK((q_WF * out.accel_torque().accel_F - expected_W).norm() < 1e-9 * std::max(1.0, expected_W.norm()));
+        CHECK(std::isfinite(out.accel_torque().accel_F.norm()));
+        // (a short gap coasts: no translational command, (34) as before)
+        ci.hold = HoldMode::coast;
+        const ControllerOutput coast = step(p, ci);
+        CHECK(coast.status == StepStatus::hold);
+        CHECK(coast.accel_torque().accel_F == Vec3::Zero());
+        CHECK(coast.angular_accel_B == out.angular_accel_B);
+        // (the plain pseudo-inverse would give another answer: the velocity matching acts)
+        CHECK((pinv_W * sum_W + expected_W).norm() > 1e-3);
         ++hold_cases;
       }
     }
     for (auto& n : in) n.valid = true;
     ControllerInputs ci;
-    ci.own = {self.q_WB, self.omega_B};
+    ci.own = {self.q_WB, self.omega_B, self.v_W};
     ci.neighbors = &in;
     CHECK(step(p, ci).status == StepStatus::ok);
   }

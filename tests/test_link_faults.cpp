@@ -299,3 +299,30 @@ TEST_CASE("In-process snapshots: a perfect link keeps the pointers, a faulty one
   }
   CHECK(kept / 400.0 == Approx(0.5).margin(0.08));  // the truth of step k itself survives half the time
 }
+
+TEST_CASE("A follower that hears nobody coasts for kCoastLimit_s, then brakes to hover", "[link][hold]") {
+  // GIVEN follower 3 of the square flying at 1 m/s along x, whose links deliver nothing at all
+  const Scenario s = load_scenario(std::string(BSW_SOURCE_DIR) + "/scenarios/square.yaml");
+  const int index = s.index_of(3);
+  RigidBodyState x0 = initial_states(s)[static_cast<size_t>(index)];
+  x0.v_W = Vec3(1.0, 0.0, 0.0);
+  AgentRuntime rt(s, index, x0);
+  const double hz = s.rates.control_hz;
+  const auto coast = static_cast<std::int64_t>(std::llround(kCoastLimit_s * hz));
+  std::int64_t k = 0;
+  // WHEN it steps: THEN it holds, first coasting: no translational command, the velocity kept
+  for (; k < coast; ++k) {
+    rt.step(k, nullptr);
+    REQUIRE(rt.last_output().status == StepStatus::hold);
+    REQUIRE(rt.last_output().accel_torque().accel_F == Vec3::Zero());
+  }
+  CHECK((rt.truth().v_W - x0.v_W).norm() < 1e-12);
+  // THEN it brakes: u = -k_v v, so the speed decays as exp(-k_v t) (forward Euler per period)
+  const double kv = s.formation.kv;
+  for (; k < coast + std::llround(1.0 * hz); ++k) rt.step(k, nullptr);
+  CHECK(rt.last_output().status == StepStatus::hold);
+  const double expected = std::pow(1.0 - kv / hz, static_cast<double>(k - coast));
+  CHECK(rt.truth().v_W.norm() == Approx(expected).epsilon(0.02));
+  CHECK(rt.truth().v_W.norm() < 0.2);  // exp(-2) = 0.135
+  CHECK(std::abs(rt.truth().v_W.z()) < 1e-12);  // at its altitude
+}

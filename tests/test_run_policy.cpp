@@ -431,3 +431,66 @@ TEST_CASE("SwarmTracker: agents not yet heard hold a lockstep back, and real tim
     for (const auto& smp : out) CHECK(std::count(smp.present.begin(), smp.present.end(), true) == 4);
   }
 }
+
+TEST_CASE("Liveness: silent for kLivenessTimeout_s is lost; the judge's own stall counts kStatusPeriod_s", "[policy]") {
+  Liveness live(2);
+  CHECK_FALSE(live.alive(0, 0.0));  // never heard: not yet alive
+  live.heard(0, 1.0);
+  live.heard(1, 1.0);
+  // Polled every 0.1 s, source 1 heard throughout, source 0 silent: lost after 2 s, not before.
+  double t = 1.0;
+  double lost_at = -1.0;
+  for (; t < 5.0; t += 0.1) {
+    live.heard(1, t);
+    CHECK(live.poll(t) < 1e-12);  // no stall
+    if (lost_at < 0.0 && !live.alive(0, t)) lost_at = t;
+  }
+  CHECK(lost_at == Approx(1.0 + kLivenessTimeout_s).margin(0.101));
+  CHECK(live.alive(1, t));
+  CHECK(live.last_heard(0) == 1.0);
+  // A judge that stalls 10 s between two polls counts kStatusPeriod_s of it: nobody lost for it.
+  Liveness again(1);
+  again.heard(0, 0.0);
+  again.poll(0.0);
+  CHECK(again.poll(10.0) == Approx(10.0 - kStatusPeriod_s));
+  CHECK(again.silence(0, 10.0) == Approx(kStatusPeriod_s));
+  CHECK(again.alive(0, 10.0));
+}
+
+TEST_CASE("SwarmTracker: a lockstep flies on without a lost agent; it is back when a replacement joins", "[policy]") {
+  const Scenario s = load_scenario(kDir + "square.yaml");
+  const TickSchedule ticks(s, 60.0, 100.0);
+  SwarmTracker tr(s, ticks, true);
+  std::vector<SwarmTracker::Sample> out;
+  references(tr, 6000);
+  for (size_t i = 0; i < 4; ++i) fly(tr, i, 0, 2600, 0.0);  // agent index 1 (id 2) dies at step 2600
+  // The others fly on without it (its neighbours found it lost): steps 2601 to 3490 over 3 s.
+  double now = 2.6;
+  for (std::int64_t k = 2601; k <= 3490; k += 10) {
+    now += 3.0 / 89.0;
+    for (size_t i : {0, 2, 3}) fly(tr, i, k, std::min<std::int64_t>(k + 9, 3490), now);
+    CHECK_FALSE(tr.poll(now, &out).has_value());
+  }
+  CHECK(out.back().k == 3490);  // sampled without waiting for it
+  CHECK_FALSE(out.back().present[1]);
+  CHECK(out.back().present[0]);
+  // A replacement joins at step 3500 and flies with the others to the end.
+  for (std::int64_t k = 3491; k <= 6000; k += 10) {
+    now += 0.01;
+    for (size_t i : {0, 2, 3}) fly(tr, i, k, std::min<std::int64_t>(k + 9, 6000), now);
+    if (k + 9 >= 3500) fly(tr, 1, std::max<std::int64_t>(k, 3500), std::min<std::int64_t>(k + 9, 6000), now);
+    if (const auto o = tr.poll(now, &out)) {
+      CHECK(*o == Outcome::lost);  // an agent was missing from samples it should have been in
+      break;
+    }
+  }
+  CHECK(out.back().k == 6000);
+  CHECK(out.back().present[1]);
+  REQUIRE(tr.losses().size() == 1);
+  const AgentLoss& l = tr.losses()[0];
+  CHECK(l.agent_id == 2);
+  CHECK(l.k > 2600);
+  CHECK(l.k < 3490);  // found missing once silent for kLivenessTimeout_s, while the others flew on
+  CHECK(l.k_back == 3500);
+  CHECK(l.edges == std::vector<std::pair<int, int>>{{1, 2}, {2, 3}, {2, 4}});
+}

@@ -1,5 +1,7 @@
 #include "bsw/agent_runtime.hpp"
 
+#include <cmath>
+
 namespace bsw {
 
 AgentRuntime::AgentRuntime(const Scenario& s, int index, const RigidBodyState& initial)
@@ -8,7 +10,8 @@ AgentRuntime::AgentRuntime(const Scenario& s, int index, const RigidBodyState& i
       h_(1.0 / s.rates.control_hz),
       dt_integration_(1.0 / s.rates.integration_hz),
       substeps_(s.rates.substeps()),
-      x_(initial) {
+      x_(initial),
+      coast_steps_(std::llround(kCoastLimit_s * s.rates.control_hz)) {
   for (const auto& nb : s.graph.neighbors(index)) neighbors_.push_back(nb.index);
   // Each link draws its faults from its own seed: the scenario's and the two agents' ids, so
   // that the in-process simulator and the agent processes lose the same samples.
@@ -33,14 +36,16 @@ void AgentRuntime::step(std::int64_t k, const LeaderReference* reference) {
     in.msg = *got->msg.value;
   }
   ControllerInputs ci;
-  ci.own = {x_.q_WB, x_.omega_B};
+  ci.own = {x_.q_WB, x_.omega_B, x_.v_W};
   ci.neighbors = &inputs_;
   LeaderNavigation nav{x_.p_W, x_.v_W};
   if (params_.role == Role::leader) {
     ci.reference = reference;
     ci.navigation = &nav;
   }
+  ci.hold = holding_ >= coast_steps_ ? HoldMode::safe : HoldMode::coast;
   out_ = bsw::step(params_, ci);
+  holding_ = out_.status == StepStatus::hold ? holding_ + 1 : 0;
   airframe_->hold(x_, out_.command);
   for (int i = 0; i < substeps_; ++i) airframe_->integrate(x_, dt_integration_);
 }

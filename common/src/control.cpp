@@ -45,9 +45,10 @@ ControllerParams make_params(Role role, const Mat3& inertia, const FormationGain
   return p;
 }
 
-Vec3 follower_accel_F(const ControllerParams& p, const Mat3& R_FB,
-                      const std::vector<NeighborInput>& nbrs, StepStatus* status) {
+Vec3 follower_accel_F(const ControllerParams& p, const OwnState& own, const std::vector<NeighborInput>& nbrs,
+                      HoldMode hold, StepStatus* status) {
   const FormationGains& g = p.formation;
+  const Mat3 R_FB = R_FB_of(own.q_WB);
   Vec3 sum = Vec3::Zero();
   bool all_valid = true;
   for (size_t k = 0; k < nbrs.size(); ++k) {
@@ -73,12 +74,34 @@ Vec3 follower_accel_F(const ControllerParams& p, const Mat3& R_FB,
     if (nbrs[k].valid) xi_valid += p.p_star_F[k];
   }
   Mat3 inv;
-  if (!invert_xi(xi_valid, &inv)) {
-    *status = StepStatus::hold;
-    return Vec3::Zero();
+  if (invert_xi(xi_valid, &inv)) {
+    *status = StepStatus::degraded;
+    return -(inv * sum);
   }
-  *status = StepStatus::degraded;
-  return -(inv * sum);
+  *status = StepStatus::hold;
+  if (hold == HoldMode::coast) return Vec3::Zero();
+  // The safe hold (control.hpp): (22) where the bearings left see, velocity matching elsewhere.
+  Vec3 match = Vec3::Zero();
+  int n = 0;
+  for (const NeighborInput& nb : nbrs) {
+    if (!nb.valid) continue;
+    const Vec3 a_j_B = nb.meas.q_ij.conjugate() * nb.msg.accel_B;
+    match += R_FB * (g.kv * nb.meas.rel_velocity_B + g.accel_feedforward * a_j_B);
+    ++n;
+  }
+  if (n == 0) return -g.kv * (R_FB * (own.q_WB.conjugate() * own.v_W));  // brake to hover
+  Eigen::SelfAdjointEigenSolver<Mat3> es(xi_valid);
+  Mat3 pinv = Mat3::Zero(), null = Mat3::Zero();
+  for (int e = 0; e < 3; ++e) {
+    const Vec3 v = es.eigenvectors().col(e);
+    const double lambda = es.eigenvalues()(e);
+    if (lambda < kXiMinEigenvalue) {
+      null += v * v.transpose();
+    } else {
+      pinv += v * v.transpose() / lambda;
+    }
+  }
+  return -(pinv * sum) + null * (match / n);
 }
 
 Vec3 leader_accel_W(const FormationGains& g, const LeaderNavigation& nav, const LeaderReference& ref) {
@@ -114,7 +137,7 @@ ControllerOutput step(const ControllerParams& p, const ControllerInputs& in) {
   AccelerationTorque cmd;
   Vec3 omega_dot = sync_angular_accel(p, in.own, nbrs);
   if (p.role == Role::follower) {
-    cmd.accel_F = follower_accel_F(p, R_FB_of(in.own.q_WB), nbrs, &out.status);
+    cmd.accel_F = follower_accel_F(p, in.own, nbrs, in.hold, &out.status);
   } else {
     if (in.reference == nullptr || in.navigation == nullptr) {
       throw std::invalid_argument("step: a leader needs its reference and navigation");

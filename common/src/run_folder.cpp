@@ -197,6 +197,11 @@ std::string summary_table(const RunSummary& r) {
       std::snprintf(line, sizeof line, ", back at step %lld", static_cast<long long>(l.k_back));
       out += line;
     }
+    if (!l.edges.empty()) {
+      out += "; its edges";
+      for (const auto& [i, j] : l.edges) out += " " + std::to_string(i) + "-" + std::to_string(j);
+      out += l.k_back >= 0 ? " were not judged meanwhile" : " are not judged";
+    }
     out += "\n";
   }
   const char* word = r.outcome == Outcome::completed ? (r.pass() ? "PASS" : "FAIL")
@@ -444,9 +449,20 @@ void RunFolderWriter::finish(const RunSummary& r) {
     const AgentLoss& l = r.losses[k];
     j += (k == 0 ? "\n    " : ",\n    ");
     j += "{\"agent\": " + std::to_string(l.agent_id) + ", \"step\": " + std::to_string(l.k) + ", \"t\": " + json_number(l.t) +
-         ", \"reason\": " + json_string(l.reason) + ", \"step_back\": " + (l.k_back >= 0 ? std::to_string(l.k_back) : "null") + "}";
+         ", \"reason\": " + json_string(l.reason) + ", \"step_back\": " + (l.k_back >= 0 ? std::to_string(l.k_back) : "null") +
+         ", \"edges\": [";
+    for (size_t e = 0; e < l.edges.size(); ++e) {
+      j += (e == 0 ? "[" : ", [") + std::to_string(l.edges[e].first) + ", " + std::to_string(l.edges[e].second) + "]";
+    }
+    j += "]}";
   }
   j += r.losses.empty() ? "],\n" : "\n  ],\n";
+  j += "  \"rejected\": {";
+  for (int cause = 0; cause < kRejectCauses; ++cause) {
+    j += std::string(cause == 0 ? "" : ", ") + "\"" + reject_name(static_cast<Reject>(cause)) + "\": " +
+         std::to_string(r.rejected.count(static_cast<Reject>(cause)));
+  }
+  j += "},\n";
   j += "  \"pass\": " + std::string(r.pass() ? "true" : "false") + "\n}\n";
   std::ofstream out(fs::path(dir_) / "summary.json", std::ios::binary);
   out << j;

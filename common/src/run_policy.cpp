@@ -49,6 +49,30 @@ int exit_status(const RunSummary& r) {
 
 // ---------------------------------------------------------------------------------------------
 
+double Liveness::counted_since_poll(double now) const {
+  return last_poll_ >= 0.0 && now > last_poll_ ? std::min(now - last_poll_, kStatusPeriod_s) : 0.0;
+}
+
+double Liveness::silence(size_t i, double now) const {
+  // Counted up to the last poll, then as the next poll will count it; never more than the wall
+  // time since it was heard.
+  return std::min(silent_s_[i] + counted_since_poll(now), now - heard_[i]);
+}
+
+double Liveness::poll(double now) {
+  double stalled = 0.0;
+  if (last_poll_ >= 0.0 && now > last_poll_) {
+    stalled = (now - last_poll_) - counted_since_poll(now);
+    for (size_t i = 0; i < heard_.size(); ++i) {
+      if (heard_[i] >= 0.0) silent_s_[i] = silence(i, now);
+    }
+  }
+  last_poll_ = std::max(last_poll_, now);
+  return stalled;
+}
+
+// ---------------------------------------------------------------------------------------------
+
 RunRecorder::RunRecorder(const Scenario& s, const TickSchedule& ticks, const std::string& source, RunFolderWriter* writer)
     : s_(s), ticks_(ticks), writer_(writer),
       summary_(make_summary(s, source, ticks.time(ticks.end()), ticks.control_hz() / static_cast<double>(ticks.log_every()))) {}
@@ -108,15 +132,14 @@ RunSummary& RunRecorder::finish(Outcome outcome, double wall_time_s) {
 // ---------------------------------------------------------------------------------------------
 
 SwarmTracker::SwarmTracker(const Scenario& s, const TickSchedule& ticks, bool lockstep)
-    : s_(s), ticks_(ticks), lockstep_(lockstep), views_(s.agents.size()),
+    : s_(s), ticks_(ticks), lockstep_(lockstep), views_(s.agents.size()), live_(s.agents.size()),
       // Enough history to align agents whose steps are up to 10 s apart (real time, no common start).
       keep_steps_(static_cast<size_t>(std::max(64.0, 10.0 * s.rates.control_hz))) {}
 
 void SwarmTracker::on_truth(size_t i, std::int64_t k, const RigidBodyState& x, double now) {
   View& v = views_[i];
-  v.heard = now;
+  live_.heard(i, now);
   if (k > 0 && first_flying_ < 0.0) first_flying_ = now;
-  v.silent_s = 0.0;
   if (!lockstep_ && k < v.newest) {
     // Steps only go forward in one agent process: this is a restarted one.
     v.truth.clear();
@@ -145,9 +168,8 @@ template <class T> void SwarmTracker::keep(std::map<std::int64_t, T>& history, s
 
 void SwarmTracker::on_status(size_t i, std::int64_t k, Report report, double now) {
   View& v = views_[i];
-  v.heard = now;
+  live_.heard(i, now);
   if (k > 0 && first_flying_ < 0.0) first_flying_ = now;
-  v.silent_s = 0.0;
   if (report == Report::running) {
     if (v.final_step && k < *v.final_step) v.final_step.reset(), v.landed = false;  // restarted
     return;
@@ -163,20 +185,16 @@ void SwarmTracker::on_reference(std::int64_t k, const Quat& q_WD) {
   while (q_WD_.size() > keep_steps_) q_WD_.erase(q_WD_.begin());
 }
 
-double SwarmTracker::counted_since_poll(double now) const {
-  return last_poll_ >= 0.0 && now > last_poll_ ? std::min(now - last_poll_, kStatusPeriod_s) : 0.0;
-}
+bool SwarmTracker::alive(size_t i, double now) const { return live_.alive(i, now); }
 
-double SwarmTracker::silence_at(const View& v, double now) const {
-  // Counted up to the last poll, then as the next poll will count it; never more than the wall
-  // time since it was heard.
-  return std::min(v.silent_s + counted_since_poll(now), now - v.heard);
-}
-
-bool SwarmTracker::alive(size_t i, double now) const {
-  const View& v = views_[i];
-  if (v.heard < 0.0) return false;
-  return silence_at(v, now) < kLivenessTimeout_s;
+AgentLoss SwarmTracker::loss(size_t i, std::int64_t k, const char* why) const {
+  AgentLoss l{s_.agents[i].id, k, ticks_.time(k), why, -1, {}};
+  for (const auto& e : s_.graph.edges()) {
+    if (static_cast<size_t>(e.i) == i || static_cast<size_t>(e.j) == i) {
+      l.edges.emplace_back(s_.agents[static_cast<size_t>(e.i)].id, s_.agents[static_cast<size_t>(e.j)].id);
+    }
+  }
+  return l;
 }
 
 size_t SwarmTracker::alive_count(double now) const {
@@ -228,8 +246,8 @@ void SwarmTracker::take(std::int64_t k, bool last, double now, std::vector<Sampl
       // A landed agent that has stopped is at rest, not lost; anyone else missing is.
       any_absent_ = true;
       if (!v.absent) {
-        const char* why = v.heard < 0.0 ? "never heard" : (v.final_step && *v.final_step < k) ? "stopped early" : "silent";
-        losses_.push_back({s_.agents[i].id, k, ticks_.time(k), why, -1});
+        const char* why = !live_.ever_heard(i) ? "never heard" : (v.final_step && *v.final_step < k) ? "stopped early" : "silent";
+        losses_.push_back(loss(i, k, why));
       }
       v.absent = true;
     }
@@ -250,13 +268,7 @@ std::optional<Outcome> SwarmTracker::poll(double now, std::vector<Sample>* out) 
   if (last_progress_ < 0.0) last_progress_ = now;
   // Time passes for the swarm's silence and for the stall rule only while this judge runs: a
   // longer gap between two polls is its own stall, and counts as kStatusPeriod_s.
-  if (last_poll_ >= 0.0 && now > last_poll_) {
-    last_progress_ += (now - last_poll_) - counted_since_poll(now);
-    for (View& v : views_) {
-      if (v.heard >= 0.0) v.silent_s = silence_at(v, now);
-    }
-  }
-  last_poll_ = now;
+  last_progress_ += live_.poll(now);
   const size_t n = views_.size();
   for (;;) {
     const std::int64_t k = ticks_.next(next_);
@@ -270,13 +282,13 @@ std::optional<Outcome> SwarmTracker::poll(double now, std::vector<Sample>* out) 
     std::int64_t final_max = -1;
     for (size_t i = 0; i < n; ++i) {
       const View& v = views_[i];
-      heard_any = heard_any || v.heard >= 0.0;
+      heard_any = heard_any || live_.ever_heard(i);
       if (v.final_step) {
         final_max = std::max(final_max, *v.final_step);
         any_landed = any_landed || v.landed;
         if (*v.final_step < k) continue;  // finished before k
       }
-      if (v.heard < 0.0) {
+      if (!live_.ever_heard(i)) {
         // Never heard. A lockstep cannot start without it; in real time the others wait for it
         // kJoinTimeout_s after the first agent was heard beyond step 0 (a swarm waiting for its
         // common start announces step 0 and may wait long), then fly on without it.
@@ -301,7 +313,7 @@ std::optional<Outcome> SwarmTracker::poll(double now, std::vector<Sample>* out) 
       for (size_t i = 0; i < n; ++i) {
         const View& v = views_[i];
         if (!(v.final_step && v.landed) && (!v.final_step || *v.final_step < ticks_.end())) {
-          if (!v.absent) losses_.push_back({s_.agents[i].id, k, ticks_.time(k), v.final_step ? "stopped early" : "silent", -1});
+          if (!v.absent) losses_.push_back(loss(i, k, v.final_step ? "stopped early" : "silent"));
           any_absent_ = true;
         }
       }
@@ -314,8 +326,8 @@ std::optional<Outcome> SwarmTracker::poll(double now, std::vector<Sample>* out) 
         // A lockstep cannot step without every agent: the lost one stalled it.
         for (size_t i = 0; i < n; ++i) {
           const View& v = views_[i];
-          if (!alive(i, now) && v.heard >= 0.0 && !v.final_step && !v.absent) {
-            losses_.push_back({s_.agents[i].id, k, ticks_.time(k), "silent", -1});
+          if (!alive(i, now) && live_.ever_heard(i) && !v.final_step && !v.absent) {
+            losses_.push_back(loss(i, k, "silent"));
           }
         }
         any_absent_ = true;

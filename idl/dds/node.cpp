@@ -3,6 +3,12 @@
 #include <cstdio>
 #include <filesystem>
 #include <system_error>
+#include <utility>
+
+#include <spdlog/spdlog.h>
+
+#include "bsw/realtime.hpp"
+#include "bsw/run_policy.hpp"
 
 namespace bsw::dds {
 
@@ -53,6 +59,27 @@ bool start_node(const NodeOptions& o, Scenario* s) {
   *s = std::move(*loaded);
   install_shutdown_handlers();
   return true;
+}
+
+SampleGate::SampleGate(std::string who, const NodeOptions& o, const Scenario& s)
+    : who_(std::move(who)), lockstep_(o.timing() == Timing::lockstep), hz_(s.rates.control_hz), start_at_(o.start_at),
+      k_end_(end_step(o.duration > 0 ? o.duration : s.duration_s, s.rates.control_hz)) {}
+
+std::optional<Reject> SampleGate::header(std::uint64_t sender, std::uint64_t step, double stamp_s, int owner,
+                                         std::int64_t k_ref) const {
+  const double now = lockstep_ ? 0.0 : unix_now_s();
+  const StepWindow w = receiver_window(lockstep_, k_ref, hz_, k_end_, start_at_, now);
+  return check_header(sender, step, stamp_s, owner, w, StampRule{lockstep_, hz_, now});
+}
+
+bool SampleGate::accept(Topic topic, int owner, std::optional<Reject> header, std::optional<Reject> value) {
+  const std::optional<Reject> r = header ? header : value;
+  if (!r) return true;
+  if (counts_.add(*r)) {
+    spdlog::warn("{}: rejected a sample on {}: {} (the first of its cause; every one is counted, none is used)", who_,
+                 topic_name(topic, owner), reject_name(*r));
+  }
+  return false;
 }
 
 }  // namespace bsw::dds

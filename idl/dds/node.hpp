@@ -2,13 +2,17 @@
 // skeleton (bsw/process.hpp): the domain, the QoS file, the clock and the common start.
 #pragma once
 
+#include <cstdint>
+#include <optional>
 #include <string>
 
 #include <CLI/CLI.hpp>
 
 #include "bsw/process.hpp"
+#include "bsw/sample_check.hpp"
 #include "bsw/scenario.hpp"
 #include "dds/participant.hpp"
+#include "dds/topics.hpp"
 
 namespace bsw::dds {
 
@@ -43,5 +47,31 @@ void add_node_options(CLI::App& app, NodeOptions& o, const std::string& clock_he
 /// overrides (false, with the error printed, when any is refused: exit kExitRefused) and installs
 /// the shutdown handlers.
 bool start_node(const NodeOptions& o, Scenario* s);
+
+/// What every listener of a node does with a received sample: the core's check
+/// (bsw/sample_check.hpp) with this node's clock, run end and common start, and what it refused,
+/// counted by cause, the first of each cause logged with the topic it came on. Not thread-safe:
+/// listeners call it under the lock that guards what they store.
+class SampleGate {
+ public:
+  /// `who` names the node in the log ("agent 3", "monitor").
+  SampleGate(std::string who, const NodeOptions& o, const Scenario& s);
+
+  /// The header check of a sample claimed by agent `owner` (the topic's), against the window
+  /// around reference step k_ref (receiver_window: the receiver's own step in lockstep; -1, none).
+  std::optional<Reject> header(std::uint64_t sender, std::uint64_t step, double stamp_s, int owner, std::int64_t k_ref) const;
+  /// Whether a sample passed both checks; a rejected one is counted and never used.
+  bool accept(Topic topic, int owner, std::optional<Reject> header, std::optional<Reject> value);
+
+  const RejectCounts& rejected() const { return counts_; }
+  std::int64_t k_end() const { return k_end_; }
+
+ private:
+  std::string who_;
+  bool lockstep_;
+  double hz_, start_at_;
+  std::int64_t k_end_;
+  RejectCounts counts_;
+};
 
 }  // namespace bsw::dds

@@ -67,6 +67,7 @@ class Participant::Discovery : public DomainParticipantListener {
     std::ostringstream guid;
     guid << info.info.m_guid.guidPrefix;
     std::lock_guard<std::mutex> lock(m_);
+    changes_.fetch_add(1, std::memory_order_release);
     if (info.status == Status::DISCOVERED_PARTICIPANT || info.status == Status::CHANGED_QOS_PARTICIPANT) {
       const auto& data = info.info.m_userData;
       peers_[guid.str()] = Peer{info.info.m_participantName.to_string(), std::string(data.begin(), data.end()), guid.str()};
@@ -82,10 +83,12 @@ class Participant::Discovery : public DomainParticipantListener {
     }
     return out;
   }
+  std::uint64_t changes() const { return changes_.load(std::memory_order_acquire); }
 
  private:
   mutable std::mutex m_;
   std::map<std::string, Peer> peers_;
+  std::atomic<std::uint64_t> changes_{0};
 };
 
 bool announces_type_object(const std::string& type_name) {
@@ -123,6 +126,8 @@ Participant::~Participant() {
 }
 
 std::vector<Peer> Participant::peers_named(const std::string& name) const { return discovery_->named(name); }
+
+std::uint64_t Participant::peers_changes() const { return discovery_->changes(); }
 
 std::string Participant::guid() const {
   std::ostringstream g;

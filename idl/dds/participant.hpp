@@ -4,6 +4,7 @@
 #pragma once
 
 #include <atomic>
+#include <cstdint>
 #include <functional>
 #include <map>
 #include <memory>
@@ -84,6 +85,9 @@ class Participant {
   /// The other participants that discovery has announced and not yet seen leave (removed, or
   /// dropped when their lease expired: Fast DDS's default lease is 20 s), named `name`.
   std::vector<Peer> peers_named(const std::string& name) const;
+  /// Counts discovery's changes to the peers (one atomic load: cheap enough for a control loop
+  /// that asks peers_named() only when it has moved).
+  std::uint64_t peers_changes() const;
   /// This participant's GUID prefix, printed as Peer::guid is.
   std::string guid() const;
   Timing timing() const { return timing_; }

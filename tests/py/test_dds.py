@@ -7,6 +7,7 @@ import os
 import re
 import signal
 import subprocess
+import time
 from pathlib import Path
 
 import numpy as np
@@ -163,11 +164,11 @@ class TestSignals:
         except subprocess.TimeoutExpired:
             rc = None
         left = processes_on_domain(domain)
-        # An agent killed with SIGKILL in mid-flight (simulated clock): the lockstep stalls, the run
-        # ends lost, the script says which process died of what, and removes the shared memory the
-        # dead process could not (the leftovers check below).
+        # An agent killed with SIGKILL in mid-flight (simulated clock): the others fly on without it
+        # (TestAgentKilled), the run ends lost, the script says which process died of what, and
+        # removes the shared memory the dead process could not (the leftovers check below).
         killed_out = d / "sq_kill"
-        k = run_square(launcher, "run_square_kill", build_dir, domain, "--clock", "sim", "--duration", 100,
+        k = run_square(launcher, "run_square_kill", build_dir, domain, "--clock", "sim", "--duration", 20,
                        "--out", killed_out, "--no-report")
         wait_until(lambda: flown(killed_out), timeout=120, what="the square to fly 2 s", process=k, interval=0.1)
         agent3 = [pid for pid, cmd in processes_on_domain(domain) if "bsw_agent" in cmd and " --id 3 " in f"{cmd} "]
@@ -632,6 +633,14 @@ class TestRogueSamples:
         first = re.findall(r"rejected a sample on \S+: (\w+) \(the first of its cause", text)
         assert sorted(first) == sorted(REJECT_CAUSES)
 
+    @pytest.mark.parametrize("clock", ["sim", "real"])
+    def test_the_run_folder_keeps_the_monitors_rejections_by_cause(self, runs, clock):
+        printed = rejected(text_of(runs[clock]["out"] / "logs" / "monitor.log"))
+        kept = read_summary(runs[clock]["out"])["rejected"]
+        assert kept == {cause: printed.get(cause, 0) for cause in REJECT_CAUSES}
+        assert min(kept.values()) > 0
+        assert read_summary(runs["inproc"]["out"])["rejected"] == dict.fromkeys(REJECT_CAUSES, 0)
+
     # The rogue topics each lockstep receiver reads besides the command: agent 1's neighbours its
     # truth and state, the leader process its state, agent 1 its reference.
     READS = {"agent_1": ("reference",), "agent_2": ("state", "truth"), "agent_3": ("state", "truth"),
@@ -769,6 +778,136 @@ class TestOverload:
     def test_the_1_khz_square_beside_two_hogs_is_reported_overloaded_at_the_end_and_live(self, runs):
         assert re.search(r"^WARNING: OVERLOADED: agent \d+ missed [0-9.]+ % of its 1000 Hz deadlines", runs["overloaded"]["monitor"], re.M)
         assert "OVERLOADED: " in runs["overloaded"]["live"]
+
+    def test_no_process_killed_no_shared_memory_left(self, runs):
+        assert_no_leftovers(runs["leftovers"])
+
+
+# ------------------------------------------------------------------------------------------
+
+def log_time(line):
+    """Seconds of the day of a log line's spdlog stamp [HH:MM:SS.mmm]."""
+    h, m, s = re.match(r"^\[(\d+):(\d+):([\d.]+)\]", line).groups()
+    return int(h) * 3600 + int(m) * 60 + float(s)
+
+
+class TestAgentKilled:
+    """Follower 3 of the square is killed with SIGKILL in mid-flight, in both clocks. Its
+    neighbours find it lost after kLivenessTimeout_s (2 s) of silence and fly on without it
+    (follower 4 over leaders 1 and 2: xi_4 stays nonsingular, Lemma 1), and the lockstep does not
+    wait for it. Once they have, a replacement process (bsw_agent --rejoin) takes its airframe
+    from the record of the dead one and rejoins; the formation converges again, and the monitor
+    reports the loss, its time, its edges and the step it was back."""
+
+    SECONDS = 40          # the acquisition phase ends at 40 s: judged after the rejoin
+    NEIGHBOURS = (1, 2, 4)
+
+    @pytest.fixture(scope="class")
+    def runs(self, launcher, build_dir, domain, workdir):
+        d = workdir / "killed"
+        d.mkdir()
+        found = {}
+        for clock in ("sim", "real"):
+            out = d / clock
+            p = run_square(launcher, f"kill_{clock}", build_dir, domain, "--clock", clock, "--duration", self.SECONDS,
+                           "--out", out, "--no-report")
+
+            def flown(seconds):
+                times = re.findall(r"t=\s*([0-9.]+) s  alive", text_of(out / "logs" / "monitor.err"))
+                return times and max(float(t) for t in times) >= seconds
+            wait_until(lambda: flown(3.0), timeout=120, what="the square to fly 3 s", process=p, interval=0.05)
+            agent3 = [(pid, cmd) for pid, cmd in processes_on_domain(domain) if "bsw_agent" in cmd and " --id 3 " in f"{cmd} "]
+            assert len(agent3) == 1, processes_on_domain(domain)
+            pid, cmd = agent3[0]
+            argv = Path(f"/proc/{pid}/cmdline").read_bytes().rstrip(b"\0").split(b"\0")
+            # A replacement while the original is alive refuses: it hears the original's status.
+            early = launcher.run(f"rejoin_early_{clock}", [a.decode() for a in argv] + ["--rejoin"], timeout=60)
+            os.kill(pid, signal.SIGKILL)
+            killed_at = time.time()
+            logs = {j: out / "logs" / f"agent_{j}.log" for j in self.NEIGHBOURS}
+            wait_until(lambda: all("neighbour 3 lost" in text_of(f) for f in logs.values()), timeout=60,
+                       what="the neighbours to find agent 3 lost", process=p)
+            # The replacement, with the dead process's options and --rejoin.
+            r = launcher.start(f"rejoin_{clock}", [a.decode() for a in argv] + ["--rejoin"])
+            rc = p.wait(timeout=600)
+            rrc = r.popen.wait(timeout=120)
+            found[clock] = dict(rc=rc, rejoin_rc=rrc, rejoin=r.output(), out=out, killed_at=killed_at, log=p.output(),
+                                early_rc=early.returncode, early=early.output())
+        found["leftovers"] = stop_and_check_shared_memory(launcher, domain)
+        return found
+
+    @staticmethod
+    def neighbour_lines(run, j):
+        text = text_of(run["out"] / "logs" / f"agent_{j}.log")
+        lost = re.findall(r"^.*neighbour 3 lost at step (\d+).*$", text, re.M)
+        back = re.findall(r"^.*neighbour 3 is back at step (\d+).*$", text, re.M)
+        return text, lost, back
+
+    @pytest.mark.parametrize("clock", ["sim", "real"])
+    def test_every_neighbour_found_it_lost_within_the_liveness_timeout(self, runs, clock):
+        run = runs[clock]
+        for j in self.NEIGHBOURS:
+            text, lost, _ = self.neighbour_lines(run, j)
+            line = re.search(r"^.*neighbour 3 lost at step .*$", text, re.M).group(0)
+            # Both stamps are this host's wall clock (the log's local time, to the millisecond).
+            t = time.localtime(run["killed_at"])
+            of_day = t.tm_hour * 3600 + t.tm_min * 60 + t.tm_sec + run["killed_at"] % 1.0
+            delay = (log_time(line) - of_day) % 86400
+            print(f"{clock}: agent {j} found agent 3 lost {delay:.3f} s after the kill: {line}")
+            assert len(lost) == 1
+            assert 2.0 - 0.05 <= delay <= 2.0 + 1.5
+
+    @pytest.mark.parametrize("clock", ["sim", "real"])
+    def test_a_replacement_started_while_the_original_lives_refuses(self, runs, clock):
+        assert runs[clock]["early_rc"] == 2, runs[clock]["early"]
+        assert "refusing to run: agent 3 is already alive" in runs[clock]["early"]
+
+    @pytest.mark.parametrize("clock", ["sim", "real"])
+    def test_the_replacement_rejoined_from_the_dead_ones_airframe_and_every_neighbour_took_it_back(self, runs, clock):
+        run = runs[clock]
+        assert run["rejoin_rc"] == 0, run["rejoin"]
+        assert re.search(r"replacing a lost process: its airframe was last recorded at step \d+", run["rejoin"])
+        if clock == "sim":
+            assert re.search(r"rejoining the lockstep at step \d+", run["rejoin"])
+        for j in self.NEIGHBOURS:
+            _, lost, back = self.neighbour_lines(run, j)
+            assert len(back) == 1 and int(back[0]) > int(lost[0]), (j, lost, back)
+
+    def test_in_lockstep_the_others_flew_degraded_exactly_while_it_was_gone_and_follower_4_never_held(self, runs):
+        # Its last data reached the links at the step they found it lost; they used it for
+        # max_age_periods (5) more steps (the stale rule), then ran (22) and (34) over the rest.
+        for j in self.NEIGHBOURS:
+            text, lost, back = self.neighbour_lines(runs["sim"], j)
+            degraded, held = map(int, re.search(r"^steps degraded (\d+) held (\d+)$", text, re.M).groups())
+            print(f"agent {j}: lost at step {lost[0]}, back at {back[0]}: {degraded} steps degraded, {held} held")
+            assert held == 0
+            assert int(back[0]) - int(lost[0]) - 6 <= degraded <= int(back[0]) - int(lost[0])
+
+    @pytest.mark.parametrize("clock", ["sim", "real"])
+    def test_the_monitor_reports_the_loss_its_time_its_edges_and_its_return(self, runs, clock):
+        run = runs[clock]
+        assert run["rc"] == 4, run["log"]
+        summary = read_summary(run["out"])
+        assert summary["outcome"] == "lost"
+        [loss] = summary["losses"]
+        assert (loss["agent"], loss["reason"], loss["edges"]) == (3, "silent", [[1, 3], [2, 3], [3, 4]])
+        assert loss["step_back"] is not None and loss["step_back"] > loss["step"]
+        assert re.search(r"agent 3 missing from t = [\d.]+ s \(step \d+, silent\), back at step \d+; its edges 1-3 2-3 3-4 "
+                         r"were not judged meanwhile", text_of(run["out"] / "logs" / "monitor.log"))
+        # The run folder shows the gap: no row of agent 3 between the loss and its return.
+        hz = summary["rates"]["control_hz"]
+        csv = (run["out"] / "agents.csv").read_text().splitlines()[1:]
+        times3 = sorted(float(r.split(",")[0]) for r in csv if r.split(",")[1] == "3")
+        gap = [t for t in times3 if loss["step"] / hz <= t < loss["step_back"] / hz]
+        assert gap == [] and times3[0] == 0.0 and times3[-1] == self.SECONDS
+
+    @pytest.mark.parametrize("clock", ["sim", "real"])
+    def test_the_formation_converged_again_after_the_rejoin(self, runs, clock):
+        summary = read_summary(runs[clock]["out"])
+        final = summary["final"]
+        print(f"{clock}: final bearing error {final['max_bearing_error_end']:.3g}, edges unjudged {final['edges_unjudged']}")
+        assert final["edges_unjudged"] == 0
+        assert final["max_bearing_error_end"] < final["threshold_bearing_error"]
 
     def test_no_process_killed_no_shared_memory_left(self, runs):
         assert_no_leftovers(runs["leftovers"])

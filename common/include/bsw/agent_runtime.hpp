@@ -25,6 +25,10 @@
 
 namespace bsw {
 
+/// A follower that cannot be placed by the bearings it has coasts this long, then holds safely
+/// (control.hpp, HoldMode): a lossy link's gaps are far shorter, a lost neighbour's is not.
+constexpr double kCoastLimit_s = 0.5;
+
 /// Integer control ticks map to time in one way everywhere: t_k = k / control_hz.
 inline double tick_time(std::int64_t k, double control_hz) { return static_cast<double>(k) / control_hz; }
 
@@ -62,6 +66,8 @@ class AgentRuntime {
   RigidBodyState x_;
   ControllerOutput out_;
   std::vector<NeighborInput> inputs_;  // reused every step
+  std::int64_t coast_steps_;           // kCoastLimit_s in control steps
+  std::int64_t holding_ = 0;           // consecutive steps in StepStatus::hold
 };
 
 /// Per-edge errors at one instant, for edge e of the scenario's graph (i < j):

@@ -32,6 +32,9 @@ struct AttitudeGains {
 struct OwnState {
   Quat q_WB = Quat::Identity();   ///< attitude, body to world
   Vec3 omega_B = Vec3::Zero();    ///< body angular velocity [rad/s]
+  /// Its own velocity, world frame [m/s], from its odometry (in simulation the airframe's). The
+  /// paper's laws never use it: only the safe hold of a follower that hears no neighbour does.
+  Vec3 v_W = Vec3::Zero();
 };
 
 /// Agent i's local measurement of neighbour j, all in i's body frame B_i.
@@ -91,19 +94,27 @@ ControllerParams make_params(Role role, const Mat3& inertia, const FormationGain
                              const AttitudeGains& sync, const AttitudeGains& tracking,
                              const std::vector<Vec3>& g_star_F, const std::vector<double>& weight);
 
+/// What a follower does while the bearings it has cannot place it (StepStatus::hold):
+/// `coast`, no translational command, for short gaps (a lossy link's bursts: the velocity it has
+/// is the formation's); `safe`, the safe hold of follower_accel_F, once the gap has lasted
+/// (AgentRuntime: kCoastLimit_s).
+enum class HoldMode { coast, safe };
+
 /// One step's inputs. `neighbors` is in the order of ControllerParams' per-neighbour vectors.
 struct ControllerInputs {
   OwnState own;
   const std::vector<NeighborInput>* neighbors = nullptr;
   const LeaderReference* reference = nullptr;   ///< leaders only
   const LeaderNavigation* navigation = nullptr; ///< leaders only
+  HoldMode hold = HoldMode::coast;              ///< followers only
 };
 
 enum class StepStatus {
   ok,        ///< every input was used
   degraded,  ///< some neighbours were missing: a follower's xi_i was recomputed over the rest, a
              ///< leader's (34) ran over the rest
-  hold,      ///< not enough data for (22): zero translational command this step
+  hold,      ///< the bearings left do not determine the follower (xi_i singular over them, or
+             ///< none left): it coasts, then holds safely (HoldMode, follower_accel_F)
 };
 
 /// The command of the double integrator with rigid-body attitude (airframe.hpp): the laws'
@@ -130,8 +141,19 @@ struct ControllerOutput {
 /// u_i = -xi_i^-1 sum_j P_{g*ij} [k_p (p_i - p_j) + k_v (v_i - v_j) - v_dot_j].
 /// p_i - p_j = -range * bearing and v_i - v_j = -rel_velocity, rotated from B_i into F_i with
 /// R_FB (the tilt); v_dot_j is rotated from B_j into B_i with R(Q_ij).
-Vec3 follower_accel_F(const ControllerParams& p, const Mat3& R_FB,
-                      const std::vector<NeighborInput>& nbrs, StepStatus* status);
+///
+/// With neighbours missing, the sum runs over the rest and xi_i over their bearings (degraded),
+/// as long as xi_i stays nonsingular (Lemma 1). When it does not, the follower cannot be placed
+/// from what is left: with HoldMode::coast it gets no command, and with HoldMode::safe it holds
+/// (the project's safe state; the paper has none):
+///   u_i = -xi^+ sum_j P_{g*ij} [...] + N (1/n) sum_j [k_v (v_j - v_i) + v_dot_j],
+/// the sum over the n neighbours left, xi^+ the pseudo-inverse of their xi and N the projection on
+/// its null space: (22) in the directions their bearings still see, and in the others it flies
+/// with them, matching their velocity, so that its distances there stop changing. With no
+/// neighbour left it brakes to hover on its own velocity, u_i = -k_v v_i. The heading goes on
+/// synchronizing with whoever is left (34).
+Vec3 follower_accel_F(const ControllerParams& p, const OwnState& own, const std::vector<NeighborInput>& nbrs,
+                      HoldMode hold, StepStatus* status);
 
 /// Leader tracking of the reference: u = a_ref + k_p (p_ref - p) + k_v (v_ref - v), world frame.
 Vec3 leader_accel_W(const FormationGains& g, const LeaderNavigation& nav, const LeaderReference& ref);

@@ -9,17 +9,21 @@
 #include <exception>
 #include <mutex>
 #include <string>
+#include <utility>
 #include <thread>
 #include <vector>
 
 #include "bsw/agent_runtime.hpp"
 #include "bsw/bearing.hpp"
+#include "bsw/sample_check.hpp"
 #include "bsw/scenario.hpp"
 
 namespace bsw {
 
-constexpr int kRunFolderFormatVersion = 4;  // 2: agents.csv gained position_error; 3: outcome, losses, edges_unjudged;
-                                            // 4: summary.json's resolved_scenario (no reader needs scenario.yaml)
+constexpr int kRunFolderFormatVersion = 5;  // 2: agents.csv gained position_error; 3: outcome, losses, edges_unjudged;
+                                            // 4: summary.json's resolved_scenario (no reader needs scenario.yaml);
+                                            // 5: rejected (the samples the judge refused, by cause),
+                                            //    losses[].edges
 
 /// max(a, b) that keeps NaN: a diverged error must never read as zero.
 inline double max_keep_nan(double a, double b) { return (b > a || b != b) && a == a ? b : a; }
@@ -58,6 +62,7 @@ struct AgentLoss {
   double t = 0.0;       ///< that tick's time [s]
   std::string reason;   ///< "silent", "stopped early", "never heard"
   std::int64_t k_back = -1;  ///< the tick it was present again, -1: never
+  std::vector<std::pair<int, int>> edges;  ///< the graph's edges it is on (ids, i < j): unjudged while it is missing
 };
 
 struct RunSummary {
@@ -71,6 +76,9 @@ struct RunSummary {
   std::int64_t control_steps = 0;
   Outcome outcome = Outcome::completed;
   std::vector<AgentLoss> losses;
+  /// Samples the run's judge received and refused (bsw/sample_check.hpp): the monitor's; an
+  /// in-process run receives none.
+  RejectCounts rejected;
   /// The run completed, and every phase it reached passed, and so did its end.
   bool pass() const;
 };

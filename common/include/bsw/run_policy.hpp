@@ -46,6 +46,35 @@ constexpr double kStallTimeout_s = 5.0;
 /// lockstep always waits.
 constexpr double kJoinTimeout_s = 5.0;
 
+/// Who is alive, by the definition above: the one implementation, used by the monitor's
+/// SwarmTracker for every agent and by each agent for its neighbours. Times are seconds on the
+/// caller's steady clock. Not thread-safe.
+class Liveness {
+ public:
+  explicit Liveness(size_t sources) : heard_(sources, -1.0), silent_s_(sources, 0.0) {}
+  /// Something of source i arrived at `now`.
+  void heard(size_t i, double now) {
+    heard_[i] = now;
+    silent_s_[i] = 0.0;
+  }
+  /// The judge polls: silence is counted up to now. Returns the part of the wall time since the
+  /// last poll that does not count (beyond kStatusPeriod_s: the judge's own stall).
+  double poll(double now);
+  bool ever_heard(size_t i) const { return heard_[i] >= 0.0; }
+  /// When source i was last heard (-1: never).
+  double last_heard(size_t i) const { return heard_[i]; }
+  /// Source i's silence at `now`, as the next poll will count it.
+  double silence(size_t i, double now) const;
+  bool alive(size_t i, double now) const { return ever_heard(i) && silence(i, now) < kLivenessTimeout_s; }
+  /// The part of the time since the last poll that counts (at most kStatusPeriod_s).
+  double counted_since_poll(double now) const;
+
+ private:
+  std::vector<double> heard_;
+  std::vector<double> silent_s_;  // silence up to the last poll, counted over polls
+  double last_poll_ = -1.0;
+};
+
 /// The one end-step formula: the last control tick of a run of duration_s.
 std::int64_t end_step(double duration_s, double control_hz);
 /// Throws std::invalid_argument unless log_hz divides control_hz (the one check of it).
@@ -141,8 +170,6 @@ class SwarmTracker {
   struct View {
     std::map<std::int64_t, RigidBodyState> truth;  // recent, by step
     std::int64_t newest = -1;      // newest truth step
-    double heard = -1.0;           // when last heard (truth or status), -1: never
-    double silent_s = 0.0;         // silence since then, counted over polls (see "alive")
     std::optional<std::int64_t> final_step;  // stopped or landed at this step
     bool landed = false;
     bool absent = false;           // absent from the last sample
@@ -150,10 +177,8 @@ class SwarmTracker {
   };
   template <class T> void keep(std::map<std::int64_t, T>& history, std::int64_t* extra, std::int64_t k, const T& value);
   bool present_at(const View& v, std::int64_t k) const;
-  /// The part of the time since the last poll that counts (at most kStatusPeriod_s: see "alive").
-  double counted_since_poll(double now) const;
-  /// An agent's silence at `now`, counted that way.
-  double silence_at(const View& v, double now) const;
+  /// Agent i's loss at tick k, with its edges.
+  AgentLoss loss(size_t i, std::int64_t k, const char* why) const;
   std::int64_t reached(const View& v) const;
   void take(std::int64_t k, bool last, double now, std::vector<Sample>* out);
 
@@ -161,13 +186,13 @@ class SwarmTracker {
   const TickSchedule& ticks_;
   bool lockstep_;
   std::vector<View> views_;
+  Liveness live_;  // truth or status heard, per agent
   std::map<std::int64_t, Quat> q_WD_;
   std::int64_t newest_ref_ = -1;
   std::int64_t q_extra_ = -1;
   std::int64_t next_ = 0;            // the next tick to sample
   double last_progress_ = -1.0;
   double first_flying_ = -1.0;      // when a step beyond 0 was first heard
-  double last_poll_ = -1.0;
   bool any_absent_ = false;
   std::vector<AgentLoss> losses_;
   size_t keep_steps_;

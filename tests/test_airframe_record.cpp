@@ -1,0 +1,81 @@
+// The airframe record (airframe_record.hpp): what keeps a simulated airframe beyond its process.
+#include <catch2/catch.hpp>
+
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+
+#include "bsw/airframe_record.hpp"
+#include "bsw/quaternion.hpp"
+
+using namespace bsw;
+
+TEST_CASE("Airframe record: every number reads back exactly, and malformed lines are refused with the reason", "[record]") {
+  AirframeRecord r;
+  r.id = 3;
+  r.step = 123456789012LL;
+  r.x.p_W = Vec3(0.1, -2.0 / 3.0, 1e-300);
+  r.x.v_W = Vec3(std::nextafter(1.0, 2.0), -0.0, 5e-324);
+  r.x.q_WB = Quat(Eigen::AngleAxisd(0.7, Vec3(0.3, -0.4, 0.5).normalized()));
+  r.x.omega_B = Vec3(1.0 / 7.0, 2.0, -3.5);
+  const std::string line = format_record(r);
+  std::string why;
+  const auto back = parse_record(line, &why);
+  REQUIRE(back.has_value());
+  CHECK(back->id == 3);
+  CHECK(back->step == r.step);
+  CHECK(back->x.p_W == r.x.p_W);
+  CHECK(back->x.v_W == r.x.v_W);
+  CHECK(back->x.omega_B == r.x.omega_B);
+  CHECK(back->x.q_WB.coeffs() == r.x.q_WB.normalized().coeffs());
+  const std::pair<std::string, std::string> bad[] = {
+      {"", "not an airframe record"},
+      {"bsw-airframe 2 id=3", "version 2"},
+      {"bsw-airframe 1 id=3 step=1 p=0,0,0 v=0,0,0 q=1,0,0,0", "missing 'omega'"},
+      {"bsw-airframe 1 id=3 step=1 p=0,0 v=0,0,0 q=1,0,0,0 omega=0,0,0", "'p=0,0'"},
+      {"bsw-airframe 1 id=3 step=1 p=0,nan,0 v=0,0,0 q=1,0,0,0 omega=0,0,0", "'p=0,nan,0'"},
+      {"bsw-airframe 1 id=3 step=-1 p=0,0,0 v=0,0,0 q=1,0,0,0 omega=0,0,0", "'step=-1'"},
+      {"bsw-airframe 1 id=3 step=1 p=0,0,0 v=0,0,0 q=2,0,0,0 omega=0,0,0", "not a unit quaternion"},
+      {"bsw-airframe 1 id=3 step=1 p=0,0,0 v=0,0,0 q=1,0,0,0 omega=0,0,0 mass=1", "unknown key 'mass'"},
+  };
+  for (const auto& [text, reason] : bad) {
+    INFO(text);
+    why.clear();
+    CHECK_FALSE(parse_record(text, &why).has_value());
+    CHECK(why.find(reason) != std::string::npos);
+  }
+}
+
+TEST_CASE("Airframe record: the file is replaced whole, and the replacement takes off at rest, level, at its heading", "[record]") {
+  const auto dir = std::filesystem::temp_directory_path() / ("bsw_record_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  const std::string path = (dir / "agent_3.airframe").string();
+  AirframeRecord r;
+  r.id = 3;
+  r.step = 10;
+  r.x.p_W = Vec3(1, 2, -3);
+  r.x.v_W = Vec3(1, 0, 0);
+  r.x.q_WB = Quat(Eigen::AngleAxisd(0.4, Vec3::UnitZ())) * Quat(Eigen::AngleAxisd(0.2, Vec3::UnitX()));
+  r.x.omega_B = Vec3(0, 0, 0.3);
+  write_record_file(path, r);
+  r.step = 20;
+  write_record_file(path, r);
+  std::string why;
+  const auto back = read_record_file(path, &why);
+  REQUIRE(back.has_value());
+  CHECK(back->step == 20);
+  CHECK_FALSE(std::filesystem::exists(path + ".tmp"));
+  CHECK_FALSE(read_record_file((dir / "none").string(), &why).has_value());
+  CHECK(why.find("cannot read") != std::string::npos);
+  const RigidBodyState x = replacement_state(back->x);
+  CHECK(x.p_W == r.x.p_W);
+  CHECK(x.v_W == Vec3::Zero());
+  CHECK(x.omega_B == Vec3::Zero());
+  CHECK(heading_of(x.q_WB).angularDistance(Quat(Eigen::AngleAxisd(0.4, Vec3::UnitZ()))) < 1e-12);
+  CHECK((x.q_WB.toRotationMatrix() * Vec3::UnitZ() - Vec3::UnitZ()).norm() < 1e-12);  // level
+  std::filesystem::remove_all(dir);
+}
