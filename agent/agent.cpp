@@ -71,6 +71,8 @@ struct Inbox {
   Liveness live{0};                               // per neighbour: truth, state or status heard
   std::map<std::uint64_t, LeaderReference> ref;   // leaders only
   Clock::time_point ref_rx{};
+  Liveness ref_live{1};                           // leaders: the leader process's references heard
+  bool ref_lost = false;                          // lockstep: found lost, not waited for (watch_neighbours)
   std::optional<v1::SwarmCommand> command;        // the newest
 };
 
@@ -144,6 +146,7 @@ class AgentNode {
           }
           inbox_.ref[ref.step()] = x;
           inbox_.ref_rx = Clock::now();
+          inbox_.ref_live.heard(0, steady_s());
         });
         wake_if_ready();
       });
@@ -213,6 +216,9 @@ class AgentNode {
       std::printf("neighbours lost %s\n", neighbour_events_.empty() ? "none" : neighbour_events_.c_str());
       // Steps flown without every neighbour (degraded or held, StepStatus), and held.
       std::printf("steps degraded %lld held %lld\n", static_cast<long long>(degraded_), static_cast<long long>(held_));
+      if (rt_.role() == Role::leader) {
+        std::printf("steps on a decelerated reference %lld\n", static_cast<long long>(ref_held_steps_));
+      }
     }
     // A failed write is data lost at the source: counted, and said.
     std::printf("write failures %llu\n", static_cast<unsigned long long>(write_failures_));
@@ -284,6 +290,21 @@ class AgentNode {
   void watch_neighbours() {
     const double now = steady_s();
     inbox_.live.poll(now);
+    if (rt_.role() == Role::leader && lockstep_) {
+      // The leader process, by the same rule: lost when nothing of it came for kLivenessTimeout_s
+      // and this step's reference is not here; back with the reference of the step at hand.
+      inbox_.ref_live.poll(now);
+      const bool here = inbox_.ref.count(static_cast<std::uint64_t>(k_)) > 0;
+      if (!inbox_.ref_lost && !here && inbox_.ref_live.ever_heard(0) && !inbox_.ref_live.alive(0, now)) {
+        inbox_.ref_lost = true;
+        spdlog::warn("agent {}: no reference for {:.1f} s at step {}: the leader process is lost; decelerating to hover on "
+                     "the last reference (step {})",
+                     opt_.id, now - inbox_.ref_live.last_heard(0), k_, last_ref_step_);
+      } else if (inbox_.ref_lost && here) {
+        inbox_.ref_lost = false;
+        spdlog::info("agent {}: references again at step {}", opt_.id, k_);
+      }
+    }
     for (size_t n = 0; n < inbox_.slots.size(); ++n) {
       Inbox::Slot& slot = inbox_.slots[n];
       const int jid = s_.agents[static_cast<size_t>(rt_.neighbors()[n])].id;
@@ -315,7 +336,7 @@ class AgentNode {
     for (const auto& slot : inbox_.slots) {
       if (!slot.lost && (!slot.truth.count(step) || !slot.msg.count(step))) return false;
     }
-    return rt_.role() != Role::leader || inbox_.ref.count(step) > 0;
+    return rt_.role() != Role::leader || inbox_.ref.count(step) > 0 || inbox_.ref_lost;
   }
 
   /// Real time: every neighbour's newest data (and a leader's reference) is of step `step` or
@@ -420,7 +441,9 @@ class AgentNode {
     const StepStatus st = rt_.last_output().status;
     if (st != StepStatus::ok) ++degraded_;
     if (st == StepStatus::hold) ++held_;
-    last_health_ = to_health(st);
+    if (ref_held_) ++ref_held_steps_;
+    // A leader flying its last reference to hover holds (README, "A lost leader process").
+    last_health_ = ref_held_ ? v1::HEALTH_HOLD : to_health(st);
     ++k_;
     k_now_.store(k_, std::memory_order_relaxed);
   }
@@ -535,7 +558,15 @@ class AgentNode {
         slot.msg.erase(slot.msg.begin(), slot.msg.upper_bound(step));
       }
       if (rt_.role() == Role::leader) {
-        ref = inbox_.ref[step];
+        if (const auto r = inbox_.ref.find(step); r != inbox_.ref.end()) {
+          ref = r->second;
+          last_ref_ = ref;
+          last_ref_step_ = k_;
+          ref_held_ = false;
+        } else {  // the leader process is lost (ready): its last reference, decelerated
+          ref = decelerated(last_ref_, tick_time(k_ - last_ref_step_, s_.rates.control_hz));
+          ref_held_ = true;
+        }
         inbox_.ref.erase(inbox_.ref.begin(), inbox_.ref.upper_bound(step));
       }
       lock.unlock();
@@ -596,6 +627,7 @@ class AgentNode {
     std::int64_t k_stop = k_end;
     status_t0_ = next;
     status_k0_ = k_;
+    const Clock::time_point loop_start = next;
     LeaderReference ref;
     bool have_ref = false;
     while (!shutdown_requested()) {
@@ -647,9 +679,28 @@ class AgentNode {
           slot.msg.clear();
         }
         if (!inbox_.ref.empty()) {
-          ref = inbox_.ref.rbegin()->second;
+          last_ref_ = inbox_.ref.rbegin()->second;
           have_ref = true;
           inbox_.ref.erase(inbox_.ref.begin(), std::prev(inbox_.ref.end()));
+        }
+        if (have_ref) {
+          // A reference older than the link's stale limit is the leader process late or lost:
+          // its last one, decelerated to hover by its age (reference.hpp).
+          // (Counted from the loop's start at the earliest: step 0's reference comes ahead of it.)
+          const double age = std::chrono::duration<double>(Clock::now() - std::max(inbox_.ref_rx, loop_start)).count();
+          ref_held_ = age * hz > s_.link.max_age_periods;
+          ref = ref_held_ ? decelerated(last_ref_, age) : last_ref_;
+          // Said once it is the run policy's loss (kLivenessTimeout_s), not for every late one.
+          if (const bool lost = age > kLivenessTimeout_s; lost != ref_hold_said_) {
+            ref_hold_said_ = lost;
+            if (lost) {
+              spdlog::warn("agent {}: no reference for {:.1f} s at step {}: the leader process is lost; decelerating to hover "
+                           "on the last reference",
+                           opt_.id, age, k_);
+            } else {
+              spdlog::info("agent {}: references again at step {}", opt_.id, k_);
+            }
+          }
         }
       }
       if (rt_.role() == Role::leader && !have_ref) {
@@ -701,6 +752,11 @@ class AgentNode {
   std::int64_t status_k0_ = 0;
   v1::LoopHealth last_health_ = v1::HEALTH_OK;
   bool land_seen_ = false;
+  LeaderReference last_ref_;          // leaders: the newest reference used, of step last_ref_step_ (lockstep)
+  std::int64_t last_ref_step_ = 0;
+  bool ref_held_ = false;             // this step flies the last reference, decelerated
+  bool ref_hold_said_ = false;        // real time: the leader process's loss was logged
+  std::int64_t ref_held_steps_ = 0;
   bool record_failed_ = false;
   std::atomic<std::uint64_t> waiting_for_{0};
   std::atomic<std::int64_t> k_now_{0};   // k_, for the listeners' step window

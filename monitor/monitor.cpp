@@ -93,7 +93,7 @@ class MonitorNode {
           return;
         }
         newest_ref_ = std::max(newest_ref_, static_cast<std::int64_t>(ref.step()));
-        tracker_.on_reference(static_cast<std::int64_t>(ref.step()), from_idl(ref.attitude_WD()));
+        tracker_.on_reference(static_cast<std::int64_t>(ref.step()), from_idl(ref.attitude_WD()), now_s());
         phase_ = ref.phase_index();
       });
     }, Endpoint::monitor);
@@ -167,6 +167,17 @@ class MonitorNode {
         std::lock_guard<std::mutex> lock(m_);
         if (shutdown_requested()) return Outcome::interrupted;
         ended = tracker_.poll(now_s(), &todo);
+        const bool ref_lost = tracker_.reference_lost(now_s());
+        if (ref_lost != reference_lost_) {
+          reference_lost_ = ref_lost;
+          if (ref_lost) {
+            spdlog::warn("monitor: no reference for {:.0f} s (the newest of step {}): the leader process is lost; the leader "
+                         "agents decelerate to hover on their last one",
+                         kLivenessTimeout_s, newest_ref_);
+          } else {
+            spdlog::info("monitor: references again (step {})", newest_ref_);
+          }
+        }
       }
       for (const auto& smp : todo) {
         recorder_->record(smp.k, smp.x, smp.q_WD, &smp.present, smp.last);
@@ -296,6 +307,7 @@ class MonitorNode {
   std::vector<std::uint64_t> status_step_ = std::vector<std::uint64_t>(n_, 0);
   std::vector<bool> final_seen_ = std::vector<bool>(n_, false);                 // its stopped or landed status
   std::uint32_t phase_ = 0;
+  bool reference_lost_ = false;  // collect()'s: the warning said
   std::optional<RunFolderWriter> writer_;
   std::optional<RunRecorder> recorder_;  // the monitor's thread only
   std::uint64_t write_failures_ = 0;

@@ -193,3 +193,33 @@ TEST_CASE("leader_reference: position, velocity, acceleration and the heading ra
   CHECK(worst < 1e-5);
   CHECK(boundaries_seen > 500);
 }
+
+TEST_CASE("decelerated: the last reference brought to hover, continuous, its derivatives consistent", "[reference]") {
+  LeaderReference last;
+  last.p_W = Vec3(1.0, -2.0, -3.0);
+  last.v_W = Vec3(1.0, 0.5, -0.2);
+  last.a_W = Vec3(0.3, 0.0, 0.0);
+  last.q_WD = Quat(Eigen::AngleAxisd(0.4, Vec3::UnitZ()));
+  last.omega_D = Vec3(0.0, 0.0, 0.1);
+  const double tau = kReferenceDecay_s;
+  // At once: the same pose and velocity (only the acceleration and omega_d's rate change).
+  const LeaderReference r0 = decelerated(last, 0.0);
+  CHECK(r0.p_W == last.p_W);
+  CHECK(r0.v_W == last.v_W);
+  CHECK(r0.q_WD.angularDistance(last.q_WD) < 1e-15);
+  CHECK((r0.a_W + last.v_W / tau).norm() < 1e-15);
+  // Each quantity the derivative of the one before, at several times (central differences).
+  const double h = 1e-5;
+  for (const double t : {0.1, 0.7, 2.0, 5.0}) {
+    const LeaderReference a = decelerated(last, t - h), b = decelerated(last, t), c = decelerated(last, t + h);
+    CHECK(((c.p_W - a.p_W) / (2 * h) - b.v_W).norm() < 1e-8);
+    CHECK(((c.v_W - a.v_W) / (2 * h) - b.a_W).norm() < 1e-8);
+    const double dpsi = 2.0 * std::atan2((a.q_WD.conjugate() * c.q_WD).z(), (a.q_WD.conjugate() * c.q_WD).w());
+    CHECK(dpsi / (2 * h) == Approx(b.omega_D.z()).epsilon(1e-6));
+  }
+  // Then at rest, v0 tau and omega0 tau further on.
+  const LeaderReference end = decelerated(last, 40.0);
+  CHECK(end.v_W.norm() < 1e-15);
+  CHECK((end.p_W - (last.p_W + tau * last.v_W)).norm() < 1e-12);
+  CHECK(end.q_WD.angularDistance(Quat(Eigen::AngleAxisd(0.4 + 0.1 * tau, Vec3::UnitZ()))) < 1e-12);
+}

@@ -29,7 +29,7 @@ void fly(SwarmTracker& tr, size_t i, std::int64_t from, std::int64_t to, double 
 }
 
 void references(SwarmTracker& tr, std::int64_t to) {
-  for (std::int64_t k = 0; k <= to; ++k) tr.on_reference(k, Quat::Identity());
+  for (std::int64_t k = 0; k <= to; ++k) tr.on_reference(k, Quat::Identity(), 0.0);
 }
 }  // namespace
 

@@ -1,5 +1,6 @@
 #include "bsw/reference.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
@@ -71,6 +72,21 @@ LeaderReference frozen(LeaderReference r) {
   r.a_W.setZero();
   r.omega_D.setZero();
   r.domega_D.setZero();
+  return r;
+}
+
+LeaderReference decelerated(const LeaderReference& last, double dt_s) {
+  const double tau = kReferenceDecay_s;
+  const double decay = std::exp(-std::max(0.0, dt_s) / tau);
+  const double travelled = tau * (1.0 - decay);  // integral of the decay over [0, dt]
+  LeaderReference r = last;
+  r.p_W = last.p_W + travelled * last.v_W;
+  r.v_W = decay * last.v_W;
+  r.a_W = -r.v_W / tau;
+  // omega_d is about the desired frame's z, which is world z: the heading turns by its integral.
+  r.q_WD = (last.q_WD * Quat(Eigen::AngleAxisd(travelled * last.omega_D.z(), Vec3::UnitZ()))).normalized();
+  r.omega_D = decay * last.omega_D;
+  r.domega_D = -r.omega_D / tau;
   return r;
 }
 

@@ -178,7 +178,8 @@ void SwarmTracker::on_status(size_t i, std::int64_t k, Report report, double now
   v.landed = report == Report::landed;
 }
 
-void SwarmTracker::on_reference(std::int64_t k, const Quat& q_WD) {
+void SwarmTracker::on_reference(std::int64_t k, const Quat& q_WD, double now) {
+  ref_live_.heard(0, now);
   if (k + s_.link.max_age_periods < next_) return;
   keep(q_WD_, &q_extra_, k, q_WD);
   newest_ref_ = std::max(newest_ref_, k);
@@ -269,6 +270,7 @@ std::optional<Outcome> SwarmTracker::poll(double now, std::vector<Sample>* out) 
   // Time passes for the swarm's silence and for the stall rule only while this judge runs: a
   // longer gap between two polls is its own stall, and counts as kStatusPeriod_s.
   last_progress_ += live_.poll(now);
+  ref_live_.poll(now);
   const size_t n = views_.size();
   for (;;) {
     const std::int64_t k = ticks_.next(next_);
@@ -320,7 +322,7 @@ std::optional<Outcome> SwarmTracker::poll(double now, std::vector<Sample>* out) 
       if (any_absent_) return Outcome::lost;
       return any_landed ? Outcome::landed : Outcome::completed;
     }
-    if (lockstep_ && newest_ref_ < k) blocked = true;
+    if (lockstep_ && newest_ref_ < k && !reference_lost(now)) blocked = true;
     if (blocked) {
       if (lost_now && now - last_progress_ > kStallTimeout_s) {
         // A lockstep cannot step without every agent: the lost one stalled it.

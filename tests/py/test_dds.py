@@ -911,3 +911,71 @@ class TestAgentKilled:
 
     def test_no_process_killed_no_shared_memory_left(self, runs):
         assert_no_leftovers(runs["leftovers"])
+
+
+# ------------------------------------------------------------------------------------------
+
+class TestLeaderProcessKilled:
+    """The leader process is killed with SIGKILL in mid-flight, in both clocks. The leader agents
+    find it lost (no reference for 2 s; in real time their references go stale after 5 periods
+    already) and fly their last reference, decelerated to hover (reference.hpp, decelerated);
+    the followers keep the formation on them, and the swarm comes to rest in formation."""
+
+    SECONDS = 20
+
+    @pytest.fixture(scope="class")
+    def runs(self, launcher, build_dir, domain, workdir):
+        d = workdir / "leader_killed"
+        d.mkdir()
+        found = {}
+        for clock in ("sim", "real"):
+            out = d / clock
+            p = run_square(launcher, f"leader_kill_{clock}", build_dir, domain, "--clock", clock, "--duration", self.SECONDS,
+                           "--out", out, "--no-report")
+
+            def flown(seconds):
+                times = re.findall(r"t=\s*([0-9.]+) s  alive", text_of(out / "logs" / "monitor.err"))
+                return times and max(float(t) for t in times) >= seconds
+            wait_until(lambda: flown(2.0), timeout=120, what="the square to fly 2 s", process=p, interval=0.05)
+            leader = [pid for pid, cmd in processes_on_domain(domain) if "bsw_leader" in cmd]
+            assert len(leader) == 1, processes_on_domain(domain)
+            os.kill(leader[0], signal.SIGKILL)
+            rc = p.wait(timeout=600)
+            found[clock] = dict(rc=rc, out=out, log=p.output(), pid=leader[0])
+        found["leftovers"] = stop_and_check_shared_memory(launcher, domain)
+        return found
+
+    @pytest.mark.parametrize("clock", ["sim", "real"])
+    def test_each_leader_agent_found_it_lost_once_and_flew_its_last_reference_to_hover(self, runs, clock):
+        held = []
+        for j in (1, 2):
+            text = text_of(runs[clock]["out"] / "logs" / f"agent_{j}.log")
+            assert len(re.findall(r"the leader process is lost; decelerating to hover on the last reference", text)) == 1
+            held.append(int(re.search(r"^steps on a decelerated reference (\d+)$", text, re.M).group(1)))
+        print(f"{clock}: steps on a decelerated reference {held}")
+        assert min(held) > 0.5 * self.SECONDS * 1000
+        if clock == "sim":
+            assert held[0] == held[1]  # lost at the same step: the formation decelerates as one
+
+    @pytest.mark.parametrize("clock", ["sim", "real"])
+    def test_the_monitor_and_the_script_say_so(self, runs, clock):
+        run = runs[clock]
+        monitor = text_of(run["out"] / "logs" / "monitor.log") + text_of(run["out"] / "logs" / "monitor.err")
+        assert "the leader process is lost; the leader agents decelerate to hover" in monitor
+        assert f"leader process (pid {run['pid']}) died of signal 9 (KILL)" in run["log"]
+
+    @pytest.mark.parametrize("clock", ["sim", "real"])
+    def test_the_swarm_came_to_rest_in_formation_with_every_agent(self, runs, clock):
+        summary = read_summary(runs[clock]["out"])
+        assert (summary["outcome"], summary["losses"]) == ("completed", [])
+        rows = (runs[clock]["out"] / "agents.csv").read_text().splitlines()
+        header = rows[0].split(",")
+        last = [dict(zip(header, r.split(","))) for r in rows[1:] if float(r.split(",")[0]) == self.SECONDS]
+        speeds = [math.hypot(float(r["vx"]), float(r["vy"]), float(r["vz"])) for r in last]
+        final = summary["final"]["max_bearing_error_end"]
+        print(f"{clock}: speeds at the end {[f'{v:.4f}' for v in speeds]}, final bearing error {final:.3g}")
+        assert len(last) == 4 and max(speeds) < 0.02
+        assert final < 0.05  # from 0.56 at the start: the formation kept converging on the held leaders
+
+    def test_no_process_killed_no_shared_memory_left(self, runs):
+        assert_no_leftovers(runs["leftovers"])

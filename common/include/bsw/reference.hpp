@@ -53,6 +53,16 @@ LeaderReference leader_reference(const FormationState& f, const Vec3& r_F);
 /// A held reference (operator HOLD or LAND): the same pose, at rest.
 LeaderReference frozen(LeaderReference r);
 
+/// A leader agent whose references have stopped coming (the leader process is lost, or late by
+/// more than the link's max_age_periods) flies the last one it received, decelerated to hover:
+/// dt_s after it, the velocity and the heading rate are the last ones times exp(-dt_s / tau),
+/// the position and the heading their integrals (so the pose is continuous and comes to rest
+/// v0 tau and w0 tau further on), the acceleration -v / tau, with tau = kReferenceDecay_s. Every
+/// leader agent decelerates the same way from the same step, so the formation keeps its shape.
+/// The project's rule; the paper assumes the reference is always there (Assumption 2).
+constexpr double kReferenceDecay_s = 1.0;
+LeaderReference decelerated(const LeaderReference& last, double dt_s);
+
 /// The index of the phase active at t (the last with t_start <= t).
 int phase_at(const Schedule& schedule, double t);
 

@@ -146,7 +146,13 @@ class SwarmTracker {
   void on_truth(size_t agent, std::int64_t k, const RigidBodyState& x, double now);
   /// A status sample: `final` is set by the agent's last one (stopped or landed at step k).
   void on_status(size_t agent, std::int64_t k, Report report, double now);
-  void on_reference(std::int64_t k, const Quat& q_WD);
+  /// A reference of the anchor leader, heard at `now`. A lockstep samples tick k once the
+  /// reference of k has come, unless the references have stopped for kLivenessTimeout_s (the
+  /// leader process is lost: the leader agents fly their last one to hover, reference.hpp
+  /// decelerated); a sample then takes the last reference's Q_d.
+  void on_reference(std::int64_t k, const Quat& q_WD, double now);
+  /// The references were heard, and have stopped for kLivenessTimeout_s.
+  bool reference_lost(double now) const { return ref_live_.ever_heard(0) && !ref_live_.alive(0, now); }
 
   struct Sample {
     std::int64_t k = 0;
@@ -187,6 +193,7 @@ class SwarmTracker {
   bool lockstep_;
   std::vector<View> views_;
   Liveness live_;  // truth or status heard, per agent
+  Liveness ref_live_{1};  // the anchor leader's references
   std::map<std::int64_t, Quat> q_WD_;
   std::int64_t newest_ref_ = -1;
   std::int64_t q_extra_ = -1;
