@@ -87,7 +87,13 @@ class TestRealtimeConverges:
         print("\n".join(p.output().rstrip("\n").split("\n")[-9:]))
         for i in (1, 2, 3, 4):
             print(f"  agent {i}:", *re.findall(r".*stopped at step.*", text_of(d / "rt" / "logs" / f"agent_{i}.log")))
-        return dict(rc=rc, out=d / "rt", leftovers=stop_and_check_shared_memory(launcher, domain))
+        # The same with 30 % of the samples lost on every link (the core's seeded link model).
+        lossy = run_square(launcher, "realtime_lossy", build_dir, domain, "--scenario", d / "square200.yaml",
+                           "--clock", "real", "--duration", 45, "--out", d / "lossy", "--no-report", "--link-drop", 0.3)
+        lossy_rc = lossy.wait(timeout=400)
+        print("\n".join(lossy.output().rstrip("\n").split("\n")[-9:]))
+        return dict(rc=rc, out=d / "rt", lossy_rc=lossy_rc, lossy=d / "lossy",
+                    leftovers=stop_and_check_shared_memory(launcher, domain))
 
     def test_the_real_time_square_passes_its_phases(self, rt):
         assert rt["rc"] == 0
@@ -96,6 +102,14 @@ class TestRealtimeConverges:
         final = read_summary(rt["out"])["final"]["max_bearing_error_end"]
         print(f"final max bearing error {final}")
         assert final is not None and final < 1e-2
+
+    def test_with_30_percent_of_the_samples_lost_it_passes_its_phases_too(self, rt):
+        summary = read_summary(rt["lossy"])
+        assert rt["lossy_rc"] == 0
+        assert summary["resolved_scenario"]["link"]["drop"] == 0.3
+        print(f"lossy: acquisition {summary['phases'][0]['max_bearing_error_end']:.3g}, "
+              f"final {summary['final']['max_bearing_error_end']:.3g}")
+        assert summary["phases"][0]["pass"] is True and summary["final"]["max_bearing_error_end"] < 1e-2
 
     def test_the_live_status_shows_4_of_4_alive_their_loop_rates_the_errors_and_the_phase(self, rt):
         # The live view shows what the report shows later: agents alive, loop rates, errors, phase.
