@@ -52,6 +52,9 @@ int main(int argc, char** argv) {
                 w.matched(), acked ? "" : " (not all acknowledged)");
     if (w.matched() < readers) std::fprintf(stderr, "warning: only %d of %d readers matched\n", w.matched(), readers);
     return w.matched() >= readers ? 0 : 1;
+  } catch (const bsw::RefusedInput& e) {
+    std::fprintf(stderr, "error: %s\n", e.what());
+    return bsw::kExitRefused;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "error: %s\n", e.what());
     return bsw::kExitRuntimeError;

@@ -8,6 +8,7 @@
 #include <mutex>
 #include <sstream>
 
+#include "bsw/process.hpp"
 #include "dds/transport.hpp"
 
 namespace bsw::dds {
@@ -102,11 +103,12 @@ Participant::Participant(const ParticipantOptions& opt) : timing_(opt.timing), d
   // Profiles must be loaded before any QoS is read: Fast DDS 2.9 loads XML profiles lazily, and
   // a QoS read before that holds the built-in defaults.
   if (factory->load_XML_profiles_file(opt.qos_file) != ReturnCode_t::RETCODE_OK) {
-    throw std::runtime_error(opt.qos_file + ": cannot load the QoS profiles");
+    throw bsw::RefusedInput(opt.qos_file + ": cannot load the QoS profiles (not a Fast DDS XML profiles file? Fast DDS's "
+                       "messages above say where)");
   }
   DomainParticipantQos qos;
   if (factory->get_participant_qos_from_profile("bsw.participant", qos) != ReturnCode_t::RETCODE_OK) {
-    throw std::runtime_error(opt.qos_file + ": no participant profile 'bsw.participant'");
+    throw bsw::RefusedInput(opt.qos_file + ": no participant profile 'bsw.participant'");
   }
   qos.name(opt.name);
   if (use_shm_first_transports(qos)) spdlog::debug("transports: shared memory, then UDPv4 for the peers it does not reach");
@@ -158,14 +160,18 @@ DdsTopic* Participant::topic(const std::string& name, TypeSupport type) {
 
 DataWriter* Participant::make_writer(DdsTopic* t, const std::string& profile) {
   DataWriter* w = publisher_->create_datawriter_with_profile(t, profile);
-  if (w == nullptr) throw std::runtime_error("cannot create a writer on " + t->get_name() + " with profile " + profile);
+  if (w == nullptr) {
+    throw bsw::RefusedInput("cannot create a writer on " + t->get_name() + " with profile '" + profile + "' (is it in the QoS file?)");
+  }
   return w;
 }
 
 DataReader* Participant::make_reader(DdsTopic* t, const std::string& profile, DataReaderListener* listener) {
   DataReader* r = subscriber_->create_datareader_with_profile(t, profile, listener,
                                                               listener ? StatusMask::data_available() : StatusMask::none());
-  if (r == nullptr) throw std::runtime_error("cannot create a reader on " + t->get_name() + " with profile " + profile);
+  if (r == nullptr) {
+    throw bsw::RefusedInput("cannot create a reader on " + t->get_name() + " with profile '" + profile + "' (is it in the QoS file?)");
+  }
   return r;
 }
 

@@ -65,6 +65,30 @@ def test_an_unknown_option_is_refused_with_exit_2_and_named(launcher, build_dir,
     assert "--no-such-option" in p.output()
 
 
+DDS_EXECUTABLES = {"agent/bsw_agent": ["--id", "1", "--scenario", "SQUARE"], "leader/bsw_leader": ["--scenario", "SQUARE"],
+                   "monitor/bsw_monitor": ["--scenario", "SQUARE"], "leader/bsw_command": ["hold"]}
+
+
+@pytest.mark.parametrize("exe", sorted(DDS_EXECUTABLES))
+@pytest.mark.parametrize("qos", ["malformed", "without_a_profile"])
+def test_a_qos_file_that_does_not_load_or_lacks_a_profile_is_refused_with_exit_2(launcher, build_dir, source_dir, workdir,
+                                                                               exe, qos):
+    path = workdir / f"{qos}_{exe.split('/')[1]}.xml"
+    good = (source_dir / "idl" / "bearingswarm_qos.xml").read_text()
+    if qos == "malformed":
+        path.write_text(good[: len(good) // 2])  # cut in the middle of an element
+        expect = f"{path}: cannot load the QoS profiles"
+    else:
+        # Every endpoint profile renamed: the first endpoint the executable makes has none.
+        path.write_text(re.sub(r'profile_name="bsw\.(?!participant)', 'profile_name="other.', good))
+        expect = "(is it in the QoS file?)"
+    args = [str(source_dir / "scenarios" / "square.yaml") if a == "SQUARE" else a for a in DDS_EXECUTABLES[exe]]
+    p = launcher.run(f"qos_{qos}_{exe.split('/')[1]}", [build_dir / exe, *args, "--domain", 231, "--qos-file", path],
+                     timeout=60)
+    assert p.returncode == 2, p.output()
+    assert expect in p.output()
+
+
 @pytest.mark.parametrize("exe", ["agent/bsw_agent", "leader/bsw_leader", "monitor/bsw_monitor"])
 def test_a_scenario_that_does_not_exist_is_refused_with_exit_2(launcher, build_dir, exe):
     extra = ["--id", "1"] if exe == "agent/bsw_agent" else []

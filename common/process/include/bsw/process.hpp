@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <exception>
 #include <optional>
+#include <stdexcept>
 #include <string>
 
 #include <CLI/CLI.hpp>
@@ -73,9 +74,18 @@ bool shutdown_requested();
 const std::atomic<bool>* shutdown_flag();
 
 /// Runs f() and maps an exception to kExitRuntimeError, with its message on stderr.
+/// An input refused while running (a QoS file that does not load, a profile it lacks): exit
+/// kExitRefused, like an input refused before.
+struct RefusedInput : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
 template <class F> int run_guarded(const char* who, F&& f) {
   try {
     return f();
+  } catch (const RefusedInput& e) {
+    std::fprintf(stderr, "error: %s: %s\n", who, e.what());
+    return kExitRefused;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "error: %s: %s\n", who, e.what());
     return kExitRuntimeError;
