@@ -76,6 +76,16 @@ struct Inbox {
   std::optional<v1::SwarmCommand> command;        // the newest
 };
 
+/// A replacement (--rejoin) does not take the first free participant id: that is the dead
+/// process's, whose ports its peers still hold for the participant they have not yet forgotten
+/// (its lease), and in real time some of them then never matched the replacement. It takes one
+/// of the ids above those Fast DDS hands out first (100 + id % 20; ports stay within the domain's).
+ParticipantOptions participant_options(const Options& opt, const std::string& name, long long started_ns) {
+  ParticipantOptions p = opt.participant(name, "started_ns=" + std::to_string(started_ns));
+  if (opt.rejoin) p.participant_id = 100 + opt.id % 20;
+  return p;
+}
+
 class AgentNode {
  public:
   AgentNode(const Options& opt, const Scenario& s, int index, const RigidBodyState& initial)
@@ -83,7 +93,7 @@ class AgentNode {
         lockstep_(opt.timing() == Timing::lockstep), name_("bsw_agent_" + std::to_string(opt.id)),
         started_ns_(std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch()).count()),
         gate_("agent " + std::to_string(opt.id), opt, s),
-        dds_(opt.participant(name_, "started_ns=" + std::to_string(started_ns_))) {
+        dds_(participant_options(opt, name_, started_ns_)) {
     state_w_ = dds_.writer<Topic::state>(opt.id);
     truth_w_ = dds_.writer<Topic::truth>(opt.id);
     meas_w_ = dds_.writer<Topic::measurements>(opt.id);
@@ -194,9 +204,15 @@ class AgentNode {
     // The last status says how the loop ended: at rest after a LAND, or stopped.
     publish(last_health_ = land_seen_ ? v1::HEALTH_LANDED : v1::HEALTH_STOPPED, true);
     keep_record();
-    // Let reliable readers (the monitor) receive the last samples before the writers go away.
-    truth_w_.flush(2.0);
-    state_w_.flush(2.0);
+    // Let reliable readers (the monitor) receive the last samples before the writers go away. A
+    // lockstep never waits for the monitor, which may be thousands of steps behind on a loaded
+    // host when the agents finish: it gets 30 s (a Ctrl-C ends the wait), real time 2 s.
+    const double linger_s = lockstep_ ? 30.0 : 2.0;
+    bool acked = false;
+    for (const auto until = Clock::now() + std::chrono::duration<double>(linger_s); !acked && !shutdown_requested() && Clock::now() < until;) {
+      acked = truth_w_.flush(0.1) && state_w_.flush(0.1);
+    }
+    if (!acked) spdlog::warn("agent {}: a reliable reader had not acknowledged the last samples within {:.0f} s", opt_.id, linger_s);
     spdlog::info("agent {}: stopped at step {} ({} missed deadlines)", opt_.id, k_, missed_);
     // What arrived from whom: tests check that only neighbours were heard from.
     std::string from;

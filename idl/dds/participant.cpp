@@ -111,6 +111,7 @@ Participant::Participant(const ParticipantOptions& opt) : timing_(opt.timing), d
     throw bsw::RefusedInput(opt.qos_file + ": no participant profile 'bsw.participant'");
   }
   qos.name(opt.name);
+  if (opt.participant_id >= 0) qos.wire_protocol().participant_id = opt.participant_id;
   if (use_shm_first_transports(qos)) spdlog::debug("transports: shared memory, then UDPv4 for the peers it does not reach");
   qos.user_data().setValue(std::vector<eprosima::fastrtps::rtps::octet>(opt.user_data.begin(), opt.user_data.end()));
   // The listener only hears discovery: no status goes to it (each reader has its own listener).

@@ -42,6 +42,7 @@ struct ParticipantOptions {
   std::string name = "bearingswarm";
   Timing timing = Timing::realtime;  ///< picks each endpoint's profile from the registry
   std::string user_data;  ///< announced with the participant (USER_DATA), read by peers()
+  int participant_id = -1;  ///< the RTPS participant id (its ports); -1: the first free one
 };
 
 /// Another participant on the domain, as discovery announced it.
