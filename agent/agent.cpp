@@ -430,7 +430,10 @@ class AgentNode {
       keep_record();
       // A claimant of this id that discovery announced since is logged; the peer list is read
       // only when discovery changed it.
-      if (const std::uint64_t c = dds_.peers_changes(); c != peers_seen_) peers_seen_ = c, claimant(false);
+      if (const std::uint64_t c = dds_.peers_changes(); c != peers_seen_) {
+        peers_seen_ = c;
+        claimant(false);
+      }
       publish_status(last_health_, lockstep_ ? tick_time(k_, s_.rates.control_hz) : unix_now_s());
     }
   }
