@@ -167,7 +167,8 @@ class MonitorNode {
         std::lock_guard<std::mutex> lock(m_);
         if (shutdown_requested()) return Outcome::interrupted;
         ended = tracker_.poll(now_s(), &todo);
-        const bool ref_lost = tracker_.reference_lost(now_s());
+        // (References that reached the run's last step have simply ended.)
+        const bool ref_lost = tracker_.reference_lost(now_s()) && newest_ref_ < ticks_.end();
         if (ref_lost != reference_lost_) {
           reference_lost_ = ref_lost;
           if (ref_lost) {
