@@ -58,6 +58,16 @@ def domain(request):
     return value
 
 
+@pytest.fixture(scope="session")
+def spare_domain(domain):
+    """A second domain for a case that flies two swarms at once: its domain + 50 (CTest's cases
+    are serial, so the spare of one never meets another's)."""
+    value = domain + 50
+    if value > 232:
+        pytest.fail(f"--domain {domain}: its spare, {value}, is beyond Fast DDS's 232")
+    return value
+
+
 @pytest.fixture(scope="module")
 def workdir():
     """A temporary folder for one test module, removed afterwards."""

@@ -160,6 +160,25 @@ def text_of(path):
         return ""
 
 
+# ------------------------------------------------------------------ the monitor's live status
+
+def status_lines(monitor_err):
+    """The monitor's live status lines (t=... alive A/N ...), oldest first."""
+    return re.findall(r"^t=.*alive \d+/\d+.*$", text_of(monitor_err), re.M)
+
+
+def flying(monitor_err, t_min=0.0):
+    """The monitor's live status says every agent of the square is alive, at t >= t_min s."""
+    return any(re.search(r"alive 4/4", line) and float(re.match(r"t=\s*([0-9.]+)", line).group(1)) >= t_min
+               for line in status_lines(monitor_err))
+
+
+def flown(run_folder, seconds):
+    """The monitor's live status in RUN_FOLDER/logs has reached t >= SECONDS of the flight."""
+    times = re.findall(r"t=\s*([0-9.]+) s  alive", text_of(Path(run_folder) / "logs" / "monitor.err"))
+    return bool(times) and max(float(t) for t in times) >= seconds
+
+
 # --------------------------------------------------------------------------------- DDS facts
 
 DOMAIN_SHM = SOURCE_DIR / "scripts" / "domain_shm.sh"   # the one rule for a domain's ports and files

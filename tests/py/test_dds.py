@@ -13,7 +13,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from harness import (RUN_SQUARE, SQUARE, NetworkNamespace, discovery_port, shared_memory_files, first_difference, assert_no_leftovers, processes_on_domain, read_run, read_summary, run_square,
+from harness import (RUN_SQUARE, SQUARE, NetworkNamespace, assert_no_leftovers, discovery_port, first_difference, flown,
+                     processes_on_domain, read_run, read_summary, run_square, shared_memory_files,
                      square_200hz, stop_and_check_shared_memory, text_of, udp_port_bound, wait_until)
 
 import bsw_runfolder
@@ -78,22 +79,24 @@ class TestRealtimeConverges:
     the leader process's wall-clock references for good (BENCHMARKS.md)."""
 
     @pytest.fixture(scope="class")
-    def rt(self, launcher, build_dir, domain, workdir):
+    def rt(self, launcher, build_dir, domain, spare_domain, workdir):
         d = workdir / "realtime"
         d.mkdir()
+        # Two swarms at once, on two domains: the perfect link's, and one with 30 % of the samples
+        # lost on every link (the core's seeded link model). At 200 Hz the two together need a
+        # fraction of the two cores (dds.overload flies this square beside two CPU hogs).
         p = run_square(launcher, "realtime", build_dir, domain, "--scenario", square_200hz(d / "square200.yaml"),
                        "--clock", "real", "--duration", 45, "--out", d / "rt", "--no-report")
-        rc = p.wait(timeout=400)
-        print("\n".join(p.output().rstrip("\n").split("\n")[-9:]))
+        lossy = run_square(launcher, "realtime_lossy", build_dir, spare_domain, "--scenario", d / "square200.yaml",
+                           "--clock", "real", "--duration", 45, "--out", d / "lossy", "--no-report", "--link-drop", 0.3)
+        rc, lossy_rc = p.wait(timeout=400), lossy.wait(timeout=400)
+        for run in (p, lossy):
+            print("\n".join(run.output().rstrip("\n").split("\n")[-9:]))
         for i in (1, 2, 3, 4):
             print(f"  agent {i}:", *re.findall(r".*stopped at step.*", text_of(d / "rt" / "logs" / f"agent_{i}.log")))
-        # The same with 30 % of the samples lost on every link (the core's seeded link model).
-        lossy = run_square(launcher, "realtime_lossy", build_dir, domain, "--scenario", d / "square200.yaml",
-                           "--clock", "real", "--duration", 45, "--out", d / "lossy", "--no-report", "--link-drop", 0.3)
-        lossy_rc = lossy.wait(timeout=400)
-        print("\n".join(lossy.output().rstrip("\n").split("\n")[-9:]))
+        killed, shm = stop_and_check_shared_memory(launcher, domain)
         return dict(rc=rc, out=d / "rt", lossy_rc=lossy_rc, lossy=d / "lossy",
-                    leftovers=stop_and_check_shared_memory(launcher, domain))
+                    leftovers=(killed, shm + shared_memory_files(spare_domain)))
 
     def test_the_real_time_square_passes_its_phases(self, rt):
         assert rt["rc"] == 0
@@ -167,11 +170,7 @@ class TestSignals:
         # own (the launcher's), and the group gets SIGINT.
         out = d / "sq_int"
         p = run_square(launcher, "run_square_int", build_dir, domain, "--clock", "sim", "--duration", 100, "--out", out)
-
-        def flown(folder):  # the monitor's live status has reached t >= 2 s: the swarm is flying
-            times = re.findall(r"t=\s*([0-9.]+) s  alive", text_of(folder / "logs" / "monitor.err"))
-            return times and max(float(t) for t in times) >= 2.0
-        wait_until(lambda: flown(out), timeout=120, what="the square to fly 2 s", process=p, interval=0.1)
+        wait_until(lambda: flown(out, 2.0), timeout=120, what="the square to fly 2 s", process=p, interval=0.1)
         p.signal_group(signal.SIGINT)
         try:
             rc = p.popen.wait(timeout=60)
@@ -184,7 +183,7 @@ class TestSignals:
         killed_out = d / "sq_kill"
         k = run_square(launcher, "run_square_kill", build_dir, domain, "--clock", "sim", "--duration", 20,
                        "--out", killed_out, "--no-report")
-        wait_until(lambda: flown(killed_out), timeout=120, what="the square to fly 2 s", process=k, interval=0.1)
+        wait_until(lambda: flown(killed_out, 2.0), timeout=120, what="the square to fly 2 s", process=k, interval=0.1)
         agent3 = [pid for pid, cmd in processes_on_domain(domain) if "bsw_agent" in cmd and " --id 3 " in f"{cmd} "]
         assert len(agent3) == 1, processes_on_domain(domain)
         os.kill(agent3[0], signal.SIGKILL)
@@ -828,11 +827,7 @@ class TestAgentKilled:
             out = d / clock
             p = run_square(launcher, f"kill_{clock}", build_dir, domain, "--clock", clock, "--duration", self.SECONDS,
                            "--out", out, "--no-report")
-
-            def flown(seconds):
-                times = re.findall(r"t=\s*([0-9.]+) s  alive", text_of(out / "logs" / "monitor.err"))
-                return times and max(float(t) for t in times) >= seconds
-            wait_until(lambda: flown(3.0), timeout=120, what="the square to fly 3 s", process=p, interval=0.05)
+            wait_until(lambda: flown(out, 3.0), timeout=120, what="the square to fly 3 s", process=p, interval=0.05)
             agent3 = [(pid, cmd) for pid, cmd in processes_on_domain(domain) if "bsw_agent" in cmd and " --id 3 " in f"{cmd} "]
             assert len(agent3) == 1, processes_on_domain(domain)
             pid, cmd = agent3[0]
@@ -956,11 +951,7 @@ class TestLeaderProcessKilled:
             out = d / clock
             p = run_square(launcher, f"leader_kill_{clock}", build_dir, domain, "--clock", clock, "--duration", self.SECONDS,
                            "--out", out, "--no-report")
-
-            def flown(seconds):
-                times = re.findall(r"t=\s*([0-9.]+) s  alive", text_of(out / "logs" / "monitor.err"))
-                return times and max(float(t) for t in times) >= seconds
-            wait_until(lambda: flown(2.0), timeout=120, what="the square to fly 2 s", process=p, interval=0.05)
+            wait_until(lambda: flown(out, 2.0), timeout=120, what="the square to fly 2 s", process=p, interval=0.05)
             leader = [pid for pid, cmd in processes_on_domain(domain) if "bsw_leader" in cmd]
             assert len(leader) == 1, processes_on_domain(domain)
             os.kill(leader[0], signal.SIGKILL)

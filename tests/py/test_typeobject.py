@@ -20,8 +20,8 @@ import subprocess
 
 import pytest
 
-from harness import (assert_no_leftovers, read_summary, remove_shared_memory, run_square, square_200hz,
-                     stop_and_check_shared_memory, text_of, udp_port_bound, wait_until)
+from harness import (assert_no_leftovers, flying, read_summary, remove_shared_memory, run_square, square_200hz,
+                     status_lines, stop_and_check_shared_memory, text_of, udp_port_bound, wait_until)
 
 # The square's writers: the state, measurements, truth and status of each of its 4 agents, the
 # reference of each of its 2 leaders, the monitor's summary.
@@ -88,17 +88,6 @@ def first_line(pattern, path):
     """The first line of the file that matches pattern, '' if none does."""
     m = re.search(pattern, text_of(path), re.M)
     return m.group(0) if m else ""
-
-
-def status_lines(monitor_err):
-    """The monitor's live status lines (t=... alive A/N ...), oldest first."""
-    return re.findall(r"^t=.*alive \d+/\d+.*$", text_of(monitor_err), re.M)
-
-
-def flying(monitor_err, t_min=0.0):
-    """The monitor's live status says every agent is alive, at t >= t_min s of the flight."""
-    return any(re.search(r"alive 4/4", line) and float(re.match(r"t=\s*([0-9.]+)", line).group(1)) >= t_min
-               for line in status_lines(monitor_err))
 
 
 # ------------------------------------------------------------------------------------------
