@@ -39,8 +39,11 @@ constexpr int kClaimWait_ms = 1500;
 
 /// Lockstep, --rejoin: neighbours further ahead than this have not waited for this agent.
 constexpr std::int64_t kRejoinBehind = 64;
-
-double steady_s() { return std::chrono::duration<double>(Clock::now().time_since_epoch()).count(); }
+/// Lockstep, --rejoin: how far ahead of the newest step heard a replacement joins (at most 3/4 of
+/// the neighbours' step window): its readers take no history, so the newest step heard is live
+/// (the neighbours' truth and state), and its first data reaches them within milliseconds, while
+/// the lockstep goes about a step a millisecond.
+constexpr std::int64_t kRejoinAhead = 128;
 
 struct Options : NodeOptions {
   int id = 0;
@@ -59,20 +62,15 @@ struct Inbox {
     double msg_stamp = 0.0;    // sender's system clock at publish (real time)
     double truth_stamp = 0.0;  // the same for the newest truth
     std::int64_t newest = -1;  // the newest step of its truth, state or status that arrived
-    bool stopped = false;      // its newest status says it stopped before the run's end
-    bool finished = false;     // it says it stopped at the run's end, or landed
     bool status_heard = false; // a status of it has arrived
-    bool lost = false;         // silent for kLivenessTimeout_s or stopped, and not back (watch_neighbours)
-    double lost_wall = 0.0;    // when it was found lost [s, steady clock]
   };
   std::mutex m;
   std::condition_variable cv;
   std::vector<Slot> slots;                        // one per neighbour, in AgentRuntime order
-  Liveness live{0};                               // per neighbour: truth, state or status heard
+  PeerWatch peers{0, false};                      // per neighbour: truth, state or status heard
   std::map<std::uint64_t, LeaderReference> ref;   // leaders only
   Clock::time_point ref_rx{};
-  Liveness ref_live{1};                           // leaders: the leader process's references heard
-  bool ref_lost = false;                          // lockstep: found lost, not waited for (watch_neighbours)
+  PeerWatch leader_process{1, true};              // leaders, lockstep: the references heard
   std::optional<v1::SwarmCommand> command;        // the newest
 };
 
@@ -99,10 +97,16 @@ class AgentNode {
     meas_w_ = dds_.writer<Topic::measurements>(opt.id);
     status_w_ = dds_.writer<Topic::status>(opt.id);
     inbox_.slots.resize(rt_.neighbors().size());
-    inbox_.live = Liveness(rt_.neighbors().size());
+    inbox_.peers = PeerWatch(rt_.neighbors().size(), lockstep_);
+    // A leader agent that has had no reference yet (a replacement whose leader process is lost
+    // too) holds where its airframe is.
+    last_ref_.p_W = initial.p_W;
+    last_ref_.q_WD = initial.q_WB;
     received_.assign(rt_.neighbors().size(), 0);
     last_used_stamp_.assign(rt_.neighbors().size(), 0.0);
-    // Agent i subscribes only to its neighbours' topics: traffic follows the graph's edges.
+    // Agent i subscribes only to its neighbours' topics: traffic follows the graph's edges. A
+    // replacement (--rejoin) joins ahead of its neighbours: it takes none of their history.
+    const bool history = !opt.rejoin;
     for (size_t k = 0; k < rt_.neighbors().size(); ++k) {
       const int jid = s.agents[static_cast<size_t>(rt_.neighbors()[k])].id;
       truth_r_.push_back(dds_.reader<Topic::truth>(jid, [this, k, jid](const Reader<v1::SimTruth>& r) {
@@ -117,7 +121,7 @@ class AgentNode {
           inbox_.slots[k].truth_rx = Clock::now();
         });
         wake_if_ready();
-      }));
+      }, Endpoint::reader, history));
       state_r_.push_back(dds_.reader<Topic::state>(jid, [this, k, jid](const Reader<v1::AgentState>& r) {
         std::lock_guard<std::mutex> lock(inbox_.m);
         r.take_each([&](const v1::AgentState& st) {
@@ -130,7 +134,7 @@ class AgentNode {
           inbox_.slots[k].msg_rx = Clock::now();
         });
         wake_if_ready();
-      }));
+      }, Endpoint::reader, history));
       // Its status says it is alive while it waits (a lockstep) and sends nothing else.
       status_r_.push_back(dds_.reader<Topic::status>(jid, [this, k, jid](const Reader<v1::AgentStatus>& r) {
         std::lock_guard<std::mutex> lock(inbox_.m);
@@ -139,9 +143,9 @@ class AgentNode {
           inbox_.slots[k].status_heard = true;
           // One that stopped at the run's end (or landed) has finished, not stopped early.
           const bool ended = st.health() == v1::HEALTH_LANDED || static_cast<std::int64_t>(st.step()) >= gate_.k_end();
-          inbox_.slots[k].stopped = st.health() == v1::HEALTH_STOPPED && !ended;
-          if (ended && st.health() != v1::HEALTH_OK) inbox_.slots[k].finished = true;
-          if (!inbox_.slots[k].stopped) heard(k, static_cast<std::int64_t>(st.step()));
+          const bool early = st.health() == v1::HEALTH_STOPPED && !ended;
+          inbox_.peers.status(k, early, ended && st.health() != v1::HEALTH_OK);
+          if (!early) heard(k, static_cast<std::int64_t>(st.step()));
         });
       }));
     }
@@ -156,7 +160,7 @@ class AgentNode {
           }
           inbox_.ref[ref.step()] = x;
           inbox_.ref_rx = Clock::now();
-          inbox_.ref_live.heard(0, steady_s());
+          inbox_.leader_process.heard(0, steady_s());
         });
         wake_if_ready();
       });
@@ -290,76 +294,69 @@ class AgentNode {
 
   /// Something of neighbour n arrived: it is alive and has reached `step`. Call with inbox_.m held.
   void heard(size_t n, std::int64_t step) {
-    inbox_.live.heard(n, steady_s());
+    inbox_.peers.heard(n, steady_s());
     inbox_.slots[n].newest = std::max(inbox_.slots[n].newest, step);
   }
 
-  /// The neighbours' liveness, by the run policy's one rule (run_policy.hpp, "alive"): a
-  /// neighbour silent for kLivenessTimeout_s, or whose status says it stopped, is lost, and this
-  /// agent flies on without it. Its data stops reaching the links, which stop giving it to the
-  /// controller max_age_periods later (link.hpp): (22) and (34) then run over the rest, or the
-  /// follower holds (control.hpp). A lockstep no longer waits for a lost neighbour; it waits for
-  /// it again from the first step whose data of it has arrived by the time this agent takes that
-  /// step (a process that replaces it, bsw_agent --rejoin, joins ahead of the swarm for that).
-  /// In real time a neighbour heard again is back. Call with inbox_.m held, once a step and while
-  /// waiting.
+  /// The neighbours' liveness, by the run policy's one rule (PeerWatch, run_policy.hpp): a lost
+  /// neighbour's data stops reaching the links, which stop giving it to the controller
+  /// max_age_periods later (link.hpp): (22) and (34) then run over the rest, or the follower
+  /// holds (control.hpp). A lockstep no longer waits for it. A leader agent in lockstep judges
+  /// its leader process by the same rule. Call with inbox_.m held, once a step and while waiting.
   void watch_neighbours() {
     const double now = steady_s();
-    inbox_.live.poll(now);
+    const auto step = static_cast<std::uint64_t>(k_);
     if (rt_.role() == Role::leader && lockstep_) {
-      // The leader process, by the same rule: lost when nothing of it came for kLivenessTimeout_s
-      // and this step's reference is not here; back with the reference of the step at hand.
-      inbox_.ref_live.poll(now);
-      const bool here = inbox_.ref.count(static_cast<std::uint64_t>(k_)) > 0;
-      if (!inbox_.ref_lost && !here && inbox_.ref_live.ever_heard(0) && !inbox_.ref_live.alive(0, now)) {
-        inbox_.ref_lost = true;
+      inbox_.leader_process.poll(now);
+      const auto ev = inbox_.leader_process.judge(0, now, inbox_.ref.count(step) > 0);
+      if (ev == PeerWatch::Event::lost) {
         spdlog::warn("agent {}: no reference for {:.1f} s at step {}: the leader process is lost; decelerating to hover on "
                      "the last reference (step {})",
-                     opt_.id, now - inbox_.ref_live.last_heard(0), k_, last_ref_step_);
-      } else if (inbox_.ref_lost && here) {
-        inbox_.ref_lost = false;
+                     opt_.id, now - inbox_.leader_process.liveness().last_heard(0), k_, last_ref_step_);
+      } else if (ev == PeerWatch::Event::back) {
         spdlog::info("agent {}: references again at step {}", opt_.id, k_);
       }
     }
+    inbox_.peers.poll(now);
     for (size_t n = 0; n < inbox_.slots.size(); ++n) {
-      Inbox::Slot& slot = inbox_.slots[n];
+      const Inbox::Slot& slot = inbox_.slots[n];
       const int jid = s_.agents[static_cast<size_t>(rt_.neighbors()[n])].id;
-      const bool alive = inbox_.live.alive(n, now) && !slot.stopped;
-      if (slot.finished) continue;  // done flying: nothing to wait for, nothing lost
-      if (!slot.lost && inbox_.live.ever_heard(n) && !alive) {
-        slot.lost = true;
-        slot.lost_wall = now;
-        if (slot.stopped) {
+      switch (inbox_.peers.judge(n, now, slot.truth.count(step) > 0 && slot.msg.count(step) > 0)) {
+        case PeerWatch::Event::none:
+          break;
+        case PeerWatch::Event::stopped:
           spdlog::warn("agent {}: neighbour {} stopped (its status) at step {} of this agent: flying on without it", opt_.id, jid, k_);
-        } else {
+          neighbour_events_ += fmt::format("{}{} stopped at step {}", neighbour_events_.empty() ? "" : ", ", jid, k_);
+          break;
+        case PeerWatch::Event::lost:
           spdlog::warn("agent {}: neighbour {} lost at step {}: nothing heard for {:.1f} s; flying on without it", opt_.id, jid, k_,
-                       now - inbox_.live.last_heard(n));
-        }
-        neighbour_events_ += fmt::format("{}{} {} at step {}", neighbour_events_.empty() ? "" : ", ", jid,
-                                         slot.stopped ? "stopped" : "lost", k_);
-      } else if (slot.lost && alive && (!lockstep_ || (slot.truth.count(static_cast<std::uint64_t>(k_)) > 0 &&
-                                                        slot.msg.count(static_cast<std::uint64_t>(k_)) > 0))) {
-        slot.lost = false;
-        spdlog::info("agent {}: neighbour {} is back at step {} (its newest step {}), {:.2f} s after it was found lost",
-                     opt_.id, jid, k_, slot.newest, now - slot.lost_wall);
-        neighbour_events_ += fmt::format(", {} back at step {}", jid, k_);
+                       now - inbox_.peers.liveness().last_heard(n));
+          neighbour_events_ += fmt::format("{}{} lost at step {}", neighbour_events_.empty() ? "" : ", ", jid, k_);
+          break;
+        case PeerWatch::Event::back:
+          spdlog::info("agent {}: neighbour {} is back at step {} (its newest step {}), {:.2f} s after it was found lost",
+                       opt_.id, jid, k_, slot.newest, now - inbox_.peers.lost_at(n));
+          neighbour_events_ += fmt::format(", {} back at step {}", jid, k_);
+          break;
       }
     }
   }
 
   /// Lockstep: everything step `step` needs has arrived. Call with inbox_.m held.
   bool ready(std::uint64_t step) const {
-    for (const auto& slot : inbox_.slots) {
-      if (!slot.lost && (!slot.truth.count(step) || !slot.msg.count(step))) return false;
+    for (size_t n = 0; n < inbox_.slots.size(); ++n) {
+      const auto& slot = inbox_.slots[n];
+      if (!inbox_.peers.lost(n) && (!slot.truth.count(step) || !slot.msg.count(step))) return false;
     }
-    return rt_.role() != Role::leader || inbox_.ref.count(step) > 0 || inbox_.ref_lost;
+    return rt_.role() != Role::leader || inbox_.ref.count(step) > 0 || inbox_.leader_process.lost(0);
   }
 
   /// Real time: every neighbour's newest data (and a leader's reference) is of step `step` or
   /// later. Call with inbox_.m held.
   bool has_step(std::uint64_t step) const {
-    for (const auto& slot : inbox_.slots) {
-      if (slot.lost) continue;  // not waited for
+    for (size_t n = 0; n < inbox_.slots.size(); ++n) {
+      const auto& slot = inbox_.slots[n];
+      if (inbox_.peers.lost(n)) continue;  // not waited for
       if (slot.truth.empty() || slot.msg.empty() || slot.truth.rbegin()->first < step || slot.msg.rbegin()->first < step) return false;
     }
     return rt_.role() != Role::leader || (!inbox_.ref.empty() && inbox_.ref.rbegin()->first >= step);
@@ -488,11 +485,8 @@ class AgentNode {
       if (status && !first) first = now;
       // Once one is heard, a little longer: the others' histories are on their way too.
       if (first && now - *first > std::chrono::milliseconds(300)) {
-        for (auto& slot : inbox_.slots) {
-          if (slot.newest < 0) {
-            slot.lost = true;
-            slot.lost_wall = steady_s();
-          }
+        for (size_t n = 0; n < inbox_.slots.size(); ++n) {
+          if (inbox_.slots[n].newest < 0) inbox_.peers.mark_lost(n, steady_s());
         }
         jump_ahead_of(newest, k_end);
         return true;
@@ -504,12 +498,12 @@ class AgentNode {
     }
   }
 
-  /// Lockstep, --rejoin: joins three quarters of a step window ahead of `newest`, the newest step
-  /// heard from a neighbour (still inside the neighbours' window). The airframe has not flown since it took off again (at rest), so the steps
-  /// skipped change nothing of it. Call with inbox_.m held.
+  /// Lockstep, --rejoin: joins kRejoinAhead steps ahead of `newest`, the newest step heard from a
+  /// neighbour (inside the neighbours' window). The airframe has not flown since it took off again
+  /// (at rest), so the steps skipped change nothing of it. Call with inbox_.m held.
   void jump_ahead_of(std::int64_t newest, std::int64_t k_end) {
     const std::int64_t from = k_;
-    k_ = std::min(k_end, newest + step_window_half_width(s_.rates.control_hz) * 3 / 4);
+    k_ = std::min(k_end, newest + std::min(kRejoinAhead, step_window_half_width(s_.rates.control_hz) * 3 / 4));
     k_now_.store(k_, std::memory_order_relaxed);
     for (auto& slot : inbox_.slots) {
       slot.truth.erase(slot.truth.begin(), slot.truth.lower_bound(static_cast<std::uint64_t>(k_)));
@@ -525,8 +519,8 @@ class AgentNode {
   /// is never more than one step ahead, so this never fires once it has rejoined.
   void rejoin_if_left_behind(std::int64_t k_end) {
     std::int64_t newest = -1;
-    for (const auto& slot : inbox_.slots) {
-      if (!slot.lost) newest = std::max(newest, slot.newest);
+    for (size_t n = 0; n < inbox_.slots.size(); ++n) {
+      if (!inbox_.peers.lost(n)) newest = std::max(newest, inbox_.slots[n].newest);
     }
     if (newest > k_ + kRejoinBehind) jump_ahead_of(newest, k_end);
   }
@@ -554,10 +548,16 @@ class AgentNode {
       waiting_for_.store(step, std::memory_order_relaxed);
       auto waited = Clock::now();
       watch_neighbours();
-      while (!ready(step)) {
+      bool jumped = false;
+      while (!ready(step) && !jumped) {
         if (shutdown_requested()) return 130;
         inbox_.cv.wait_for(lock, std::chrono::milliseconds(50));
         watch_neighbours();
+        if (opt_.rejoin) {  // its readers take no history: a step its neighbours have passed never comes
+          const std::int64_t before = k_;
+          rejoin_if_left_behind(k_end);
+          jumped = k_ != before;
+        }
         // Waiting is not silence: the status topic keeps saying this process is alive.
         lock.unlock();
         maybe_status();
@@ -568,6 +568,7 @@ class AgentNode {
           waited = Clock::now();
         }
       }
+      if (jumped) continue;  // publish the new step first
       // Step k's data through the links (ready() saw all of it arrive, but a lost neighbour's).
       for (size_t n = 0; n < inbox_.slots.size(); ++n) {
         auto& slot = inbox_.slots[n];

@@ -5,6 +5,7 @@
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
+#include <limits>
 #include <set>
 #include <cmath>
 #include <cstdio>
@@ -44,9 +45,20 @@ class LeaderNode {
                           dds_.writer<Topic::reference>(id)});
       progress_.push_back(-1);
     }
-    // The leader agents' own states tell how far they got (sim clock) and when they stop.
+    agents_ = PeerWatch(leaders_.size(), lockstep_);
+    // The leader agents' own states tell how far they got (sim clock) and when they stop; their
+    // status, that they are alive while they wait (a lockstep waiting for a lost neighbour).
     for (size_t k = 0; k < leaders_.size(); ++k) {
       const int id = leaders_[k].id;
+      status_r_.push_back(dds_.reader<Topic::status>(id, [this, k, id](const Reader<v1::AgentStatus>& r) {
+        std::lock_guard<std::mutex> lock(m_);
+        r.take_each([&](const v1::AgentStatus& st) {
+          if (gate_.accept(Topic::status, id, header(st.agent_id(), st.step(), st.stamp_s(), id), check_status(st)) &&
+              st.health() != v1::HEALTH_STOPPED) {
+            agents_.heard(k, steady_s());
+          }
+        });
+      }));
       state_r_.push_back(dds_.reader<Topic::state>(id,
                                                      [this, k, id](const Reader<v1::AgentState>& r) {
                                                        std::lock_guard<std::mutex> lock(m_);
@@ -55,8 +67,14 @@ class LeaderNode {
                                                                      check_state(st, from_state(st)))) {
                                                            return;
                                                          }
-                                                         progress_[k] = std::max<std::int64_t>(progress_[k], static_cast<std::int64_t>(st.step()));
+                                                         const auto step = static_cast<std::int64_t>(st.step());
+                                                         progress_[k] = std::max(progress_[k], step);
+                                                         // Stopped at the run's end, or landed: finished. Stopped before: lost.
+                                                         const bool ended = st.health() == v1::HEALTH_LANDED || step >= gate_.k_end();
+                                                         const bool early = st.health() == v1::HEALTH_STOPPED && !ended;
                                                          if (st.health() == v1::HEALTH_STOPPED) stopped_.insert(k);
+                                                         agents_.status(k, early, ended && st.health() != v1::HEALTH_OK);
+                                                         if (!early) agents_.heard(k, steady_s());
                                                        });
                                                        cv_.notify_all();
                                                      }));
@@ -103,17 +121,23 @@ class LeaderNode {
     for (std::int64_t k = k0; k <= k_end; ++k) {
       k_now_.store(k, std::memory_order_relaxed);
       if (lockstep_) {
-        // Stay at most `window` steps ahead of the slowest leader agent.
+        // Stay at most `window` steps ahead of the slowest leader agent that is not lost.
         std::unique_lock<std::mutex> lock(m_);
-        while (*std::min_element(progress_.begin(), progress_.end()) < k - opt_.window) {
+        watch_leader_agents(k);
+        while (slowest() < k - opt_.window) {
           if (shutdown_requested()) return 130;
           if (stopped_.size() == leaders_.size()) return 0;
           cv_.wait_for(lock, std::chrono::milliseconds(50));
+          watch_leader_agents(k);
         }
       } else {
         if (shutdown_requested()) return 130;
         sleep_until(next);
         next += period;
+        if (k % 64 == 0) {
+          std::lock_guard<std::mutex> lock(m_);
+          watch_leader_agents(k);
+        }
       }
       take_commands(gen);
       publish(gen.next(k));
@@ -123,12 +147,49 @@ class LeaderNode {
     while (!shutdown_requested() && Clock::now() - t0 < std::chrono::seconds(lockstep_ ? 30 : 2)) {
       {
         std::lock_guard<std::mutex> lock(m_);
-        if (stopped_.size() == leaders_.size() || *std::min_element(progress_.begin(), progress_.end()) >= k_end) break;
+        if (stopped_.size() == leaders_.size() || slowest() >= k_end) break;
       }
       std::this_thread::sleep_for(std::chrono::milliseconds(10));
     }
     for (auto& l : leaders_) l.writer.flush(2.0);
     return shutdown_requested() ? 130 : 0;
+  }
+
+  /// The step of the slowest leader agent that is waited for (PeerWatch: neither lost nor
+  /// finished); -1 when none is: with nobody to pace it, the lockstep waits for one to be back.
+  /// Call with m_ held.
+  std::int64_t slowest() const {
+    std::int64_t k = std::numeric_limits<std::int64_t>::max();
+    for (size_t i = 0; i < leaders_.size(); ++i) {
+      if (agents_.waited_for(i)) k = std::min(k, progress_[i]);
+    }
+    return k == std::numeric_limits<std::int64_t>::max() ? -1 : k;
+  }
+
+  /// The leader agents' liveness, by the run policy's one rule (PeerWatch, run_policy.hpp): a lost
+  /// one no longer paces the lockstep; it is back once its state is within `window` steps of the
+  /// step `k` to publish (a replacement, bsw_agent --rejoin, joins ahead). Call with m_ held.
+  void watch_leader_agents(std::int64_t k) {
+    const double now = steady_s();
+    agents_.poll(now);
+    for (size_t i = 0; i < leaders_.size(); ++i) {
+      const int id = leaders_[i].id;
+      switch (agents_.judge(i, now, progress_[i] >= k - opt_.window)) {
+        case PeerWatch::Event::none:
+          break;
+        case PeerWatch::Event::stopped:
+          spdlog::warn("leader process: leader agent {} stopped (its state) at step {}: publishing on for the others", id, k);
+          break;
+        case PeerWatch::Event::lost:
+          spdlog::warn("leader process: leader agent {} lost at step {}: nothing heard for {:.1f} s; publishing on for the others", id,
+                       k, now - agents_.liveness().last_heard(i));
+          break;
+        case PeerWatch::Event::back:
+          spdlog::info("leader process: leader agent {} is back at step {} (its step {}), {:.2f} s after it was found lost", id, k,
+                       progress_[i], now - agents_.lost_at(i));
+          break;
+      }
+    }
   }
 
   /// The header check of a leader agent's state: in lockstep around the step this process is
@@ -183,12 +244,14 @@ class LeaderNode {
   bool lockstep_;
   std::vector<Leader> leaders_;
   std::vector<Reader<v1::AgentState>> state_r_;
+  std::vector<Reader<v1::AgentStatus>> status_r_;
   Reader<v1::SwarmCommand> cmd_r_;
   std::atomic<std::int64_t> k_now_{0};  // the step being published, for the listeners' window
   std::mutex m_;                        // guards progress_, stopped_, pending_, gate_
   SampleGate gate_{"leader process", opt_, s_};
   std::condition_variable cv_;
   std::vector<std::int64_t> progress_;
+  PeerWatch agents_{0, false};  // the leader agents, by the run policy's rule
   std::set<size_t> stopped_;
   std::vector<v1::SwarmCommand> pending_;
   v1::LeaderReference msg_;  // reused every step

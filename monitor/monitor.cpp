@@ -41,8 +41,6 @@ struct Options : NodeOptions {
 /// Real time: more than this fraction of an agent's control deadlines missed is an overload.
 constexpr double kOverloaded = 0.01;
 
-double now_s() { return std::chrono::duration<double>(Clock::now().time_since_epoch()).count(); }
-
 SwarmTracker::Report to_report(v1::LoopHealth h) {
   return h == v1::HEALTH_STOPPED ? SwarmTracker::Report::stopped
          : h == v1::HEALTH_LANDED ? SwarmTracker::Report::landed
@@ -61,7 +59,7 @@ class MonitorNode {
     for (size_t i = 0; i < n_; ++i) {
       const int id = s.agents[i].id;
       truth_r_.push_back(dds_.reader<Topic::truth>(id, [this, i, id](const Reader<v1::SimTruth>& r) {
-        const double now = now_s();
+        const double now = steady_s();
         std::lock_guard<std::mutex> lock(m_);
         r.take_each([&](const v1::SimTruth& t) {
           const RigidBodyState x = from_truth(t);
@@ -71,7 +69,7 @@ class MonitorNode {
         });
       }, Endpoint::monitor));
       status_r_.push_back(dds_.reader<Topic::status>(id, [this, i, id](const Reader<v1::AgentStatus>& r) {
-        const double now = now_s();
+        const double now = steady_s();
         std::lock_guard<std::mutex> lock(m_);
         r.take_each([&](const v1::AgentStatus& st) {
           if (!gate_.accept(Topic::status, id, header(st.agent_id(), st.step(), st.stamp_s(), id, newest_status_[i]), check_status(st))) return;
@@ -93,7 +91,7 @@ class MonitorNode {
           return;
         }
         newest_ref_ = std::max(newest_ref_, static_cast<std::int64_t>(ref.step()));
-        tracker_.on_reference(static_cast<std::int64_t>(ref.step()), from_idl(ref.attitude_WD()), now_s());
+        tracker_.on_reference(static_cast<std::int64_t>(ref.step()), from_idl(ref.attitude_WD()), steady_s());
         phase_ = ref.phase_index();
       });
     }, Endpoint::monitor);
@@ -166,9 +164,9 @@ class MonitorNode {
         // that writing never holds up a DDS listener thread.
         std::lock_guard<std::mutex> lock(m_);
         if (shutdown_requested()) return Outcome::interrupted;
-        ended = tracker_.poll(now_s(), &todo);
+        ended = tracker_.poll(steady_s(), &todo);
         // (References that reached the run's last step have simply ended.)
-        const bool ref_lost = tracker_.reference_lost(now_s()) && newest_ref_ < ticks_.end();
+        const bool ref_lost = tracker_.reference_lost(steady_s()) && newest_ref_ < ticks_.end();
         if (ref_lost != reference_lost_) {
           reference_lost_ = ref_lost;
           if (ref_lost) {
@@ -210,7 +208,7 @@ class MonitorNode {
       {
         std::lock_guard<std::mutex> lock(m_);
         bool all = true;
-        for (size_t i = 0; i < n_; ++i) all = all && (final_seen_[i] || !tracker_.alive(i, now_s()));
+        for (size_t i = 0; i < n_; ++i) all = all && (final_seen_[i] || !tracker_.alive(i, steady_s()));
         if (all) return;
       }
       std::this_thread::sleep_for(std::chrono::milliseconds(5));
@@ -252,7 +250,7 @@ class MonitorNode {
     double worst = 0.0;  // the largest fraction of deadlines an agent missed so far (real time)
     {
       std::lock_guard<std::mutex> lock(m_);
-      alive = tracker_.alive_count(now_s());
+      alive = tracker_.alive_count(steady_s());
       phase = phase_;
       for (size_t i = 0; i < n_; ++i) {
         if (status_step_[i] > 0) worst = std::max(worst, static_cast<double>(missed_[i]) / static_cast<double>(status_step_[i]));
@@ -278,7 +276,7 @@ class MonitorNode {
     m.agents_expected(static_cast<std::uint32_t>(n_));
     {
       std::lock_guard<std::mutex> lock(m_);
-      m.agents_alive(static_cast<std::uint32_t>(tracker_.alive_count(now_s())));
+      m.agents_alive(static_cast<std::uint32_t>(tracker_.alive_count(steady_s())));
       m.phase_index(phase_);
     }
     m.max_bearing_error(recorder_->last_max_bearing());

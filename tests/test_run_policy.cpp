@@ -457,6 +457,75 @@ TEST_CASE("Liveness: silent for kLivenessTimeout_s is lost; the judge's own stal
   CHECK(again.alive(0, 10.0));
 }
 
+namespace {
+/// Polls `w` every 0.1 s from t0 to t1, peer 1 heard throughout; the first event of peer 0 and
+/// when it came (-1: none).
+std::pair<PeerWatch::Event, double> watch(PeerWatch& w, double t0, double t1, bool step_here) {
+  for (double t = t0; t < t1; t += 0.1) {
+    w.heard(1, t);
+    w.poll(t);
+    if (const auto ev = w.judge(0, t, step_here); ev != PeerWatch::Event::none) return {ev, t};
+    REQUIRE(w.judge(1, t, step_here) == PeerWatch::Event::none);
+  }
+  return {PeerWatch::Event::none, -1.0};
+}
+}  // namespace
+
+TEST_CASE("PeerWatch: lost after kLivenessTimeout_s of silence, or at a status that says stopped early; back when alive again", "[policy]") {
+  using Ev = PeerWatch::Event;
+  SECTION("real time: silence, then heard again") {
+    PeerWatch w(2, false);
+    CHECK(watch(w, 0.0, 1.0, false).first == Ev::none);  // never heard: neither alive nor lost
+    w.heard(0, 1.0);
+    const auto [ev, t] = watch(w, 1.0, 6.0, false);
+    CHECK(ev == Ev::lost);
+    CHECK(t == Approx(1.0 + kLivenessTimeout_s).margin(0.101));
+    CHECK(w.lost(0));
+    CHECK_FALSE(w.waited_for(0));
+    CHECK(w.lost_at(0) == t);
+    CHECK(watch(w, t, t + 1.0, false).first == Ev::none);  // said once
+    w.heard(0, t + 1.0);
+    CHECK(w.judge(0, t + 1.0, false) == Ev::back);
+    CHECK(w.waited_for(0));
+  }
+  SECTION("lockstep: not lost while it gave the step at hand; back only from a step whose data came") {
+    PeerWatch w(2, true);
+    w.heard(0, 0.0);
+    CHECK(watch(w, 0.0, 5.0, true).first == Ev::none);  // silent 5 s, but the step at hand is here
+    const auto [ev, t] = watch(w, 5.0, 6.0, false);
+    CHECK(ev == Ev::lost);
+    CHECK(t == Approx(5.0).margin(0.101));
+    w.heard(0, 6.0);                               // alive again, its data of the step at hand not here
+    CHECK(w.judge(0, 6.0, false) == Ev::none);
+    CHECK(w.lost(0));
+    CHECK(w.judge(0, 6.1, true) == Ev::back);
+  }
+  SECTION("a status: stopped early is lost at once; finished is never lost, never waited for") {
+    PeerWatch w(2, false);
+    w.heard(0, 0.0);
+    w.status(0, true, false);
+    CHECK(w.judge(0, 0.1, false) == Ev::stopped);
+    w.status(0, false, false);  // a later status that does not say so
+    w.heard(0, 0.2);
+    CHECK(w.judge(0, 0.2, false) == Ev::back);
+    w.status(0, false, true);
+    CHECK_FALSE(w.waited_for(0));
+    CHECK(watch(w, 0.3, 10.0, false).first == Ev::none);
+    CHECK_FALSE(w.lost(0));
+    w.status(0, false, false);  // finished is for good
+    CHECK(w.finished(0));
+  }
+  SECTION("mark_lost: a replacement that heard nothing of a peer") {
+    PeerWatch w(2, true);
+    w.mark_lost(0, 3.0);
+    CHECK(w.lost(0));
+    CHECK(w.lost_at(0) == 3.0);
+    CHECK(w.judge(0, 3.1, true) == Ev::none);  // never heard: not back
+    w.heard(0, 3.2);
+    CHECK(w.judge(0, 3.2, true) == Ev::back);
+  }
+}
+
 TEST_CASE("SwarmTracker: a lockstep flies on without a lost agent; it is back when a replacement joins", "[policy]") {
   const Scenario s = load_scenario(kDir + "square.yaml");
   const TickSchedule ticks(s, 60.0, 100.0);

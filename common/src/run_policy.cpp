@@ -73,6 +73,35 @@ double Liveness::poll(double now) {
 
 // ---------------------------------------------------------------------------------------------
 
+void PeerWatch::status(size_t i, bool early, bool finished) {
+  peers_[i].early = early && !finished;
+  peers_[i].finished = peers_[i].finished || finished;
+}
+
+void PeerWatch::mark_lost(size_t i, double now) {
+  peers_[i].lost = true;
+  peers_[i].lost_at = now;
+}
+
+PeerWatch::Event PeerWatch::judge(size_t i, double now, bool step_here) {
+  Peer& p = peers_[i];
+  if (p.finished) return Event::none;  // done flying: nothing to wait for, nothing lost
+  const bool alive = live_.alive(i, now) && !p.early;
+  // In lockstep a peer that gave the step at hand is not lost, silent or not: the leader process
+  // sends nothing while it waits for its leader agents.
+  if (!p.lost && live_.ever_heard(i) && !alive && !(lockstep_ && step_here)) {
+    mark_lost(i, now);
+    return p.early ? Event::stopped : Event::lost;
+  }
+  if (p.lost && alive && (!lockstep_ || step_here)) {
+    p.lost = false;
+    return Event::back;
+  }
+  return Event::none;
+}
+
+// ---------------------------------------------------------------------------------------------
+
 RunRecorder::RunRecorder(const Scenario& s, const TickSchedule& ticks, const std::string& source, RunFolderWriter* writer)
     : s_(s), ticks_(ticks), writer_(writer),
       summary_(make_summary(s, source, ticks.time(ticks.end()), ticks.control_hz() / static_cast<double>(ticks.log_every()))) {}
@@ -187,6 +216,15 @@ void SwarmTracker::on_reference(std::int64_t k, const Quat& q_WD, double now) {
 }
 
 bool SwarmTracker::alive(size_t i, double now) const { return live_.alive(i, now); }
+
+bool SwarmTracker::reference_lost(double now) const {
+  if (!ref_live_.ever_heard(0) || ref_live_.alive(0, now)) return false;
+  if (!lockstep_) return true;
+  for (size_t i = 0; i < views_.size(); ++i) {
+    if (s_.agents[i].role == Role::leader && views_[i].newest > newest_ref_) return true;
+  }
+  return false;
+}
 
 AgentLoss SwarmTracker::loss(size_t i, std::int64_t k, const char* why) const {
   AgentLoss l{s_.agents[i].id, k, ticks_.time(k), why, -1, {}};

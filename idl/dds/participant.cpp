@@ -5,6 +5,7 @@
 #include <fastrtps/types/TypeObjectFactory.h>
 #include <spdlog/spdlog.h>
 
+#include <filesystem>
 #include <mutex>
 #include <sstream>
 
@@ -159,6 +160,17 @@ DdsTopic* Participant::topic(const std::string& name, TypeSupport type) {
   return t;
 }
 
+int unpinned_participant_id(int domain, int first, int last) {
+  for (int id = first; id <= last; ++id) {
+    const int port = 7400 + 250 * domain + 10 + 2 * id;
+    if (!std::filesystem::exists("/dev/shm/fastrtps_port" + std::to_string(port)) &&
+        !std::filesystem::exists("/dev/shm/fastrtps_port" + std::to_string(port + 1))) {
+      return id;
+    }
+  }
+  return -1;
+}
+
 DataWriter* Participant::make_writer(DdsTopic* t, const std::string& profile) {
   DataWriter* w = publisher_->create_datawriter_with_profile(t, profile);
   if (w == nullptr) {
@@ -167,9 +179,15 @@ DataWriter* Participant::make_writer(DdsTopic* t, const std::string& profile) {
   return w;
 }
 
-DataReader* Participant::make_reader(DdsTopic* t, const std::string& profile, DataReaderListener* listener) {
-  DataReader* r = subscriber_->create_datareader_with_profile(t, profile, listener,
-                                                              listener ? StatusMask::data_available() : StatusMask::none());
+DataReader* Participant::make_reader(DdsTopic* t, const std::string& profile, DataReaderListener* listener, bool history) {
+  const StatusMask mask = listener ? StatusMask::data_available() : StatusMask::none();
+  DataReader* r = nullptr;
+  if (history) {
+    r = subscriber_->create_datareader_with_profile(t, profile, listener, mask);
+  } else if (DataReaderQos qos; subscriber_->get_datareader_qos_from_profile(profile, qos) == ReturnCode_t::RETCODE_OK) {
+    qos.durability().kind = VOLATILE_DURABILITY_QOS;
+    r = subscriber_->create_datareader(t, qos, listener, mask);
+  }
   if (r == nullptr) {
     throw bsw::RefusedInput("cannot create a reader on " + t->get_name() + " with profile '" + profile + "' (is it in the QoS file?)");
   }

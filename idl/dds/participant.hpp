@@ -45,6 +45,14 @@ struct ParticipantOptions {
   int participant_id = -1;  ///< the RTPS participant id (its ports); -1: the first free one
 };
 
+/// The first RTPS participant id in [first, last] whose shared-memory ports on `domain` have no
+/// file in /dev/shm (Fast DDS's default port rule: 7400 + 250 domain + 10 + 2 id, and + 1), -1
+/// when none is free. A participant killed with SIGKILL leaves its ports' files behind, pinned by
+/// the peers that had opened them, and a new participant on the same id is not matched by all of
+/// them until their lease of the dead one expires (20 s): a short-lived process (bsw_command)
+/// takes an id nobody used since.
+int unpinned_participant_id(int domain, int first, int last);
+
 /// Another participant on the domain, as discovery announced it.
 struct Peer {
   std::string name;       ///< its participant name
@@ -71,16 +79,20 @@ class Participant {
   }
   /// A reader of topic K for agent `id`; on_data(reader) is called from the middleware's thread
   /// whenever samples are available. `e`: Endpoint::monitor for the monitor's deep histories.
+  /// `history`: false takes the profile with VOLATILE durability, so that a transient-local
+  /// writer sends this reader only what it writes from now on (a process that joins a flying
+  /// lockstep ahead of its peers, bsw_agent --rejoin, has no use for thousands of past steps,
+  /// and their replay would hold up the new ones).
   template <Topic K>
   Reader<WireType<K>> reader(int id, std::function<void(const Reader<WireType<K>>&)> on_data = {},
-                             Endpoint e = Endpoint::reader) {
-    return reader_named<K>(topic_name(K, id), profile(K, timing_, e), std::move(on_data));
+                             Endpoint e = Endpoint::reader, bool history = true) {
+    return reader_named<K>(topic_name(K, id), profile(K, timing_, e), std::move(on_data), history);
   }
   /// Endpoints of K's wire type on a topic outside the registry (benchmarks, tests).
   template <Topic K> Writer<WireType<K>> writer_named(const std::string& topic, const char* profile);
   template <Topic K>
   Reader<WireType<K>> reader_named(const std::string& topic, const char* profile,
-                                   std::function<void(const Reader<WireType<K>>&)> on_data = {});
+                                   std::function<void(const Reader<WireType<K>>&)> on_data = {}, bool history = true);
 
   eprosima::fastdds::dds::DomainParticipant* get() const { return participant_; }
   /// The other participants that discovery has announced and not yet seen leave (removed, or
@@ -97,7 +109,7 @@ class Participant {
   eprosima::fastdds::dds::Topic* topic(const std::string& name, eprosima::fastdds::dds::TypeSupport type);
   eprosima::fastdds::dds::DataWriter* make_writer(eprosima::fastdds::dds::Topic* t, const std::string& profile);
   eprosima::fastdds::dds::DataReader* make_reader(eprosima::fastdds::dds::Topic* t, const std::string& profile,
-                                                  eprosima::fastdds::dds::DataReaderListener* listener);
+                                                  eprosima::fastdds::dds::DataReaderListener* listener, bool history);
 
   class Listener;
   class Discovery;
@@ -177,7 +189,7 @@ template <Topic K> Writer<WireType<K>> Participant::writer_named(const std::stri
 
 template <Topic K>
 Reader<WireType<K>> Participant::reader_named(const std::string& name, const char* profile,
-                                              std::function<void(const Reader<WireType<K>>&)> on_data) {
+                                              std::function<void(const Reader<WireType<K>>&)> on_data, bool history) {
   using T = WireType<K>;
   using P = typename Wire<K>::pubsub;
   Listener* l = nullptr;
@@ -186,7 +198,7 @@ Reader<WireType<K>> Participant::reader_named(const std::string& name, const cha
         [f = std::move(on_data)](eprosima::fastdds::dds::DataReader* r) { f(Reader<T>(r)); }));
     l = listeners_.back().get();
   }
-  return Reader<T>(make_reader(topic(name, eprosima::fastdds::dds::TypeSupport(new P())), profile, l));
+  return Reader<T>(make_reader(topic(name, eprosima::fastdds::dds::TypeSupport(new P())), profile, l, history));
 }
 
 }  // namespace bsw::dds

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from harness import (RUN_SQUARE, SQUARE, NetworkNamespace, assert_no_leftovers, discovery_port, first_difference, flown,
-                     processes_on_domain, read_run, read_summary, run_square, shared_memory_files,
+                     processes_on_domain, read_run, read_summary, remove_shared_memory, run_square, shared_memory_files,
                      square_200hz, stop_and_check_shared_memory, text_of, udp_port_bound, wait_until)
 
 import bsw_runfolder
@@ -352,20 +352,34 @@ class TestLossyLockstep:
 
 class TestCommands:
     """HOLD freezes the translation and keeps the formation, RESUME continues the schedule, LAND
-    brings every agent to rest. Simulated clock, commands at fixed steps: deterministic."""
+    brings every agent to rest. Simulated clock, commands at fixed steps: deterministic. Losing a
+    bsw_command process changes nothing: the HOLD's is killed with SIGKILL once it has sent (it
+    lingers), and one more is killed before it has sent anything."""
 
     @pytest.fixture(scope="class")
     def flown(self, launcher, build_dir, domain, workdir):
         out = workdir / "commands" / "cmd"
+        command = [build_dir / "leader" / "bsw_command"]
         p = run_square(launcher, "commands", build_dir, domain, "--clock", "sim", "--duration", 80, "--out", out,
                        "--no-report")
         # The swarm's processes are being started once run_square.sh has made the logs folder;
         # each command waits (at most 30 s) for its 5 readers: 4 agents and the leader process.
         wait_until(lambda: (out / "logs").is_dir(), timeout=300, what="run_square.sh to start the swarm", process=p)
-        commands = [launcher.run(f"command_{kind}", [build_dir / "leader" / "bsw_command", kind, "--at-step", step,
-                                                     "--domain", domain, "--seq", seq, "--readers", 5, "--wait", 30],
-                                 timeout=90)
-                    for kind, step, seq in (("hold", 30000, 1), ("resume", 40000, 2), ("land", 50000, 3))]
+        # One that never sends: it waits for 99 readers (its command, at a step never reached,
+        # would change nothing either), killed 2 s into its wait.
+        never = launcher.start("command_never_sent", command + ["hold", "--at-step", 999999999, "--domain", domain,
+                                                                "--seq", 1, "--readers", 99, "--wait", 60])
+        time.sleep(2.0)
+        never.signal(signal.SIGKILL)
+        # The HOLD, killed once it has sent (its readers acknowledged it) while it lingers.
+        hold = launcher.start("command_hold", command + ["hold", "--at-step", 30000, "--domain", domain, "--seq", 2,
+                                                         "--readers", 5, "--wait", 30, "--linger", 600])
+        wait_until(lambda: "hold sent" in hold.output(), timeout=60, what="the HOLD to be sent", process=hold)
+        hold.signal(signal.SIGKILL)
+        killed = [never.popen.wait(timeout=10), hold.popen.wait(timeout=10)]
+        commands = [launcher.run(f"command_{kind}", command + [kind, "--at-step", step, "--domain", domain, "--seq", seq,
+                                                               "--readers", 5, "--wait", 30], timeout=90)
+                    for kind, step, seq in (("resume", 40000, 3), ("land", 50000, 4))]
         rc = p.wait(timeout=600)
         print("\n".join(p.output().rstrip("\n").split("\n")[-4:]))
         for c in commands:
@@ -375,8 +389,14 @@ class TestCommands:
                                                   "--command", "hold@30", "--command", "resume@40",
                                                   "--command", "land@50", "--out", out.parent / "inproc", "-q"],
                               timeout=120)
+        left_running, shm = stop_and_check_shared_memory(launcher, domain)
+        # A participant killed with SIGKILL pins the shared-memory ports it had opened (the
+        # swarm's too): they outlive the run, and the next one takes them over
+        # (dds.stale_shared_memory). Removed here, as run_square.sh does when one of its own dies.
+        print(f"shared-memory files the killed commands pinned: {len(shm)}")
+        remove_shared_memory(domain)
         return dict(rc=rc, out=out, commands=commands, inproc=out.parent / "inproc", rc_in=inproc.returncode,
-                    log=p.output(), leftovers=stop_and_check_shared_memory(launcher, domain))
+                    killed=killed, hold=hold.output(), never=never.output(), log=p.output(), left_running=left_running)
 
     @pytest.fixture(scope="class")
     def run(self, flown):
@@ -412,7 +432,12 @@ class TestCommands:
         assert dds == inproc
 
     def test_every_command_reached_its_5_readers(self, flown):
-        assert [c.returncode for c in flown["commands"]] == [0, 0, 0]
+        assert [c.returncode for c in flown["commands"]] == [0, 0]
+        assert re.search(r"^hold sent \(seq 2, step 30000\) to 5 readers$", flown["hold"], re.M)
+
+    def test_the_killed_command_processes_died_of_sigkill_and_the_first_sent_nothing(self, flown):
+        assert flown["killed"] == [-signal.SIGKILL, -signal.SIGKILL]
+        assert "sent" not in flown["never"]
 
     def test_before_hold_the_swarm_translates(self, run):
         print(f"max speed at 29 s {self.speed(run, 29):.6f}, at 40 s {self.speed(run, 40):.6f}, "
@@ -438,8 +463,8 @@ class TestCommands:
         print(f"last sample at {last} s")
         assert last < 75
 
-    def test_no_process_killed_no_shared_memory_left(self, flown):
-        assert_no_leftovers(flown["leftovers"])
+    def test_no_process_of_the_swarm_had_to_be_killed(self, flown):
+        assert flown["left_running"] == []
 
 
 # ------------------------------------------------------------------------------------------
@@ -816,29 +841,38 @@ class TestAgentKilled:
     reports the loss, its time, its edges and the step it was back."""
 
     SECONDS = 40          # the acquisition phase ends at 40 s: judged after the rejoin
+    KILLED = 3
     NEIGHBOURS = (1, 2, 4)
+    CLOCKS = ("sim", "real")
+
+    @pytest.fixture(params=["sim", "real"])
+    def clock(self, request):
+        if request.param not in self.CLOCKS:
+            pytest.skip(f"{type(self).__name__} flies the {' and '.join(self.CLOCKS)} clock only")
+        return request.param
 
     @pytest.fixture(scope="class")
     def runs(self, launcher, build_dir, domain, workdir):
         d = workdir / "killed"
         d.mkdir()
         found = {}
-        for clock in ("sim", "real"):
+        for clock in self.CLOCKS:
             out = d / clock
             p = run_square(launcher, f"kill_{clock}", build_dir, domain, "--clock", clock, "--duration", self.SECONDS,
                            "--out", out, "--no-report")
             wait_until(lambda: flown(out, 3.0), timeout=120, what="the square to fly 3 s", process=p, interval=0.05)
-            agent3 = [(pid, cmd) for pid, cmd in processes_on_domain(domain) if "bsw_agent" in cmd and " --id 3 " in f"{cmd} "]
-            assert len(agent3) == 1, processes_on_domain(domain)
-            pid, cmd = agent3[0]
+            victim = [(pid, cmd) for pid, cmd in processes_on_domain(domain)
+                      if "bsw_agent" in cmd and f" --id {self.KILLED} " in f"{cmd} "]
+            assert len(victim) == 1, processes_on_domain(domain)
+            pid, cmd = victim[0]
             argv = Path(f"/proc/{pid}/cmdline").read_bytes().rstrip(b"\0").split(b"\0")
             # A replacement while the original is alive refuses: it hears the original's status.
             early = launcher.run(f"rejoin_early_{clock}", [a.decode() for a in argv] + ["--rejoin"], timeout=60)
             os.kill(pid, signal.SIGKILL)
             killed_at = time.time()
             logs = {j: out / "logs" / f"agent_{j}.log" for j in self.NEIGHBOURS}
-            wait_until(lambda: all("neighbour 3 lost" in text_of(f) for f in logs.values()), timeout=60,
-                       what="the neighbours to find agent 3 lost", process=p)
+            wait_until(lambda: all(f"neighbour {self.KILLED} lost" in text_of(f) for f in logs.values()), timeout=60,
+                       what=f"the neighbours to find agent {self.KILLED} lost", process=p)
             # The replacement, with the dead process's options and --rejoin.
             r = launcher.start(f"rejoin_{clock}", [a.decode() for a in argv] + ["--rejoin"])
             rc = p.wait(timeout=600)
@@ -848,33 +882,29 @@ class TestAgentKilled:
         found["leftovers"] = stop_and_check_shared_memory(launcher, domain)
         return found
 
-    @staticmethod
-    def neighbour_lines(run, j):
+    def neighbour_lines(self, run, j):
         text = text_of(run["out"] / "logs" / f"agent_{j}.log")
-        lost = re.findall(r"^.*neighbour 3 lost at step (\d+).*$", text, re.M)
-        back = re.findall(r"^.*neighbour 3 is back at step (\d+).*$", text, re.M)
+        lost = re.findall(rf"^.*neighbour {self.KILLED} lost at step (\d+).*$", text, re.M)
+        back = re.findall(rf"^.*neighbour {self.KILLED} is back at step (\d+).*$", text, re.M)
         return text, lost, back
 
-    @pytest.mark.parametrize("clock", ["sim", "real"])
     def test_every_neighbour_found_it_lost_within_the_liveness_timeout(self, runs, clock):
         run = runs[clock]
         for j in self.NEIGHBOURS:
             text, lost, _ = self.neighbour_lines(run, j)
-            line = re.search(r"^.*neighbour 3 lost at step .*$", text, re.M).group(0)
+            line = re.search(rf"^.*neighbour {self.KILLED} lost at step .*$", text, re.M).group(0)
             # Both stamps are this host's wall clock (the log's local time, to the millisecond).
             t = time.localtime(run["killed_at"])
             of_day = t.tm_hour * 3600 + t.tm_min * 60 + t.tm_sec + run["killed_at"] % 1.0
             delay = (log_time(line) - of_day) % 86400
-            print(f"{clock}: agent {j} found agent 3 lost {delay:.3f} s after the kill: {line}")
+            print(f"{clock}: agent {j} found agent {self.KILLED} lost {delay:.3f} s after the kill: {line}")
             assert len(lost) == 1
             assert 2.0 - 0.05 <= delay <= 2.0 + 1.5
 
-    @pytest.mark.parametrize("clock", ["sim", "real"])
     def test_a_replacement_started_while_the_original_lives_refuses(self, runs, clock):
         assert runs[clock]["early_rc"] == 2, runs[clock]["early"]
-        assert "refusing to run: agent 3 is already alive" in runs[clock]["early"]
+        assert f"refusing to run: agent {self.KILLED} is already alive" in runs[clock]["early"]
 
-    @pytest.mark.parametrize("clock", ["sim", "real"])
     def test_the_replacement_rejoined_from_the_dead_ones_airframe_and_every_neighbour_took_it_back(self, runs, clock):
         run = runs[clock]
         assert run["rejoin_rc"] == 0, run["rejoin"]
@@ -885,7 +915,7 @@ class TestAgentKilled:
             _, lost, back = self.neighbour_lines(run, j)
             assert len(back) == 1 and int(back[0]) > int(lost[0]), (j, lost, back)
 
-    def test_in_lockstep_the_others_flew_degraded_exactly_while_it_was_gone_and_follower_4_never_held(self, runs):
+    def test_in_lockstep_the_others_flew_degraded_exactly_while_it_was_gone_and_nobody_held(self, runs):
         # Its last data reached the links at the step they found it lost; they used it for
         # max_age_periods (5) more steps (the stale rule), then ran (22) and (34) over the rest.
         for j in self.NEIGHBOURS:
@@ -895,23 +925,24 @@ class TestAgentKilled:
             assert held == 0
             assert int(back[0]) - int(lost[0]) - 6 <= degraded <= int(back[0]) - int(lost[0])
 
-    @pytest.mark.parametrize("clock", ["sim", "real"])
     def test_the_monitor_reports_the_loss_its_time_its_edges_and_its_return(self, runs, clock):
         run = runs[clock]
         assert run["rc"] == 4, run["log"]
         summary = read_summary(run["out"])
         assert summary["outcome"] == "lost"
         [loss] = summary["losses"]
-        assert (loss["agent"], loss["reason"], loss["edges"]) == (3, "silent", [[1, 3], [2, 3], [3, 4]])
+        edges = [sorted((self.KILLED, j)) for j in self.NEIGHBOURS]
+        assert (loss["agent"], loss["reason"], loss["edges"]) == (self.KILLED, "silent", edges)
         assert loss["step_back"] is not None and loss["step_back"] > loss["step"]
-        assert re.search(r"agent 3 missing from t = [\d.]+ s \(step \d+, silent\), back at step \d+; its edges 1-3 2-3 3-4 "
+        names = " ".join(f"{a}-{b}" for a, b in edges)
+        assert re.search(rf"agent {self.KILLED} missing from t = [\d.]+ s \(step \d+, silent\), back at step \d+; its edges {names} "
                          r"were not judged meanwhile", text_of(run["out"] / "logs" / "monitor.log"))
-        # The run folder shows the gap: no row of agent 3 between the loss and its return.
+        # The run folder shows the gap: no row of the agent between the loss and its return.
         hz = summary["rates"]["control_hz"]
         csv = (run["out"] / "agents.csv").read_text().splitlines()[1:]
-        times3 = sorted(float(r.split(",")[0]) for r in csv if r.split(",")[1] == "3")
-        gap = [t for t in times3 if loss["step"] / hz <= t < loss["step_back"] / hz]
-        assert gap == [] and times3[0] == 0.0 and times3[-1] == self.SECONDS
+        times = sorted(float(r.split(",")[0]) for r in csv if r.split(",")[1] == str(self.KILLED))
+        gap = [t for t in times if loss["step"] / hz <= t < loss["step_back"] / hz]
+        assert gap == [] and times[0] == 0.0 and times[-1] == self.SECONDS
 
     # The bound on the bearing error at 40 s, every edge judged: the acquisition phase's own
     # threshold under the simulated clock; in real time five times the run's final threshold, for
@@ -919,7 +950,6 @@ class TestAgentKilled:
     # 1e-2 and 4.8e-2).
     BOUND = {"sim": None, "real": 5e-2}
 
-    @pytest.mark.parametrize("clock", ["sim", "real"])
     def test_the_formation_converged_again_after_the_rejoin(self, runs, clock):
         summary = read_summary(runs[clock]["out"])
         final = summary["final"]
@@ -930,6 +960,34 @@ class TestAgentKilled:
 
     def test_no_process_killed_no_shared_memory_left(self, runs):
         assert_no_leftovers(runs["leftovers"])
+
+
+class TestLeaderAgentKilled(TestAgentKilled):
+    """The same with leader agent 1, under the simulated clock (in real time a leader agent's loss
+    is a follower's to its neighbours: nothing paces on it). The leader process paces the lockstep
+    on its leader agents: it finds agent 1 lost by the same rule (PeerWatch), publishes on for
+    leader 2 alone, and is paced by the replacement again once it is back. The followers fly on
+    over leader 2 and each other (each xi_i stays nonsingular)."""
+
+    KILLED = 1
+    NEIGHBOURS = (2, 3, 4)
+    CLOCKS = ("sim",)
+
+    def test_the_leader_process_found_it_lost_published_on_and_took_it_back(self, runs):
+        text = text_of(runs["sim"]["out"] / "logs" / "leader.log")
+        lost = re.findall(r"leader agent 1 lost at step (\d+): nothing heard for [\d.]+ s; publishing on for the others", text)
+        back = re.findall(r"leader agent 1 is back at step (\d+)", text)
+        print(f"leader process: lost at step {lost}, back at step {back}")
+        assert len(lost) == 1 and len(back) == 1 and int(back[0]) > int(lost[0])
+        assert "leader agent 2 lost" not in text  # it waited for its neighbour, and said so on its status
+
+    def test_no_leader_agent_flew_a_decelerated_reference(self, runs):
+        # The references never stopped for the leader agent left, nor for the replacement.
+        for j in (2,):
+            text = text_of(runs["sim"]["out"] / "logs" / f"agent_{j}.log")
+            assert re.search(r"^steps on a decelerated reference 0$", text, re.M), text[-2000:]
+        assert re.search(r"^steps on a decelerated reference 0$", runs["sim"]["rejoin"], re.M)
+        assert "the leader process is lost" not in text_of(runs["sim"]["out"] / "logs" / "monitor.log")
 
 
 # ------------------------------------------------------------------------------------------

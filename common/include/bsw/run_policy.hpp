@@ -75,6 +75,49 @@ class Liveness {
   double last_poll_ = -1.0;
 };
 
+/// The peers a process waits for, judged by the rule above: an agent's neighbours, a leader
+/// agent's leader process, the leader process's leader agents. A peer is lost once it was heard
+/// and then stayed silent for kLivenessTimeout_s, or said it stopped before the run's end, unless
+/// (lockstep) it gave the step at hand; the process flies on without it. It is back once it is alive again and, in lockstep, what the step
+/// at hand needs of it has arrived: a lockstep waits for it again only from a step it can still
+/// make (a replacement, bsw_agent --rejoin, joins ahead of the swarm for that). A peer that
+/// finished (stopped at the run's end, or landed) is neither waited for nor lost. Data older than
+/// the link's max age is a different matter, judged per sample (link.hpp). Not thread-safe.
+class PeerWatch {
+ public:
+  enum class Event { none, lost, stopped, back };
+  PeerWatch(size_t peers, bool lockstep) : live_(peers), peers_(peers), lockstep_(lockstep) {}
+  size_t size() const { return peers_.size(); }
+  /// Something of peer i arrived at `now`.
+  void heard(size_t i, double now) { live_.heard(i, now); }
+  /// Peer i's status: it stopped before the run's end (`early`; cleared by a later status that
+  /// does not say so), or it is done flying (`finished`, for good).
+  void status(size_t i, bool early, bool finished);
+  /// Counts silence up to `now`: once per round of judge() calls.
+  double poll(double now) { return live_.poll(now); }
+  /// Judges peer i at `now`. `step_here`: (lockstep) what the step at hand needs of peer i has
+  /// arrived; in real time it is not asked for.
+  Event judge(size_t i, double now, bool step_here);
+  bool lost(size_t i) const { return peers_[i].lost; }
+  bool finished(size_t i) const { return peers_[i].finished; }
+  /// Waited for: neither lost nor finished.
+  bool waited_for(size_t i) const { return !peers_[i].lost && !peers_[i].finished; }
+  /// Counts peer i as lost from `now` without a judgement (a replacement that heard nothing of it).
+  void mark_lost(size_t i, double now);
+  /// When peer i was last found lost [s].
+  double lost_at(size_t i) const { return peers_[i].lost_at; }
+  const Liveness& liveness() const { return live_; }
+
+ private:
+  struct Peer {
+    bool early = false, finished = false, lost = false;
+    double lost_at = 0.0;
+  };
+  Liveness live_;
+  std::vector<Peer> peers_;
+  bool lockstep_;
+};
+
 /// The one end-step formula: the last control tick of a run of duration_s.
 std::int64_t end_step(double duration_s, double control_hz);
 /// Throws std::invalid_argument unless log_hz divides control_hz (the one check of it).
@@ -151,8 +194,11 @@ class SwarmTracker {
   /// leader process is lost: the leader agents fly their last one to hover, reference.hpp
   /// decelerated); a sample then takes the last reference's Q_d.
   void on_reference(std::int64_t k, const Quat& q_WD, double now);
-  /// The references were heard, and have stopped for kLivenessTimeout_s.
-  bool reference_lost(double now) const { return ref_live_.ever_heard(0) && !ref_live_.alive(0, now); }
+  /// The leader process is lost: its references were heard, and have stopped for
+  /// kLivenessTimeout_s; in lockstep, moreover, a leader agent has got past the newest one (it
+  /// waits for the leader process). A lockstep leader process sends nothing while it waits for its
+  /// leader agents, as when they wait for a lost neighbour.
+  bool reference_lost(double now) const;
 
   struct Sample {
     std::int64_t k = 0;

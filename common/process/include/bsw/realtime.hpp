@@ -21,6 +21,12 @@
 
 namespace bsw {
 
+/// Now on std::chrono::steady_clock, in seconds: the time base of the run policy's liveness
+/// judgements (Liveness, PeerWatch) in a process.
+inline double steady_s() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
 /// Sleeps until `t` on CLOCK_MONOTONIC (std::chrono::steady_clock on Linux) with an absolute
 /// deadline, so a late wake-up does not shift every later period.
 inline void sleep_until(std::chrono::steady_clock::time_point t) {
