@@ -853,7 +853,7 @@ class TestAgentKilled:
 
     @pytest.fixture(scope="class")
     def runs(self, launcher, build_dir, domain, workdir):
-        d = workdir / "killed"
+        d = workdir / f"killed_{self.KILLED}"
         d.mkdir()
         found = {}
         for clock in self.CLOCKS:
