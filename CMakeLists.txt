@@ -33,6 +33,13 @@ if(BSW_SANITIZE)
   target_compile_options(bsw_flags INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer)
   target_link_options(bsw_flags INTERFACE -fsanitize=address,undefined)
 endif()
+# ThreadSanitizer for the project's own code (tests/tsan.sh: the agent process in a real-time
+# run). Fast DDS itself is not instrumented; its locks are pthread's, which TSan intercepts.
+option(BSW_TSAN "Build with ThreadSanitizer" OFF)
+if(BSW_TSAN)
+  target_compile_options(bsw_flags INTERFACE -fsanitize=thread -fno-omit-frame-pointer)
+  target_link_options(bsw_flags INTERFACE -fsanitize=thread)
+endif()
 
 # The scenario loader's fuzz target (tests/fuzz.sh: clang with BSW_SANITIZE, no DDS): the core
 # gets libFuzzer's coverage instrumentation, and any undefined behaviour stops the run.

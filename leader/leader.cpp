@@ -17,6 +17,7 @@
 #include <spdlog/spdlog.h>
 
 #include "bsw/agent_runtime.hpp"
+#include "bsw/airframe_record.hpp"
 #include "bsw/reference.hpp"
 #include "bsw/run_policy.hpp"
 #include "bsw/sample_check.hpp"
@@ -30,8 +31,14 @@ using namespace bsw;
 using namespace bsw::dds;
 using Clock = std::chrono::steady_clock;
 
+/// --restart, lockstep: how far ahead of the leader agents' newest step a restarted leader
+/// process starts (inside their step window; they reach it a fraction of a second later).
+constexpr std::int64_t kRestartAhead = 128;
+
 struct Options : NodeOptions {
   int window = 4;
+  std::string schedule_file;               ///< the schedule record (bsw/reference.hpp), kept while running
+  std::optional<ScheduleRecord> restart;   ///< --restart: the record to continue from
 };
 
 class LeaderNode {
@@ -48,6 +55,8 @@ class LeaderNode {
     agents_ = PeerWatch(leaders_.size(), lockstep_);
     // The leader agents' own states tell how far they got (sim clock) and when they stop; their
     // status, that they are alive while they wait (a lockstep waiting for a lost neighbour).
+    // A restarted process (--restart) takes none of their history: its newest step is live.
+    const bool history = !opt.restart;
     for (size_t k = 0; k < leaders_.size(); ++k) {
       const int id = leaders_[k].id;
       status_r_.push_back(dds_.reader<Topic::status>(id, [this, k, id](const Reader<v1::AgentStatus>& r) {
@@ -77,7 +86,8 @@ class LeaderNode {
                                                          if (!early) agents_.heard(k, steady_s());
                                                        });
                                                        cv_.notify_all();
-                                                     }));
+                                                     },
+                                                     Endpoint::reader, history));
     }
     cmd_r_ = dds_.reader<Topic::command>(kSwarmWide, [this](const Reader<v1::SwarmCommand>& r) {
       std::lock_guard<std::mutex> lock(m_);
@@ -104,7 +114,12 @@ class LeaderNode {
     auto next = Clock::now();
     std::int64_t k0 = 0;
     std::optional<LoopScheduling> scheduling;  // this function's life: normal again before the teardown
-    if (!lockstep_) {
+    if (opt_.restart) {
+      const auto k = restart_step(period, &next);
+      if (!k) return shutdown_requested() ? 130 : kExitRefused;
+      k0 = *k;
+      if (!lockstep_) scheduling.emplace(opt_.rt_priority, "leader process");
+    } else if (!lockstep_) {
       const bool common_start = opt_.start_at > 0.0;
       const auto t_start = common_start ? steady_at(opt_.start_at) : Clock::time_point{};
       wait_for_leaders(common_start ? t_start : Clock::now() + std::chrono::seconds(30));
@@ -117,7 +132,16 @@ class LeaderNode {
         next = g.at;
       }
     }
-    ReferenceGenerator gen(s_.schedule, hz, k0);
+    // A restart continues the schedule from its record, held (or landed) until the operator
+    // resumes it, kReferenceDecay_s later in the schedule than the record: the leader agents flew
+    // their last reference decelerated to hover, and came to rest v0 tau further on, where the
+    // schedule is tau later on a leg of constant velocity (README, "A lost leader process"). A
+    // schedule that was held or landed had stopped already: its references were at rest.
+    const auto& rec = opt_.restart;
+    const std::int64_t decay_steps = rec && !rec->held ? std::llround(kReferenceDecay_s * hz) : 0;
+    ReferenceGenerator gen(s_.schedule, hz, rec ? rec->schedule_step + decay_steps : k0);
+    if (rec) gen.command({rec->landed ? OperatorCommand::land : OperatorCommand::hold, k0});
+    auto next_record = Clock::now();
     for (std::int64_t k = k0; k <= k_end; ++k) {
       k_now_.store(k, std::memory_order_relaxed);
       if (lockstep_) {
@@ -141,6 +165,10 @@ class LeaderNode {
       }
       take_commands(gen);
       publish(gen.next(k));
+      if (!opt_.schedule_file.empty() && Clock::now() >= next_record) {
+        keep_record(ScheduleRecord{k, gen.schedule_step(), gen.held(), gen.landed_at() >= 0});
+        next_record = Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(kScheduleRecordPeriod_s));
+      }
     }
     // Wait (bounded) until the leader agents are done with the last reference.
     const auto t0 = Clock::now();
@@ -153,6 +181,57 @@ class LeaderNode {
     }
     for (auto& l : leaders_) l.writer.flush(2.0);
     return shutdown_requested() ? 130 : 0;
+  }
+
+  /// --restart: waits (30 s at most) until every leader agent's state has been heard, and a little
+  /// longer, then returns the step to start at: in lockstep kRestartAhead beyond the newest step
+  /// heard, in real time the common grid's step (`next`: when it starts). Nothing when no leader
+  /// agent was heard: there is no swarm in flight to restart for.
+  std::optional<std::int64_t> restart_step(Clock::duration period, Clock::time_point* next) {
+    k_now_.store(-1, std::memory_order_relaxed);  // every step of the run is in the window meanwhile
+    const auto t0 = Clock::now();
+    std::optional<Clock::time_point> all_heard;
+    std::int64_t newest = -1;
+    for (;;) {
+      {
+        std::lock_guard<std::mutex> lock(m_);
+        newest = *std::max_element(progress_.begin(), progress_.end());
+        if (!all_heard && *std::min_element(progress_.begin(), progress_.end()) >= 0) all_heard = Clock::now();
+      }
+      const auto now = Clock::now();
+      if (all_heard && now - *all_heard > std::chrono::milliseconds(300)) break;
+      if (shutdown_requested()) return std::nullopt;
+      if (now - t0 > std::chrono::seconds(30)) {
+        if (newest >= 0) break;  // some leader agent is lost: restart for the others
+        spdlog::error("leader process: --restart: no leader agent heard within 30 s: there is no swarm in flight");
+        return std::nullopt;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    std::int64_t k = std::min(gate_.k_end(), newest + kRestartAhead);
+    if (!lockstep_) {
+      const GridStart g = join_common_start("leader process", opt_.start_at > 0.0 ? steady_at(opt_.start_at) : Clock::now(), period);
+      k = opt_.start_at > 0.0 ? g.k : newest;
+      *next = g.at;
+    }
+    k_now_.store(k, std::memory_order_relaxed);
+    const ScheduleRecord& r = *opt_.restart;
+    spdlog::info("leader process: restarting at step {} (the leader agents' newest step {}) from the schedule record of step {}: "
+                 "schedule step {}{}, {} until an operator resumes",
+                 k, newest, r.step, r.schedule_step, r.held ? " (held)" : fmt::format(" + {:.0f} s of deceleration", kReferenceDecay_s),
+                 r.landed ? "landed" : "holding");
+    return k;
+  }
+
+  /// The schedule record (--schedule-file). A failure is said once and the run goes on: the record
+  /// only matters if this process dies.
+  void keep_record(const ScheduleRecord& r) {
+    try {
+      write_line_file(opt_.schedule_file, format_schedule_record(r), "schedule record");
+    } catch (const std::exception& e) {
+      if (!record_failed_) spdlog::warn("leader process: {} (the run goes on)", e.what());
+      record_failed_ = true;
+    }
   }
 
   /// The step of the slowest leader agent that is waited for (PeerWatch: neither lost nor
@@ -256,6 +335,7 @@ class LeaderNode {
   std::vector<v1::SwarmCommand> pending_;
   v1::LeaderReference msg_;  // reused every step
   std::uint64_t write_failures_ = 0;
+  bool record_failed_ = false;
   // Last member: destroyed first, so that no DDS listener thread outlives the state it uses.
   Participant dds_;
 };
@@ -269,8 +349,25 @@ int main(int argc, char** argv) {
                       "Run for this long [s] instead of the scenario's duration");
   add_rt_priority_option(app, opt.rt_priority);
   app.add_option("--window", opt.window, "Simulated clock: how many steps ahead of the slowest leader agent to publish")->check(CLI::Range(1, 8));
+  app.add_option("--schedule-file", opt.schedule_file,
+                 "Keep where the schedule is in FILE (one line, rewritten every 0.1 s), so that a leader process restarted "
+                 "after this one is lost (--restart) continues from there");
+  bool restart = false;
+  app.add_flag("--restart", restart,
+               "Replace a lost leader process in a swarm in flight: continue the schedule from --schedule-file, held until "
+               "an operator resumes it (bsw_command resume)")
+      ->needs("--schedule-file");
   BSW_CLI_PARSE(app, argc, argv);
   bsw::Scenario s;
   if (!start_node(opt, &s)) return kExitRefused;
+  if (restart) {
+    std::string why;
+    const auto line = read_line_file(opt.schedule_file);
+    opt.restart = line ? parse_schedule_record(*line, &why) : std::nullopt;
+    if (!opt.restart) {
+      std::fprintf(stderr, "error: --restart: %s: %s\n", opt.schedule_file.c_str(), line ? why.c_str() : "cannot read it (no such file?)");
+      return kExitRefused;
+    }
+  }
   return run_guarded("leader", [&] { return LeaderNode(opt, s).run(); });
 }

@@ -156,7 +156,10 @@ fi
 "${judge[@]}" "$build/monitor/bsw_monitor" "${common[@]}" --out "$out" > "$out/logs/monitor.log" 2> >(trap '' INT TERM; exec tee "$out/logs/monitor.err" >&2) &
 monitor=$!
 pids+=("$monitor") names+=(monitor)
-"$build/leader/bsw_leader" "${common[@]}" --rt-priority "$rt_priority" > "$out/logs/leader.log" 2>&1 &
+# Where the schedule is, kept in its record, so that a leader process killed in flight can be
+# replaced: bsw_leader --restart --schedule-file RUN/logs/leader.schedule (and these options).
+"$build/leader/bsw_leader" "${common[@]}" --rt-priority "$rt_priority" --schedule-file "$out/logs/leader.schedule" \
+  > "$out/logs/leader.log" 2>&1 &
 pids+=($!) names+=("leader process")
 for id in $ids; do
   # Each airframe is kept in its record, so that a process killed in flight can be replaced:

@@ -1,4 +1,5 @@
-// The airframe record (airframe_record.hpp): what keeps a simulated airframe beyond its process.
+// The airframe record (airframe_record.hpp): what keeps a simulated airframe beyond its process;
+// and the schedule record (reference.hpp): what keeps the leader process's schedule beyond it.
 #include <catch2/catch.hpp>
 
 #include <unistd.h>
@@ -11,6 +12,8 @@
 
 #include "bsw/airframe_record.hpp"
 #include "bsw/quaternion.hpp"
+#include "bsw/reference.hpp"
+#include "bsw/scenario.hpp"
 
 using namespace bsw;
 
@@ -78,4 +81,54 @@ TEST_CASE("Airframe record: the file is replaced whole, and the replacement take
   CHECK(heading_of(x.q_WB).angularDistance(Quat(Eigen::AngleAxisd(0.4, Vec3::UnitZ()))) < 1e-12);
   CHECK((x.q_WB.toRotationMatrix() * Vec3::UnitZ() - Vec3::UnitZ()).norm() < 1e-12);  // level
   std::filesystem::remove_all(dir);
+}
+
+TEST_CASE("Schedule record: where the leader process's schedule is reads back exactly; malformed lines are refused", "[record]") {
+  const ScheduleRecord r{123456789012LL, 98765, true, false};
+  std::string why;
+  const auto back = parse_schedule_record(format_schedule_record(r), &why);
+  REQUIRE(back.has_value());
+  CHECK(back->step == r.step);
+  CHECK(back->schedule_step == r.schedule_step);
+  CHECK(back->held);
+  CHECK_FALSE(back->landed);
+  CHECK(format_schedule_record(r) == "bsw-schedule 1 step=123456789012 schedule_step=98765 held=1 landed=0");
+  const std::pair<std::string, std::string> bad[] = {
+      {"", "not a schedule record"},
+      {"bsw-schedule 2 step=1", "version 2"},
+      {"bsw-schedule 1 step=1 schedule_step=1 held=0", "missing 'landed'"},
+      {"bsw-schedule 1 step=-1 schedule_step=1 held=0 landed=0", "'step=-1'"},
+      {"bsw-schedule 1 step=1 schedule_step=1 held=2 landed=0", "'held=2'"},
+      {"bsw-schedule 1 step=1 schedule_step=x held=0 landed=0", "'schedule_step=x'"},
+      {"bsw-schedule 1 step=1 schedule_step=1 held=0 landed=0 speed=3", "unknown key 'speed'"},
+  };
+  for (const auto& [line, reason] : bad) {
+    INFO(line);
+    std::string e;
+    CHECK_FALSE(parse_schedule_record(line, &e).has_value());
+    CHECK(e.find(reason) != std::string::npos);
+  }
+}
+
+TEST_CASE("ReferenceGenerator: the schedule step stops while held; a restart from a record continues it", "[record][reference]") {
+  const Scenario s = load_scenario(std::string(BSW_SOURCE_DIR) + "/scenarios/square.yaml");
+  const double hz = s.rates.control_hz;
+  ReferenceGenerator gen(s.schedule, hz);
+  gen.command({OperatorCommand::hold, 100});
+  gen.command({OperatorCommand::resume, 200});
+  for (std::int64_t k = 0; k < 300; ++k) gen.next(k);
+  // 100 ticks before the hold, 100 held, 100 after it.
+  CHECK(gen.schedule_step() == 200);
+  CHECK_FALSE(gen.held());
+  // A generator started from that record, held at once, evaluates the same schedule tick as long
+  // as it is held, and goes on from it when resumed.
+  ReferenceGenerator again(s.schedule, hz, gen.schedule_step());
+  again.command({OperatorCommand::hold, 5000});
+  const auto first = again.next(5000);
+  CHECK(first.held);
+  CHECK(first.schedule_t == 0.2);
+  again.command({OperatorCommand::resume, 5010});
+  for (std::int64_t k = 5001; k < 5010; ++k) CHECK(again.next(k).schedule_t == 0.2);
+  CHECK(again.next(5010).schedule_t == 0.2);
+  CHECK(again.next(5011).schedule_t == 0.201);
 }

@@ -113,26 +113,36 @@ std::optional<AirframeRecord> parse_record(const std::string& line, std::string*
   return r;
 }
 
-void write_record_file(const std::string& path, const AirframeRecord& r) {
+void write_line_file(const std::string& path, const std::string& line, const char* what) {
   const std::string tmp = path + ".tmp";
   {
     std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    out << format_record(r) << '\n';
+    out << line << '\n';
     out.flush();
-    if (!out) throw std::runtime_error(tmp + ": cannot write the airframe record");
+    if (!out) throw std::runtime_error(tmp + ": cannot write the " + what);
   }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) throw std::runtime_error(path + ": cannot replace the airframe record");
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) throw std::runtime_error(path + ": cannot replace the " + what);
+}
+
+std::optional<std::string> read_line_file(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return std::nullopt;
+  std::string line;
+  std::getline(in, line);
+  return line;
+}
+
+void write_record_file(const std::string& path, const AirframeRecord& r) {
+  write_line_file(path, format_record(r), "airframe record");
 }
 
 std::optional<AirframeRecord> read_record_file(const std::string& path, std::string* error) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) {
+  const auto line = read_line_file(path);
+  if (!line) {
     if (error) *error = "cannot read it (no such file?)";
     return std::nullopt;
   }
-  std::string line;
-  std::getline(in, line);
-  return parse_record(line, error);
+  return parse_record(*line, error);
 }
 
 RigidBodyState replacement_state(const RigidBodyState& last) {

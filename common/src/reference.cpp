@@ -1,8 +1,12 @@
 #include "bsw/reference.hpp"
 
 #include <algorithm>
+#include <array>
+#include <charconv>
 #include <cmath>
+#include <sstream>
 #include <stdexcept>
+#include <string>
 
 namespace bsw {
 
@@ -166,6 +170,47 @@ ReferenceGenerator::Step ReferenceGenerator::next(std::int64_t k) {
   st.phase = static_cast<std::uint32_t>(phase_at(schedule_, st.schedule_t));
   if (!held_) ++k_sched_;
   return st;
+}
+
+std::string format_schedule_record(const ScheduleRecord& r) {
+  return "bsw-schedule 1 step=" + std::to_string(r.step) + " schedule_step=" + std::to_string(r.schedule_step) +
+         " held=" + (r.held ? "1" : "0") + " landed=" + (r.landed ? "1" : "0");
+}
+
+std::optional<ScheduleRecord> parse_schedule_record(const std::string& line, std::string* error) {
+  const auto fail = [&](const std::string& why) -> std::optional<ScheduleRecord> {
+    if (error) *error = why;
+    return std::nullopt;
+  };
+  std::istringstream in(line);
+  std::string magic, field;
+  int version = 0;
+  if (!(in >> magic >> version) || magic != "bsw-schedule") return fail("not a schedule record (it starts 'bsw-schedule 1')");
+  if (version != 1) return fail("schedule record version " + std::to_string(version) + ", this program reads 1");
+  ScheduleRecord r;
+  const std::array<const char*, 4> keys = {"step", "schedule_step", "held", "landed"};
+  std::array<bool, 4> got{};
+  while (in >> field) {
+    const auto eq = field.find('=');
+    const std::string key = field.substr(0, eq == std::string::npos ? field.size() : eq);
+    const std::string value = eq == std::string::npos ? "" : field.substr(eq + 1);
+    const auto at = std::find_if(keys.begin(), keys.end(), [&](const char* k) { return key == k; });
+    if (at == keys.end()) return fail("unknown key '" + key + "'");
+    std::int64_t v = -1;
+    const char* end = value.data() + value.size();
+    if (value.empty() || std::from_chars(value.data(), end, v).ptr != end || v < 0) return fail("'" + field + "': not a valid value");
+    const auto i = static_cast<size_t>(at - keys.begin());
+    if (i >= 2 && v > 1) return fail("'" + field + "': 0 or 1");
+    got[i] = true;
+    if (i == 0) r.step = v;
+    if (i == 1) r.schedule_step = v;
+    if (i == 2) r.held = v == 1;
+    if (i == 3) r.landed = v == 1;
+  }
+  for (size_t i = 0; i < keys.size(); ++i) {
+    if (!got[i]) return fail(std::string("missing '") + keys[i] + "'");
+  }
+  return r;
 }
 
 }  // namespace bsw

@@ -683,8 +683,9 @@ class TestRogueSamples:
     # truth and state, the leader process its state, agent 1 its reference.
     READS = {"agent_1": ("reference",), "agent_2": ("state", "truth"), "agent_3": ("state", "truth"),
              "agent_4": ("state", "truth"), "leader": ("state",)}
-    # ... and, best-effort (so not every one arrives), agent 1's status: its neighbours' liveness.
-    ALSO_BEST_EFFORT = {"agent_2": ("status",), "agent_3": ("status",), "agent_4": ("status",)}
+    # ... and, best-effort (so not every one arrives), agent 1's status: its neighbours' and the
+    # leader process's liveness of it.
+    ALSO_BEST_EFFORT = {"agent_2": ("status",), "agent_3": ("status",), "agent_4": ("status",), "leader": ("status",)}
 
     @pytest.mark.parametrize("process", sorted(READS))
     def test_lockstep_receivers_checked_every_rogue_sample_none_lost(self, runs, process):
@@ -1052,3 +1053,100 @@ class TestLeaderProcessKilled:
 
     def test_no_process_killed_no_shared_memory_left(self, runs):
         assert_no_leftovers(runs["leftovers"])
+
+
+# ------------------------------------------------------------------------------------------
+
+class TestLeaderProcessRestarted:
+    """The leader process is killed with SIGKILL in mid-flight and, once the leader agents have
+    found it lost and decelerated, restarted from its schedule record (bsw_leader --restart,
+    simulated clock). It holds the swarm where the decelerated references came to rest until the
+    operator resumes (bsw_command resume), then the schedule goes on: no jump at the restart, none
+    at the resume, and the run completes with every agent."""
+
+    SECONDS = 40
+    LEADERS = (1, 2)
+    HOLD = 10.0   # seconds of flight between the restart and the resume
+
+    @pytest.fixture(scope="class")
+    def run(self, launcher, build_dir, domain, workdir):
+        out = workdir / "leader_restarted"
+        p = run_square(launcher, "leader_restart", build_dir, domain, "--clock", "sim", "--duration", self.SECONDS,
+                       "--out", out, "--no-report")
+        wait_until(lambda: flown(out, 3.0), timeout=120, what="the square to fly 3 s", process=p, interval=0.05)
+        [pid] = [pid for pid, cmd in processes_on_domain(domain) if "bsw_leader" in cmd]
+        argv = [a.decode() for a in Path(f"/proc/{pid}/cmdline").read_bytes().rstrip(b"\0").split(b"\0")]
+        os.kill(pid, signal.SIGKILL)
+        logs = [out / "logs" / f"agent_{j}.log" for j in self.LEADERS]
+        wait_until(lambda: all("the leader process is lost" in text_of(f) for f in logs), timeout=60,
+                   what="the leader agents to find the leader process lost", process=p)
+        r = launcher.start("leader_restarted", argv + ["--restart"])
+        wait_until(lambda: all("references again" in text_of(f) for f in logs), timeout=60,
+                   what="the leader agents to have references again", process=r)
+        k0 = int(re.search(r"restarting at step (\d+)", r.output()).group(1))
+        # Held for 10 s of flight, then resumed (at once: the step is the one the swarm is at).
+        wait_until(lambda: flown(out, k0 / 1000 + self.HOLD), timeout=120, what="the hold", process=p)
+        resume = launcher.run("resume", [build_dir / "leader" / "bsw_command", "resume", "--domain", domain,
+                                         "--readers", 5, "--wait", 30], timeout=90)
+        rc = p.wait(timeout=600)
+        rrc = r.popen.wait(timeout=60)
+        print("\n".join(p.output().rstrip("\n").split("\n")[-4:]))
+        return dict(rc=rc, out=out, k0=k0, restarted=r.output(), restart_rc=rrc, resume=resume,
+                    leftovers=stop_and_check_shared_memory(launcher, domain))
+
+    @pytest.fixture(scope="class")
+    def flight(self, run):
+        return read_run(run["out"])
+
+    @staticmethod
+    def speeds(flight, t0, t1):
+        """The largest speed of any agent at each sample in [t0, t1) [m/s]."""
+        a = flight.agents
+        v = np.sqrt(a.values["vx"] ** 2 + a.values["vy"] ** 2 + a.values["vz"] ** 2)
+        rows = (a.times >= t0) & (a.times < t1)
+        return np.nanmax(v[rows], axis=1)
+
+    def test_the_restarted_process_held_from_its_record_then_resumed_and_ended_cleanly(self, run):
+        assert run["restart_rc"] == 0, run["restarted"]
+        assert re.search(r"restarting at step \d+ \(the leader agents' newest step \d+\) from the schedule record of step \d+: "
+                         r"schedule step \d+ \+ 1 s of deceleration, holding until an operator resumes", run["restarted"])
+        assert run["resume"].returncode == 0, run["resume"].output()
+        assert re.search(r"leader process: command resume \(sequence \d+\) for step 0", run["restarted"])
+
+    def test_each_leader_agent_took_the_references_of_the_restarted_process_again(self, run):
+        # Once the leader agents found the leader process lost, their lockstep no longer waits for
+        # a reference: they take the restarted process's back from the first one that has arrived
+        # by the time they reach its step (a few steps after it starts: it publishes at most
+        # --window steps ahead of them).
+        for j in self.LEADERS:
+            text = text_of(run["out"] / "logs" / f"agent_{j}.log")
+            again = [int(k) for k in re.findall(r"references again at step (\d+)", text)]
+            print(f"leader agent {j}: references again at step {again} (the restart's first step {run['k0']})")
+            assert len(again) == 1 and run["k0"] <= again[0] < run["k0"] + 1000
+
+    def test_the_swarm_held_still_then_flew_the_schedule_on(self, run, flight):
+        t0 = run["k0"] / 1000
+        held = self.speeds(flight, t0 + self.HOLD - 2.0, t0 + self.HOLD)
+        after = self.speeds(flight, self.SECONDS - 5.0, self.SECONDS + 0.01)
+        print(f"restart at {t0:.2f} s: speeds while held up to {held.max():.4f} m/s; at the end {after.min():.3f} to "
+              f"{after.max():.3f} m/s")
+        assert held.max() < 0.05
+        assert after.min() > 0.4
+
+    def test_no_jump_at_the_restart_or_at_the_resume(self, run, flight):
+        # The schedule's base speed is 0.5 m/s: a reference that jumped would drive the agents
+        # well beyond it.
+        t0 = run["k0"] / 1000
+        speeds = self.speeds(flight, t0, self.SECONDS + 0.01)
+        top = speeds.max()
+        print(f"the largest speed from the restart on: {top:.3f} m/s, at {t0 + 0.01 * speeds.argmax():.2f} s")
+        assert top < 0.6
+
+    def test_the_run_completed_with_every_agent_in_formation(self, run):
+        summary = read_summary(run["out"])
+        assert (summary["outcome"], summary["losses"]) == ("completed", [])
+        print(f"final bearing error {summary['final']['max_bearing_error_end']:.3g}")
+        assert summary["final"]["max_bearing_error_end"] < 1e-2
+
+    def test_no_process_killed_no_shared_memory_left(self, run):
+        assert_no_leftovers(run["leftovers"])

@@ -28,8 +28,13 @@ std::string format_record(const AirframeRecord& r);
 /// The record of one line, or nothing with `error` saying what is wrong with it.
 std::optional<AirframeRecord> parse_record(const std::string& line, std::string* error);
 
-/// Writes the record to `path` atomically (a temporary beside it, then a rename), so that a
-/// process killed while writing leaves the previous record whole. Throws std::runtime_error.
+/// Writes one line to `path` atomically (a temporary beside it, then a rename), so that a process
+/// killed while writing leaves the previous line whole. Throws std::runtime_error naming `what`.
+void write_line_file(const std::string& path, const std::string& line, const char* what);
+/// The first line of `path`, or nothing when it cannot be read.
+std::optional<std::string> read_line_file(const std::string& path);
+
+/// Writes the record to `path` atomically (write_line_file). Throws std::runtime_error.
 void write_record_file(const std::string& path, const AirframeRecord& r);
 /// The record in `path`, or nothing with `error` saying why (no file, malformed).
 std::optional<AirframeRecord> read_record_file(const std::string& path, std::string* error);

@@ -114,6 +114,9 @@ class ReferenceGenerator {
 
   /// The step at which LAND took effect, or -1.
   std::int64_t landed_at() const { return landed_at_; }
+  /// The schedule tick the next step evaluates (it does not advance while held).
+  std::int64_t schedule_step() const { return k_sched_; }
+  bool held() const { return held_; }
 
  private:
   const Schedule& schedule_;
@@ -123,5 +126,22 @@ class ReferenceGenerator {
   std::int64_t landed_at_ = -1;
   std::vector<TimedCommand> pending_;
 };
+
+/// Where the leader process's schedule is, kept beyond the life of its process (bsw_leader
+/// --schedule-file writes it every kScheduleRecordPeriod_s; a restarted leader process, bsw_leader
+/// --restart, continues from it). One line:
+///   bsw-schedule 1 step=K schedule_step=S held=0|1 landed=0|1
+/// `step`: the last control step published; `schedule_step`: the schedule tick the next step
+/// evaluates (ReferenceGenerator::schedule_step); held, landed: the operator's commands in force.
+struct ScheduleRecord {
+  std::int64_t step = 0;
+  std::int64_t schedule_step = 0;
+  bool held = false;
+  bool landed = false;
+};
+constexpr double kScheduleRecordPeriod_s = 0.1;
+std::string format_schedule_record(const ScheduleRecord& r);
+/// The record of one line, or nothing with `error` saying what is wrong with it.
+std::optional<ScheduleRecord> parse_schedule_record(const std::string& line, std::string* error);
 
 }  // namespace bsw

@@ -1,0 +1,60 @@
+#!/usr/bin/env bash
+# The agent process built with ThreadSanitizer flies the real-time square: its DDS listener
+# threads and its control loop share the inbox, and TSan reports any access to it (or to anything
+# else) that two threads make without an ordering between them. gcc, BSW_TSAN, RelWithDebInfo, no
+# LTO; only bsw_agent is built, into OUT_DIR/build (kept: a second run rebuilds what changed).
+# The four agents are the TSan build's; the leader process and the monitor are the main build's.
+# The square flies at 200 Hz for SECONDS (default 20) with normal scheduling: an instrumented loop
+# is several times slower, and SCHED_FIFO would let it starve the others. Any TSan report, or a
+# run that does not complete with every agent, fails.
+# Usage: tsan.sh SOURCE_DIR MAIN_BUILD_DIR OUT_DIR DOMAIN [SECONDS]
+set -euo pipefail
+src=$1
+main=$2
+out=$3
+domain=$4
+seconds=${5:-20}
+build=$out/build
+start=$(date +%s)
+mkdir -p "$build"
+if [ ! -f "$build/CMakeCache.txt" ]; then
+  if ! cmake -S "$src" -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DBUILD_TESTING=OFF -DBSW_LTO=OFF -DBSW_TSAN=ON \
+      -DBSW_WERROR=ON > "$build/configure.log" 2>&1; then
+    cat "$build/configure.log"
+    exit 1
+  fi
+fi
+if ! cmake --build "$build" --target bsw_agent -j"$(nproc)" > "$build/build.log" 2>&1; then
+  grep -E 'error' -A5 "$build/build.log" | head -80 || tail -20 "$build/build.log"
+  echo "tsan: the build failed, see $build/build.log" >&2
+  exit 1
+fi
+echo "tsan: bsw_agent built with ThreadSanitizer in $(( $(date +%s) - start )) s"
+
+# run_square.sh takes its executables from one build folder: this one has the TSan agent and the
+# main build's other executables.
+mixed=$out/mixed
+rm -rf "$mixed" "$out/run" "$out"/tsan.*
+mkdir -p "$mixed/agent"
+for d in sim leader monitor share; do ln -s "$main/$d" "$mixed/$d"; done
+ln -s "$build/agent/bsw_agent" "$mixed/agent/bsw_agent"
+sed -E 's/^rates: .*/rates: {control_hz: 200, integration_hz: 200, log_hz: 100}/' "$src/scenarios/square.yaml" > "$out/square200.yaml"
+
+rc=0
+TSAN_OPTIONS="log_path=$out/tsan halt_on_error=0 second_deadlock_stack=1" BUILD_DIR=$mixed \
+  "$src/scripts/run_square.sh" --clock real --duration "$seconds" --scenario "$out/square200.yaml" --domain "$domain" \
+  --out "$out/run" --rt-priority 0 --no-report > "$out/run_square.log" 2>&1 || rc=$?
+tail -4 "$out/run_square.log"
+grep -h "stopped at step" "$out"/run/logs/agent_*.log | sed 's/^\[[^]]*\] \[[a-z]*\] /tsan: /' || true
+reports=$(cat "$out"/tsan.* 2>/dev/null | grep -c "^WARNING: ThreadSanitizer" || true)
+if [ "$reports" -ne 0 ]; then
+  cat "$out"/tsan.* | head -120
+  echo "tsan: $reports ThreadSanitizer report(s), in $out/tsan.*" >&2
+  exit 1
+fi
+outcome=$(grep -o '"outcome": *"[a-z]*"' "$out/run/summary.json" 2>/dev/null || true)
+if [ "$rc" -ne 0 ] || [[ "$outcome" != *completed* ]]; then
+  echo "tsan: the run did not complete with every phase passed (run_square.sh exit $rc, $outcome)" >&2
+  exit 1
+fi
+echo "tsan: no race reported by 4 instrumented agents over ${seconds} s of real-time flight; total $(( $(date +%s) - start )) s"
