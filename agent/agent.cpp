@@ -218,13 +218,15 @@ class AgentNode {
     }
     if (!acked) spdlog::warn("agent {}: a reliable reader had not acknowledged the last samples within {:.0f} s", opt_.id, linger_s);
     spdlog::info("agent {}: stopped at step {} ({} missed deadlines)", opt_.id, k_, missed_);
-    // What arrived from whom: tests check that only neighbours were heard from.
-    std::string from;
-    for (size_t k = 0; k < received_.size(); ++k) {
-      from += (from.empty() ? "" : ", ") + std::to_string(s_.agents[static_cast<size_t>(rt_.neighbors()[k])].id) + ": " + std::to_string(received_[k]);
-    }
     {
+      // What arrived from whom (the listeners count it under the inbox lock): tests check that
+      // only neighbours were heard from.
       std::lock_guard<std::mutex> lock(inbox_.m);
+      std::string from;
+      for (size_t k = 0; k < received_.size(); ++k) {
+        from += (from.empty() ? "" : ", ") + std::to_string(s_.agents[static_cast<size_t>(rt_.neighbors()[k])].id) + ": " +
+                std::to_string(received_[k]);
+      }
       std::printf("received {%s} foreign %llu\n", from.c_str(),
                   static_cast<unsigned long long>(gate_.rejected().count(Reject::wrong_sender)));
       // Every sample the check refused, by cause (bsw/sample_check.hpp).

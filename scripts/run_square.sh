@@ -8,7 +8,7 @@
 #
 #   scripts/run_square.sh [--out DIR] [--clock sim|real] [--duration SECONDS] [--domain ID]
 #                         [--scenario FILE] [--qos-file FILE] [--rt-priority N] [--start-delay S]
-#                         [--no-report]
+#                         [--no-report] [--no-build]
 #
 #   --out DIR        run folder (default runs/square-<clock>-<date>)
 #   --clock sim      lockstep on a simulated clock: deterministic, agents.csv equals the
@@ -31,11 +31,13 @@
 #                    the neighbours' samples lost, in bursts of mean length L (0: independently),
 #                    each usable D control periods late (default: the scenario's link)
 #   --no-report      skip the figures and the report
+#   --no-build       run the executables in the build folder (BUILD_DIR) as they are, without
+#                    building first
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 build=${BUILD_DIR:-$root/build}
 scenario=$root/scenarios/square.yaml
-clock=sim duration="" out="" domain=$(( 10 + $$ % 200 )) rt_priority=auto start_delay="" report=1 qos_file="" link=()
+clock=sim duration="" out="" domain=$(( 10 + $$ % 200 )) rt_priority=auto start_delay="" report=1 qos_file="" link=() build_first=1
 while [ $# -gt 0 ]; do
   case $1 in
     --out) out=$2; shift 2 ;;
@@ -46,6 +48,7 @@ while [ $# -gt 0 ]; do
     --rt-priority) rt_priority=$2; shift 2 ;;
     --start-delay) start_delay=$2; shift 2 ;;
     --no-report) report=0; shift ;;
+    --no-build) build_first=0; shift ;;
     --qos-file) qos_file=$2; shift 2 ;;
     --link-drop|--link-burst|--link-delay) link+=("$1" "$2"); shift 2 ;;
     -h|--help) sed -n '2,/^set -euo/p' "$0" | sed '$d; s/^# \{0,1\}//'; exit 0 ;;
@@ -69,7 +72,13 @@ fi
 [ -f "$scenario" ] || { echo "run_square.sh: $scenario: no such file" >&2; exit 2; }
 [ -n "$out" ] || out=$root/runs/square-$clock-$(date +%Y%m%d-%H%M%S)
 
-"$root/scripts/build.sh"
+if [ "$build_first" -eq 1 ]; then
+  "$root/scripts/build.sh"
+else
+  for exe in sim/bsw_simulate agent/bsw_agent leader/bsw_leader monitor/bsw_monitor; do
+    [ -x "$build/$exe" ] || { echo "run_square.sh: --no-build: $build/$exe: no such executable" >&2; exit 2; }
+  done
+fi
 "$build/sim/bsw_simulate" "$scenario" --check --log-level error "${link[@]}" || exit 2
 # The agents' ids, as the core reads the scenario (any YAML style).
 ids=$("$build/sim/bsw_simulate" "$scenario" --describe | cut -d' ' -f1)

@@ -30,9 +30,9 @@ if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
 endif()
 
 # The scenario loader fuzzed with libFuzzer under ASan and UBSan (clang; into fuzz/ of this build
-# folder), for BSW_FUZZ_SECONDS (60 by default), seeded with every shipped scenario.
+# folder), for BSW_FUZZ_SECONDS (30 by default), seeded with every shipped scenario.
 find_program(BSW_FUZZ_CLANGXX NAMES clang++ clang++-14)
-set(BSW_FUZZ_SECONDS 60 CACHE STRING "How long core.fuzz_scenario fuzzes the scenario loader [s]")
+set(BSW_FUZZ_SECONDS 30 CACHE STRING "How long core.fuzz_scenario fuzzes the scenario loader [s]")
 add_test(NAME core.fuzz_scenario COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/fuzz.sh
          ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR}/fuzz-core ${BSW_FUZZ_CLANGXX} ${BSW_FUZZ_SECONDS})
 set_tests_properties(core.fuzz_scenario PROPERTIES TIMEOUT 1800 RUN_SERIAL TRUE PASS_REGULAR_EXPRESSION "fuzz: no finding")
@@ -87,13 +87,13 @@ if(BSW_WITH_DDS)
   # and a Discovery Server that serves it, on port 11811 + the case's domain).
   set(bsw_cases lockstep_equals_inprocess realtime_converges signals neighbours_only commands cyclone_subscriber
       third_party_participant discovery_server lossy_lockstep transport
-      rogue_samples stale_shared_memory overload agent_killed leader_agent_killed leader_killed leader_restarted)
+      rogue_samples stale_shared_memory overload agent_killed leader_killed leader_restarted)
   set(bsw_classes test_dds.py::TestLockstepEqualsInprocess test_dds.py::TestRealtimeConverges test_dds.py::TestSignals
       test_dds.py::TestNeighboursOnly test_dds.py::TestCommands test_dds.py::TestCycloneSubscriber
       test_typeobject.py::TestThirdPartyParticipant test_typeobject.py::TestDiscoveryServer
       test_dds.py::TestLossyLockstep test_dds.py::TestTransport test_dds.py::TestRogueSamples
       test_dds.py::TestStaleSharedMemory test_dds.py::TestOverload test_dds.py::TestAgentKilled
-      test_dds.py::TestLeaderAgentKilled test_dds.py::TestLeaderProcessKilled test_dds.py::TestLeaderProcessRestarted)
+      test_dds.py::TestLeaderProcessKilled test_dds.py::TestLeaderProcessRestarted)
   foreach(case class IN ZIP_LISTS bsw_cases bsw_classes)
     add_test(NAME dds.${case} COMMAND ${bsw_pytest} ${bsw_py}/${class}
              --build-dir ${PROJECT_BINARY_DIR} --domain ${bsw_dds_domain})

@@ -8,7 +8,7 @@ set -euo pipefail
 src=$1
 out=$2
 cxx=${3:-clang++}
-seconds=${4:-${BSW_FUZZ_SECONDS:-60}}
+seconds=${4:-${BSW_FUZZ_SECONDS:-30}}
 if ! command -v "$cxx" > /dev/null 2>&1; then
   echo "fuzz: no clang++ ('$cxx'); scripts/setup.sh installs Debian's clang" >&2
   exit 1

@@ -175,11 +175,20 @@ template <class T> class Reader {
 
 class Participant::Listener : public eprosima::fastdds::dds::DataReaderListener {
  public:
-  explicit Listener(std::function<void(eprosima::fastdds::dds::DataReader*)> f) : f_(std::move(f)) {}
-  void on_data_available(eprosima::fastdds::dds::DataReader* r) override { f_(r); }
+  explicit Listener(std::function<void(eprosima::fastdds::dds::DataReader*)> f) : f_(std::move(f)) {
+    made_.store(true, std::memory_order_release);
+  }
+  void on_data_available(eprosima::fastdds::dds::DataReader* r) override {
+    // What the creating thread wrote before it made this listener happens before the callback.
+    // Fast DDS hands the listener over to its threads under its own locks already; this makes the
+    // order visible to a ThreadSanitizer build, which does not see those (tests/tsan.supp).
+    (void)made_.load(std::memory_order_acquire);
+    f_(r);
+  }
 
  private:
   std::function<void(eprosima::fastdds::dds::DataReader*)> f_;
+  std::atomic<bool> made_{false};
 };
 
 template <Topic K> Writer<WireType<K>> Participant::writer_named(const std::string& name, const char* profile) {

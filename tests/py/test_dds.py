@@ -834,36 +834,36 @@ def log_time(line):
 
 
 class TestAgentKilled:
-    """Follower 3 of the square is killed with SIGKILL in mid-flight, in both clocks. Its
-    neighbours find it lost after kLivenessTimeout_s (2 s) of silence and fly on without it
-    (follower 4 over leaders 1 and 2: xi_4 stays nonsingular, Lemma 1), and the lockstep does not
-    wait for it. Once they have, a replacement process (bsw_agent --rejoin) takes its airframe
-    from the record of the dead one and rejoins; the formation converges again, and the monitor
-    reports the loss, its time, its edges and the step it was back."""
+    """An agent of the square is killed with SIGKILL in mid-flight: leader agent 1 under the
+    simulated clock, follower 3 in real time. Its neighbours find it lost after kLivenessTimeout_s
+    (2 s) of silence and fly on without it (each xi_i stays nonsingular over the neighbours left,
+    Lemma 1), and the lockstep does not wait for it; the leader process, which paces the lockstep
+    on its leader agents, finds leader 1 lost by the same rule (PeerWatch) and publishes on for
+    leader 2. Once they have, a replacement process (bsw_agent --rejoin) takes its airframe from
+    the record of the dead one and rejoins; the formation converges again, and the monitor reports
+    the loss, its time, its edges and the step it was back. (A follower in lockstep: dds.signals.)"""
 
     SECONDS = 40          # the acquisition phase ends at 40 s: judged after the rejoin
-    KILLED = 3
-    NEIGHBOURS = (1, 2, 4)
-    CLOCKS = ("sim", "real")
+    KILLED = {"sim": 1, "real": 3}
+    NEIGHBOURS = {1: (2, 3, 4), 3: (1, 2, 4)}
 
     @pytest.fixture(params=["sim", "real"])
     def clock(self, request):
-        if request.param not in self.CLOCKS:
-            pytest.skip(f"{type(self).__name__} flies the {' and '.join(self.CLOCKS)} clock only")
         return request.param
 
     @pytest.fixture(scope="class")
     def runs(self, launcher, build_dir, domain, workdir):
-        d = workdir / f"killed_{self.KILLED}"
+        d = workdir / "killed"
         d.mkdir()
         found = {}
-        for clock in self.CLOCKS:
+        for clock in ("sim", "real"):
+            killed = self.KILLED[clock]
             out = d / clock
             p = run_square(launcher, f"kill_{clock}", build_dir, domain, "--clock", clock, "--duration", self.SECONDS,
                            "--out", out, "--no-report")
             wait_until(lambda: flown(out, 3.0), timeout=120, what="the square to fly 3 s", process=p, interval=0.05)
             victim = [(pid, cmd) for pid, cmd in processes_on_domain(domain)
-                      if "bsw_agent" in cmd and f" --id {self.KILLED} " in f"{cmd} "]
+                      if "bsw_agent" in cmd and f" --id {killed} " in f"{cmd} "]
             assert len(victim) == 1, processes_on_domain(domain)
             pid, cmd = victim[0]
             argv = Path(f"/proc/{pid}/cmdline").read_bytes().rstrip(b"\0").split(b"\0")
@@ -871,40 +871,42 @@ class TestAgentKilled:
             early = launcher.run(f"rejoin_early_{clock}", [a.decode() for a in argv] + ["--rejoin"], timeout=60)
             os.kill(pid, signal.SIGKILL)
             killed_at = time.time()
-            logs = {j: out / "logs" / f"agent_{j}.log" for j in self.NEIGHBOURS}
-            wait_until(lambda: all(f"neighbour {self.KILLED} lost" in text_of(f) for f in logs.values()), timeout=60,
-                       what=f"the neighbours to find agent {self.KILLED} lost", process=p)
+            logs = {j: out / "logs" / f"agent_{j}.log" for j in self.NEIGHBOURS[killed]}
+            wait_until(lambda: all(f"neighbour {killed} lost" in text_of(f) for f in logs.values()), timeout=60,
+                       what=f"the neighbours to find agent {killed} lost", process=p)
             # The replacement, with the dead process's options and --rejoin.
             r = launcher.start(f"rejoin_{clock}", [a.decode() for a in argv] + ["--rejoin"])
             rc = p.wait(timeout=600)
             rrc = r.popen.wait(timeout=120)
             found[clock] = dict(rc=rc, rejoin_rc=rrc, rejoin=r.output(), out=out, killed_at=killed_at, log=p.output(),
+                                killed=killed, neighbours=self.NEIGHBOURS[killed],
                                 early_rc=early.returncode, early=early.output())
         found["leftovers"] = stop_and_check_shared_memory(launcher, domain)
         return found
 
     def neighbour_lines(self, run, j):
         text = text_of(run["out"] / "logs" / f"agent_{j}.log")
-        lost = re.findall(rf"^.*neighbour {self.KILLED} lost at step (\d+).*$", text, re.M)
-        back = re.findall(rf"^.*neighbour {self.KILLED} is back at step (\d+).*$", text, re.M)
+        lost = re.findall(rf"^.*neighbour {run['killed']} lost at step (\d+).*$", text, re.M)
+        back = re.findall(rf"^.*neighbour {run['killed']} is back at step (\d+).*$", text, re.M)
         return text, lost, back
 
     def test_every_neighbour_found_it_lost_within_the_liveness_timeout(self, runs, clock):
         run = runs[clock]
-        for j in self.NEIGHBOURS:
+        for j in run["neighbours"]:
             text, lost, _ = self.neighbour_lines(run, j)
-            line = re.search(rf"^.*neighbour {self.KILLED} lost at step .*$", text, re.M).group(0)
+            line = re.search(rf"^.*neighbour {run['killed']} lost at step .*$", text, re.M).group(0)
             # Both stamps are this host's wall clock (the log's local time, to the millisecond).
             t = time.localtime(run["killed_at"])
             of_day = t.tm_hour * 3600 + t.tm_min * 60 + t.tm_sec + run["killed_at"] % 1.0
             delay = (log_time(line) - of_day) % 86400
-            print(f"{clock}: agent {j} found agent {self.KILLED} lost {delay:.3f} s after the kill: {line}")
+            print(f"{clock}: agent {j} found agent {run['killed']} lost {delay:.3f} s after the kill: {line}")
             assert len(lost) == 1
             assert 2.0 - 0.05 <= delay <= 2.0 + 1.5
 
     def test_a_replacement_started_while_the_original_lives_refuses(self, runs, clock):
-        assert runs[clock]["early_rc"] == 2, runs[clock]["early"]
-        assert f"refusing to run: agent {self.KILLED} is already alive" in runs[clock]["early"]
+        run = runs[clock]
+        assert run["early_rc"] == 2, run["early"]
+        assert f"refusing to run: agent {run['killed']} is already alive" in run["early"]
 
     def test_the_replacement_rejoined_from_the_dead_ones_airframe_and_every_neighbour_took_it_back(self, runs, clock):
         run = runs[clock]
@@ -912,15 +914,16 @@ class TestAgentKilled:
         assert re.search(r"replacing a lost process: its airframe was last recorded at step \d+", run["rejoin"])
         if clock == "sim":
             assert re.search(r"rejoining the lockstep at step \d+", run["rejoin"])
-        for j in self.NEIGHBOURS:
+        for j in run["neighbours"]:
             _, lost, back = self.neighbour_lines(run, j)
             assert len(back) == 1 and int(back[0]) > int(lost[0]), (j, lost, back)
 
     def test_in_lockstep_the_others_flew_degraded_exactly_while_it_was_gone_and_nobody_held(self, runs):
         # Its last data reached the links at the step they found it lost; they used it for
         # max_age_periods (5) more steps (the stale rule), then ran (22) and (34) over the rest.
-        for j in self.NEIGHBOURS:
-            text, lost, back = self.neighbour_lines(runs["sim"], j)
+        run = runs["sim"]
+        for j in run["neighbours"]:
+            text, lost, back = self.neighbour_lines(run, j)
             degraded, held = map(int, re.search(r"^steps degraded (\d+) held (\d+)$", text, re.M).groups())
             print(f"agent {j}: lost at step {lost[0]}, back at {back[0]}: {degraded} steps degraded, {held} held")
             assert held == 0
@@ -932,16 +935,16 @@ class TestAgentKilled:
         summary = read_summary(run["out"])
         assert summary["outcome"] == "lost"
         [loss] = summary["losses"]
-        edges = [sorted((self.KILLED, j)) for j in self.NEIGHBOURS]
-        assert (loss["agent"], loss["reason"], loss["edges"]) == (self.KILLED, "silent", edges)
+        edges = [sorted((run["killed"], j)) for j in run["neighbours"]]
+        assert (loss["agent"], loss["reason"], loss["edges"]) == (run["killed"], "silent", edges)
         assert loss["step_back"] is not None and loss["step_back"] > loss["step"]
         names = " ".join(f"{a}-{b}" for a, b in edges)
-        assert re.search(rf"agent {self.KILLED} missing from t = [\d.]+ s \(step \d+, silent\), back at step \d+; its edges {names} "
+        assert re.search(rf"agent {run['killed']} missing from t = [\d.]+ s \(step \d+, silent\), back at step \d+; its edges {names} "
                          r"were not judged meanwhile", text_of(run["out"] / "logs" / "monitor.log"))
         # The run folder shows the gap: no row of the agent between the loss and its return.
         hz = summary["rates"]["control_hz"]
         csv = (run["out"] / "agents.csv").read_text().splitlines()[1:]
-        times = sorted(float(r.split(",")[0]) for r in csv if r.split(",")[1] == str(self.KILLED))
+        times = sorted(float(r.split(",")[0]) for r in csv if r.split(",")[1] == str(run["killed"]))
         gap = [t for t in times if loss["step"] / hz <= t < loss["step_back"] / hz]
         assert gap == [] and times[0] == 0.0 and times[-1] == self.SECONDS
 
@@ -962,19 +965,7 @@ class TestAgentKilled:
     def test_no_process_killed_no_shared_memory_left(self, runs):
         assert_no_leftovers(runs["leftovers"])
 
-
-class TestLeaderAgentKilled(TestAgentKilled):
-    """The same with leader agent 1, under the simulated clock (in real time a leader agent's loss
-    is a follower's to its neighbours: nothing paces on it). The leader process paces the lockstep
-    on its leader agents: it finds agent 1 lost by the same rule (PeerWatch), publishes on for
-    leader 2 alone, and is paced by the replacement again once it is back. The followers fly on
-    over leader 2 and each other (each xi_i stays nonsingular)."""
-
-    KILLED = 1
-    NEIGHBOURS = (2, 3, 4)
-    CLOCKS = ("sim",)
-
-    def test_the_leader_process_found_it_lost_published_on_and_took_it_back(self, runs):
+    def test_in_lockstep_the_leader_process_found_leader_1_lost_published_on_and_took_it_back(self, runs):
         text = text_of(runs["sim"]["out"] / "logs" / "leader.log")
         lost = re.findall(r"leader agent 1 lost at step (\d+): nothing heard for [\d.]+ s; publishing on for the others", text)
         back = re.findall(r"leader agent 1 is back at step (\d+)", text)
@@ -982,7 +973,7 @@ class TestLeaderAgentKilled(TestAgentKilled):
         assert len(lost) == 1 and len(back) == 1 and int(back[0]) > int(lost[0])
         assert "leader agent 2 lost" not in text  # it waited for its neighbour, and said so on its status
 
-    def test_no_leader_agent_flew_a_decelerated_reference(self, runs):
+    def test_in_lockstep_no_leader_agent_flew_a_decelerated_reference(self, runs):
         # The references never stopped for the leader agent left, nor for the replacement.
         for j in (2,):
             text = text_of(runs["sim"]["out"] / "logs" / f"agent_{j}.log")
@@ -994,10 +985,11 @@ class TestLeaderAgentKilled(TestAgentKilled):
 # ------------------------------------------------------------------------------------------
 
 class TestLeaderProcessKilled:
-    """The leader process is killed with SIGKILL in mid-flight, in both clocks. The leader agents
-    find it lost (no reference for 2 s; in real time their references go stale after 5 periods
-    already) and fly their last reference, decelerated to hover (reference.hpp, decelerated);
-    the followers keep the formation on them, and the swarm comes to rest in formation."""
+    """The leader process is killed with SIGKILL in mid-flight, in real time. The leader agents
+    find it lost (their references go stale after 5 periods already; lost after 2 s) and fly their
+    last reference, decelerated to hover (reference.hpp, decelerated); the followers keep the
+    formation on them, and the swarm comes to rest in formation. Under the simulated clock the
+    same loss is flown by TestLeaderProcessRestarted, up to its restart."""
 
     SECONDS = 20
 
@@ -1006,7 +998,7 @@ class TestLeaderProcessKilled:
         d = workdir / "leader_killed"
         d.mkdir()
         found = {}
-        for clock in ("sim", "real"):
+        for clock in ("real",):
             out = d / clock
             p = run_square(launcher, f"leader_kill_{clock}", build_dir, domain, "--clock", clock, "--duration", self.SECONDS,
                            "--out", out, "--no-report")
@@ -1019,7 +1011,7 @@ class TestLeaderProcessKilled:
         found["leftovers"] = stop_and_check_shared_memory(launcher, domain)
         return found
 
-    @pytest.mark.parametrize("clock", ["sim", "real"])
+    @pytest.mark.parametrize("clock", ["real"])
     def test_each_leader_agent_found_it_lost_once_and_flew_its_last_reference_to_hover(self, runs, clock):
         held = []
         for j in (1, 2):
@@ -1028,17 +1020,15 @@ class TestLeaderProcessKilled:
             held.append(int(re.search(r"^steps on a decelerated reference (\d+)$", text, re.M).group(1)))
         print(f"{clock}: steps on a decelerated reference {held}")
         assert min(held) > 0.5 * self.SECONDS * 1000
-        if clock == "sim":
-            assert held[0] == held[1]  # lost at the same step: the formation decelerates as one
 
-    @pytest.mark.parametrize("clock", ["sim", "real"])
+    @pytest.mark.parametrize("clock", ["real"])
     def test_the_monitor_and_the_script_say_so(self, runs, clock):
         run = runs[clock]
         monitor = text_of(run["out"] / "logs" / "monitor.log") + text_of(run["out"] / "logs" / "monitor.err")
         assert "the leader process is lost; the leader agents decelerate to hover" in monitor
         assert f"leader process (pid {run['pid']}) died of signal 9 (KILL)" in run["log"]
 
-    @pytest.mark.parametrize("clock", ["sim", "real"])
+    @pytest.mark.parametrize("clock", ["real"])
     def test_the_swarm_came_to_rest_in_formation_with_every_agent(self, runs, clock):
         summary = read_summary(runs[clock]["out"])
         assert (summary["outcome"], summary["losses"]) == ("completed", [])
@@ -1091,7 +1081,7 @@ class TestLeaderProcessRestarted:
         rc = p.wait(timeout=600)
         rrc = r.popen.wait(timeout=60)
         print("\n".join(p.output().rstrip("\n").split("\n")[-4:]))
-        return dict(rc=rc, out=out, k0=k0, restarted=r.output(), restart_rc=rrc, resume=resume,
+        return dict(rc=rc, out=out, k0=k0, restarted=r.output(), restart_rc=rrc, resume=resume, log=p.output(),
                     leftovers=stop_and_check_shared_memory(launcher, domain))
 
     @pytest.fixture(scope="class")
@@ -1112,6 +1102,20 @@ class TestLeaderProcessRestarted:
                          r"schedule step \d+ \+ 1 s of deceleration, holding until an operator resumes", run["restarted"])
         assert run["resume"].returncode == 0, run["resume"].output()
         assert re.search(r"leader process: command resume \(sequence \d+\) for step 0", run["restarted"])
+
+    def test_each_leader_agent_found_it_lost_once_and_both_decelerated_from_the_same_step(self, run):
+        held = []
+        for j in self.LEADERS:
+            text = text_of(run["out"] / "logs" / f"agent_{j}.log")
+            assert len(re.findall(r"the leader process is lost; decelerating to hover on the last reference", text)) == 1
+            held.append(int(re.search(r"^steps on a decelerated reference (\d+)$", text, re.M).group(1)))
+        print(f"steps on a decelerated reference {held}")
+        assert held[0] == held[1] > 0  # lost at the same step, back at the same: the formation as one
+
+    def test_the_monitor_and_the_script_said_it_was_lost(self, run):
+        monitor = text_of(run["out"] / "logs" / "monitor.log") + text_of(run["out"] / "logs" / "monitor.err")
+        assert "the leader process is lost; the leader agents decelerate to hover" in monitor
+        assert re.search(r"leader process \(pid \d+\) died of signal 9 \(KILL\)", run["log"])
 
     def test_each_leader_agent_took_the_references_of_the_restarted_process_again(self, run):
         # Once the leader agents found the leader process lost, their lockstep no longer waits for

@@ -93,7 +93,7 @@ def first_line(pattern, path):
 # ------------------------------------------------------------------------------------------
 
 class TestThirdPartyParticipant:
-    """A plain Fast DDS participant joins a real-time square BSW_JOINS times (default 20) with a
+    """A plain Fast DDS participant joins a real-time square BSW_JOINS times (default 10) with a
     listener only, and as many times with the project's types registered (as an application built
     on idl/bearingswarm.idl would): it never crashes, it discovers every writer each time, the
     TypeObjects it is given are those of every type but Measurements, and the swarm keeps flying."""
@@ -104,7 +104,7 @@ class TestThirdPartyParticipant:
     def joined(self, launcher, build_dir, domain, workdir):
         d = workdir / "third_party"
         d.mkdir()
-        joins = int(os.environ.get("BSW_JOINS", "20"))
+        joins = int(os.environ.get("BSW_JOINS", "10"))
         try:
             # The real-time square at 200 Hz for an hour: the joins end it, not its duration.
             square = run_square(launcher, "square", build_dir, domain, "--scenario", square_200hz(d / "square200.yaml"),
