@@ -78,9 +78,10 @@ class Liveness {
 /// The peers a process waits for, judged by the rule above: an agent's neighbours, a leader
 /// agent's leader process, the leader process's leader agents. A peer is lost once it was heard
 /// and then stayed silent for kLivenessTimeout_s, or said it stopped before the run's end, unless
-/// (lockstep) it gave the step at hand; the process flies on without it. It is back once it is alive again and, in lockstep, what the step
-/// at hand needs of it has arrived: a lockstep waits for it again only from a step it can still
-/// make (a replacement, bsw_agent --rejoin, joins ahead of the swarm for that). A peer that
+/// (lockstep) it gave the step at hand; the process flies on without it. It is back once it is
+/// alive again and, in lockstep, what the step at hand needs of it has arrived: a lockstep waits
+/// for it again only from a step it can still make (a replacement, bsw_agent --rejoin, joins
+/// ahead of the swarm for that). A peer that
 /// finished (stopped at the run's end, or landed) is neither waited for nor lost. Data older than
 /// the link's max age is a different matter, judged per sample (link.hpp). Not thread-safe.
 class PeerWatch {
