@@ -41,10 +41,19 @@ struct Options : NodeOptions {
   std::optional<ScheduleRecord> restart;   ///< --restart: the record to continue from
 };
 
+/// A restarted leader process (--restart) does not take the first free participant id: that is
+/// the dead one's, and the leader agents, which still held its shared-memory ports, did not match
+/// the restarted one (dds.leader_restarted, 1 run in 2). Ids 60-79: the first one nobody left.
+ParticipantOptions participant_options(const Options& opt) {
+  ParticipantOptions p = opt.participant("bsw_leader");
+  if (opt.restart) p.participant_id = unpinned_participant_id(opt.domain, 60, 79);
+  return p;
+}
+
 class LeaderNode {
  public:
   LeaderNode(const Options& opt, const Scenario& s)
-      : opt_(opt), s_(s), lockstep_(opt.timing() == Timing::lockstep), dds_(opt.participant("bsw_leader")) {
+      : opt_(opt), s_(s), lockstep_(opt.timing() == Timing::lockstep), dds_(participant_options(opt)) {
     for (size_t i = 0; i < s.agents.size(); ++i) {
       if (s.agents[i].role != Role::leader) continue;
       const int id = s.agents[i].id;
