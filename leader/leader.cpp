@@ -142,13 +142,10 @@ class LeaderNode {
       }
     }
     // A restart continues the schedule from its record, held (or landed) until the operator
-    // resumes it, kReferenceDecay_s later in the schedule than the record: the leader agents flew
-    // their last reference decelerated to hover, and came to rest v0 tau further on, where the
-    // schedule is tau later on a leg of constant velocity (README, "A lost leader process"). A
-    // schedule that was held or landed had stopped already: its references were at rest.
+    // resumes it, where the leader agents' decelerated references came to rest
+    // (restart_schedule_step; README, "A lost leader process").
     const auto& rec = opt_.restart;
-    const std::int64_t decay_steps = rec && !rec->held ? std::llround(kReferenceDecay_s * hz) : 0;
-    ReferenceGenerator gen(s_.schedule, hz, rec ? rec->schedule_step + decay_steps : k0);
+    ReferenceGenerator gen(s_.schedule, hz, rec ? restart_schedule_step(*rec, hz) : k0);
     if (rec) gen.command({rec->landed ? OperatorCommand::land : OperatorCommand::hold, k0});
     auto next_record = Clock::now();
     for (std::int64_t k = k0; k <= k_end; ++k) {

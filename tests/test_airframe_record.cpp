@@ -132,3 +132,25 @@ TEST_CASE("ReferenceGenerator: the schedule step stops while held; a restart fro
   CHECK(again.next(5010).schedule_t == 0.2);
   CHECK(again.next(5011).schedule_t == 0.201);
 }
+
+TEST_CASE("restart_schedule_step: the held tick is where the decelerated references came to rest", "[record][reference]") {
+  const Scenario s = load_scenario(std::string(BSW_SOURCE_DIR) + "/scenarios/square.yaml");
+  const double hz = s.rates.control_hz;
+  const Vec3 r_F = leader_offset_F(s, 0);
+  // 10 s into the acquisition leg (0.5 m/s along x, no manoeuvre until 40 s).
+  const ScheduleRecord r{10000, 10000, false, false};
+  const std::int64_t held_at = restart_schedule_step(r, hz);
+  CHECK(held_at == 10000 + 1000);
+  const LeaderReference last = ReferenceGenerator(s.schedule, hz, r.schedule_step).next(0).leader(r_F);
+  const LeaderReference rest = decelerated(last, 60.0);
+  ReferenceGenerator again(s.schedule, hz, held_at);
+  again.command({OperatorCommand::hold, 0});
+  const LeaderReference hold = again.next(0).leader(r_F);
+  INFO("rest " << rest.p_W.transpose() << ", hold " << hold.p_W.transpose());
+  CHECK((rest.p_W - hold.p_W).norm() < 1e-9);
+  CHECK((last.p_W - hold.p_W).norm() == Approx(0.5 * kReferenceDecay_s));
+  CHECK(hold.v_W.norm() == 0.0);
+  // A record that was held (or landed) had stopped already: the same tick.
+  CHECK(restart_schedule_step({10000, 7000, true, false}, hz) == 7000);
+  CHECK(restart_schedule_step({10000, 7000, true, true}, hz) == 7000);
+}

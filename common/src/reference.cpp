@@ -177,6 +177,10 @@ std::string format_schedule_record(const ScheduleRecord& r) {
          " held=" + (r.held ? "1" : "0") + " landed=" + (r.landed ? "1" : "0");
 }
 
+std::int64_t restart_schedule_step(const ScheduleRecord& r, double control_hz) {
+  return r.schedule_step + (r.held || r.landed ? 0 : std::llround(kReferenceDecay_s * control_hz));
+}
+
 std::optional<ScheduleRecord> parse_schedule_record(const std::string& line, std::string* error) {
   const auto fail = [&](const std::string& why) -> std::optional<ScheduleRecord> {
     if (error) *error = why;

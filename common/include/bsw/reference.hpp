@@ -140,6 +140,11 @@ struct ScheduleRecord {
   bool landed = false;
 };
 constexpr double kScheduleRecordPeriod_s = 0.1;
+/// The schedule tick a restarted leader process holds at (bsw_leader --restart): kReferenceDecay_s
+/// after the record's, where the leader agents' decelerated references came to rest (v0 tau
+/// further on: exactly the schedule's pose tau later on a leg of constant velocity); the record's
+/// own tick when it was held or landed (its references were at rest already).
+std::int64_t restart_schedule_step(const ScheduleRecord& r, double control_hz);
 std::string format_schedule_record(const ScheduleRecord& r);
 /// The record of one line, or nothing with `error` saying what is wrong with it.
 std::optional<ScheduleRecord> parse_schedule_record(const std::string& line, std::string* error);
