@@ -38,5 +38,5 @@ echo "clang_build: built in $(( $(date +%s) - start )) s"
 "$out/tests/bsw_tests"
 golden=$("$out/tests/bsw_tests" "[golden]" 2>&1) || { echo "$golden"; exit 1; }
 echo "$golden" | tail -2
-echo "$golden" | grep -q "All tests passed ([0-9]* assertions in 1 test case)" || { echo "clang_build: the golden test did not run" >&2; exit 1; }
+grep -q "All tests passed ([0-9]* assertions in 1 test case)" <<< "$golden" || { echo "clang_build: the golden test did not run" >&2; exit 1; }
 echo "clang_build: golden initial states pass under clang; total $(( $(date +%s) - start )) s"

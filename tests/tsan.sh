@@ -40,7 +40,10 @@ rm -rf "$mixed" "$out/run" "$out"/tsan.*
 mkdir -p "$mixed/agent"
 for d in sim leader monitor share; do ln -s "$main/$d" "$mixed/$d"; done
 ln -s "$build/agent/bsw_agent" "$mixed/agent/bsw_agent"
-if ! nm "$build/agent/bsw_agent" | grep -q ' U __tsan_'; then
+# Not `nm | grep -q`: under pipefail, grep leaving at the first match can kill nm with SIGPIPE,
+# and the pipeline then fails though the symbol is there (it did so in CI).
+tsan_symbols=$(nm "$build/agent/bsw_agent" | grep -c ' U __tsan_' || true)
+if [ "$tsan_symbols" -eq 0 ]; then
   echo "tsan: $build/agent/bsw_agent is not instrumented" >&2
   exit 1
 fi

@@ -181,7 +181,7 @@ class TestSignals:
         # (TestAgentKilled), the run ends lost, the script says which process died of what, and
         # removes the shared memory the dead process could not (the leftovers check below).
         killed_out = d / "sq_kill"
-        k = run_square(launcher, "run_square_kill", build_dir, domain, "--clock", "sim", "--duration", 20,
+        k = run_square(launcher, "run_square_kill", build_dir, domain, "--clock", "sim", "--duration", 8,
                        "--out", killed_out, "--no-report")
         wait_until(lambda: flown(killed_out, 2.0), timeout=120, what="the square to fly 2 s", process=k, interval=0.1)
         agent3 = [pid for pid, cmd in processes_on_domain(domain) if "bsw_agent" in cmd and " --id 3 " in f"{cmd} "]
@@ -621,36 +621,43 @@ class TestRogueSamples:
     RECEIVERS = ("agent_1", "agent_2", "agent_3", "agent_4", "leader", "monitor")  # agent 1's neighbours: 2, 3, 4
 
     @pytest.fixture(scope="class")
-    def runs(self, launcher, build_dir, domain, workdir):
+    def runs(self, launcher, build_dir, domain, spare_domain, workdir):
         d = workdir / "rogue"
         d.mkdir()
         rogue = build_dir / "tests" / "rogue" / "bsw_rogue"
         found = {}
-        cases = (("sim", SQUARE, self.SIM_SECONDS, 8), ("real", square_200hz(d / "square200.yaml"), self.RT_SECONDS, 10))
-        for clock, scenario, seconds, attack in cases:
-            swarm = run_square(launcher, f"rogue_swarm_{clock}", build_dir, domain, "--scenario", scenario, "--clock", clock,
+        flying = {}
+        # The two swarms fly at once, on two domains: the real-time one first (at 200 Hz), then
+        # the lockstep one, once the duplicate of the first has been refused.
+        cases = (("real", spare_domain, square_200hz(d / "square200.yaml"), self.RT_SECONDS, 10),
+                 ("sim", domain, SQUARE, self.SIM_SECONDS, 8))
+        for clock, on, scenario, seconds, attack in cases:
+            swarm = run_square(launcher, f"rogue_swarm_{clock}", build_dir, on, "--scenario", scenario, "--clock", clock,
                                "--duration", seconds, "--out", d / clock, "--no-report")
             # The rogue waits until it hears agent 1, then attacks; in real time from 10 s into the
             # flight (after the common start), in lockstep at once.
-            r = launcher.start(f"rogue_{clock}", [rogue, "--domain", domain, "--scenario", scenario, "--clock", clock,
+            r = launcher.start(f"rogue_{clock}", [rogue, "--domain", on, "--scenario", scenario, "--clock", clock,
                                                   "--qos-file", build_dir / "share" / "bearingswarm" / "bearingswarm_qos.xml",
                                                   "--target", 1, "--leader", 1, "--seconds", attack,
                                                   *(["--not-before", 10] if clock == "real" else [])])
             # A second process for agent 2, started once the first one flies: it must refuse.
             wait_until(lambda: re.search(r"^\S+ \S+ agent 2 \(leader\)", text_of(d / clock / "logs" / "agent_2.log"), re.M),
                        120, "agent 2 flying", process=swarm)
-            dup = launcher.run(f"duplicate_{clock}", [build_dir / "agent" / "bsw_agent", "--id", 2, "--domain", domain,
+            dup = launcher.run(f"duplicate_{clock}", [build_dir / "agent" / "bsw_agent", "--id", 2, "--domain", on,
                                                       "--scenario", scenario, "--clock", clock], timeout=60)
+            flying[clock] = (swarm, r)
+            found[clock] = dict(out=d / clock, dup_rc=dup.returncode, dup=dup.output())
+        for clock, (swarm, r) in flying.items():
             rc = swarm.wait(timeout=600)
             r.wait(timeout=60)
             print("\n".join(swarm.output().rstrip("\n").split("\n")[-9:]))
             print(r.output())
-            found[clock] = dict(rc=rc, rogue_rc=r.returncode, rogue=r.output(), out=d / clock,
-                                dup_rc=dup.returncode, dup=dup.output())
+            found[clock].update(rc=rc, rogue_rc=r.returncode, rogue=r.output())
         inproc = launcher.run("rogue_inproc", [build_dir / "sim" / "bsw_simulate", SQUARE, "--duration", self.SIM_SECONDS,
                                                "--out", d / "inproc", "-q"], timeout=120)
         found["inproc"] = dict(rc=inproc.returncode, out=d / "inproc")
-        found["leftovers"] = stop_and_check_shared_memory(launcher, domain)
+        killed, shm = stop_and_check_shared_memory(launcher, domain)
+        found["leftovers"] = (killed, shm + shared_memory_files(spare_domain))
         return found
 
     @pytest.mark.parametrize("clock", ["sim", "real"])
@@ -835,7 +842,8 @@ def log_time(line):
 
 class TestAgentKilled:
     """An agent of the square is killed with SIGKILL in mid-flight: leader agent 1 under the
-    simulated clock, follower 3 in real time. Its neighbours find it lost after kLivenessTimeout_s
+    simulated clock, follower 3 in real time (at 200 Hz; the two swarms fly at once, on two
+    domains, the lockstep one started once the real-time one has its replacement). Its neighbours find it lost after kLivenessTimeout_s
     (2 s) of silence and fly on without it (each xi_i stays nonsingular over the neighbours left,
     Lemma 1), and the lockstep does not wait for it; the leader process, which paces the lockstep
     on its leader agents, finds leader 1 lost by the same rule (PeerWatch) and publishes on for
@@ -852,19 +860,22 @@ class TestAgentKilled:
         return request.param
 
     @pytest.fixture(scope="class")
-    def runs(self, launcher, build_dir, domain, workdir):
+    def runs(self, launcher, build_dir, domain, spare_domain, workdir):
         d = workdir / "killed"
         d.mkdir()
         found = {}
-        for clock in ("sim", "real"):
-            killed = self.KILLED[clock]
+        flying = {}
+        domains = {"real": spare_domain, "sim": domain}
+        scenarios = {"real": square_200hz(d / "square200.yaml"), "sim": SQUARE}
+        for clock in ("real", "sim"):
+            killed, on = self.KILLED[clock], domains[clock]
             out = d / clock
-            p = run_square(launcher, f"kill_{clock}", build_dir, domain, "--clock", clock, "--duration", self.SECONDS,
-                           "--out", out, "--no-report")
+            p = run_square(launcher, f"kill_{clock}", build_dir, on, "--clock", clock, "--duration", self.SECONDS,
+                           "--scenario", scenarios[clock], "--out", out, "--no-report")
             wait_until(lambda: flown(out, 3.0), timeout=120, what="the square to fly 3 s", process=p, interval=0.05)
-            victim = [(pid, cmd) for pid, cmd in processes_on_domain(domain)
+            victim = [(pid, cmd) for pid, cmd in processes_on_domain(on)
                       if "bsw_agent" in cmd and f" --id {killed} " in f"{cmd} "]
-            assert len(victim) == 1, processes_on_domain(domain)
+            assert len(victim) == 1, processes_on_domain(on)
             pid, cmd = victim[0]
             argv = Path(f"/proc/{pid}/cmdline").read_bytes().rstrip(b"\0").split(b"\0")
             # A replacement while the original is alive refuses: it hears the original's status.
@@ -876,12 +887,14 @@ class TestAgentKilled:
                        what=f"the neighbours to find agent {killed} lost", process=p)
             # The replacement, with the dead process's options and --rejoin.
             r = launcher.start(f"rejoin_{clock}", [a.decode() for a in argv] + ["--rejoin"])
-            rc = p.wait(timeout=600)
-            rrc = r.popen.wait(timeout=120)
-            found[clock] = dict(rc=rc, rejoin_rc=rrc, rejoin=r.output(), out=out, killed_at=killed_at, log=p.output(),
-                                killed=killed, neighbours=self.NEIGHBOURS[killed],
+            flying[clock] = (p, r)
+            found[clock] = dict(out=out, killed_at=killed_at, killed=killed, neighbours=self.NEIGHBOURS[killed],
                                 early_rc=early.returncode, early=early.output())
-        found["leftovers"] = stop_and_check_shared_memory(launcher, domain)
+        for clock, (p, r) in flying.items():
+            found[clock].update(rc=p.wait(timeout=600), rejoin_rc=r.popen.wait(timeout=120), rejoin=r.output(),
+                                log=p.output())
+        killed, shm = stop_and_check_shared_memory(launcher, domain)
+        found["leftovers"] = (killed, shm + shared_memory_files(spare_domain))
         return found
 
     def neighbour_lines(self, run, j):
