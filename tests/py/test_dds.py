@@ -360,7 +360,7 @@ class TestCommands:
     def flown(self, launcher, build_dir, domain, workdir):
         out = workdir / "commands" / "cmd"
         command = [build_dir / "leader" / "bsw_command"]
-        p = run_square(launcher, "commands", build_dir, domain, "--clock", "sim", "--duration", 80, "--out", out,
+        p = run_square(launcher, "commands", build_dir, domain, "--clock", "sim", "--duration", 60, "--out", out,
                        "--no-report")
         # The swarm's processes are being started once run_square.sh has made the logs folder;
         # each command waits (at most 30 s) for its 5 readers: 4 agents and the leader process.
@@ -372,22 +372,22 @@ class TestCommands:
         time.sleep(2.0)
         never.signal(signal.SIGKILL)
         # The HOLD, killed once it has sent (its readers acknowledged it) while it lingers.
-        hold = launcher.start("command_hold", command + ["hold", "--at-step", 30000, "--domain", domain, "--seq", 2,
+        hold = launcher.start("command_hold", command + ["hold", "--at-step", 20000, "--domain", domain, "--seq", 2,
                                                          "--readers", 5, "--wait", 30, "--linger", 600])
         wait_until(lambda: "hold sent" in hold.output(), timeout=60, what="the HOLD to be sent", process=hold)
         hold.signal(signal.SIGKILL)
         killed = [never.popen.wait(timeout=10), hold.popen.wait(timeout=10)]
         commands = [launcher.run(f"command_{kind}", command + [kind, "--at-step", step, "--domain", domain, "--seq", seq,
                                                                "--readers", 5, "--wait", 30], timeout=90)
-                    for kind, step, seq in (("resume", 40000, 3), ("land", 50000, 4))]
+                    for kind, step, seq in (("resume", 30000, 3), ("land", 36000, 4))]
         rc = p.wait(timeout=600)
         print("\n".join(p.output().rstrip("\n").split("\n")[-4:]))
         for c in commands:
             print(c.output().rstrip("\n"))
         # The same commands in one process (the core's reference generator and run policy).
-        inproc = launcher.run("commands_inproc", [build_dir / "sim" / "bsw_simulate", SQUARE, "--duration", 80,
-                                                  "--command", "hold@30", "--command", "resume@40",
-                                                  "--command", "land@50", "--out", out.parent / "inproc", "-q"],
+        inproc = launcher.run("commands_inproc", [build_dir / "sim" / "bsw_simulate", SQUARE, "--duration", 60,
+                                                  "--command", "hold@20", "--command", "resume@30",
+                                                  "--command", "land@36", "--out", out.parent / "inproc", "-q"],
                               timeout=120)
         left_running, shm = stop_and_check_shared_memory(launcher, domain)
         # A participant killed with SIGKILL pins the shared-memory ports it had opened (the
@@ -418,8 +418,8 @@ class TestCommands:
         # never "every phase passed" (the phases after the landing were not flown).
         assert flown["rc"] == 5
         assert run.summary["outcome"] == "landed" and run.summary["pass"] is False
-        assert run.summary["t_end"] == 70  # LAND at 50 s + the 20 s the agents keep controlling
-        assert re.search(r"^LANDED: landed, 70000 control steps", flown["log"], re.M)
+        assert run.summary["t_end"] == 56  # LAND at 36 s + the 20 s the agents keep controlling
+        assert re.search(r"^LANDED: landed, 56000 control steps", flown["log"], re.M)
         assert "run_square.sh: the swarm LANDED" in flown["log"]
 
     def test_the_in_process_run_with_the_same_commands_is_the_same_bit_for_bit(self, flown):
@@ -433,35 +433,36 @@ class TestCommands:
 
     def test_every_command_reached_its_5_readers(self, flown):
         assert [c.returncode for c in flown["commands"]] == [0, 0]
-        assert re.search(r"^hold sent \(seq 2, step 30000\) to 5 readers$", flown["hold"], re.M)
+        assert re.search(r"^hold sent \(seq 2, step 20000\) to 5 readers$", flown["hold"], re.M)
 
     def test_the_killed_command_processes_died_of_sigkill_and_the_first_sent_nothing(self, flown):
         assert flown["killed"] == [-signal.SIGKILL, -signal.SIGKILL]
         assert "sent" not in flown["never"]
 
     def test_before_hold_the_swarm_translates(self, run):
-        print(f"max speed at 29 s {self.speed(run, 29):.6f}, at 40 s {self.speed(run, 40):.6f}, "
-              f"at 49 s {self.speed(run, 49):.6f}, at 70 s {self.speed(run, 70):.6f}; "
-              f"max bearing error at 40 s {self.bearing(run, 40):.3e}")
-        assert self.speed(run, 29) > 0.4
+        print(f"max speed at 19 s {self.speed(run, 19):.6f}, at 30 s {self.speed(run, 30):.6f}, "
+              f"at 35 s {self.speed(run, 35):.6f}, at 56 s {self.speed(run, 56):.6f}; "
+              f"max bearing error at 30 s {self.bearing(run, 30):.3e}")
+        assert self.speed(run, 19) > 0.4
 
     def test_hold_stops_the_translation_within_10_s(self, run):
-        assert self.speed(run, 40) < 0.05
+        assert self.speed(run, 30) < 0.05
 
     def test_hold_keeps_the_formation(self, run):
-        assert self.bearing(run, 40) < 1e-3
+        # Still converging while held (1.3e-2 at the HOLD, 7.1e-4 10 s later): it goes on.
+        assert self.bearing(run, 30) < 1e-3
 
     def test_resume_continues_the_schedule(self, run):
-        assert self.speed(run, 49) > 0.4
+        assert self.speed(run, 35) > 0.4
 
     def test_land_brings_every_agent_to_rest(self, run):
-        assert len(np.flatnonzero(run.agents.present[run.agents.at(70)])) == 4, "every agent at 70 s"
-        assert self.speed(run, 70) < 0.01
+        assert len(np.flatnonzero(run.agents.present[run.agents.at(56)])) == 4, "every agent at 56 s"
+        assert self.speed(run, 56) < 0.01
 
-    def test_after_land_every_loop_stopped_before_the_80_s_end(self, run):
+    def test_after_land_every_loop_stopped_before_the_60_s_end(self, run):
         last = float(run.agents.times[-1])
         print(f"last sample at {last} s")
-        assert last < 75
+        assert last < 58
 
     def test_no_process_of_the_swarm_had_to_be_killed(self, flown):
         assert flown["left_running"] == []
