@@ -24,7 +24,7 @@ import os
 
 import numpy as np
 
-FORMAT_VERSION = 5              # summary.json's format_version this reader reads
+FORMAT_VERSION = 6              # summary.json's format_version this reader reads
 FILES = ("agents.csv", "edges.csv", "summary.json", "scenario.yaml")   # what a run folder holds
 
 AGENT_COLUMNS = ("t", "agent", "role", "px", "py", "pz", "vx", "vy", "vz", "qw", "qx", "qy", "qz",
@@ -41,7 +41,8 @@ ATTITUDE_GAINS = {"kq": NUMBER, "kw": NUMBER}
 RESOLVED_LAYOUT = {   # the scenario as loaded, defaults applied; angles in radians
     "name": None, "description": None, "seed": None, "duration": NUMBER, "dynamics": None,
     "rates": {"control_hz": NUMBER, "integration_hz": NUMBER, "log_hz": NUMBER},
-    "link": {"max_age_periods": None, "drop": NUMBER, "burst_length": NUMBER, "delay_periods": None},
+    "link": {"max_age_periods": None, "drop": NUMBER, "burst_length": NUMBER, "delay_periods": None,
+             "edges": [{"from": None, "to": None, "drop": NUMBER, "burst_length": NUMBER, "delay_periods": None}]},
     "gains": {"formation": FORMATION_GAINS, "attitude": ATTITUDE_GAINS,
               "leader_position": FORMATION_GAINS, "leader_attitude": ATTITUDE_GAINS},
     "thresholds": {"final": {"max_bearing_error": NUMBER, "max_attitude_error": NUMBER}},

@@ -565,7 +565,7 @@ def link_faults(link):
     """The link's faults in words: 'none' for the perfect link of the paper's reproduction."""
     parts = []
     if link["drop"] > 0:
-        parts.append(f"{num(100 * link['drop'])} % of samples lost, "
+        parts.append(f"{num(round(100 * link['drop'], 9))} % of samples lost, "
                      + (f"in bursts of {num(link['burst_length'])} on average" if link["burst_length"] > 0
                         else "independently"))
     if link["delay_periods"] > 0:
@@ -584,6 +584,7 @@ def section_scenario(run):
                            f"log {num(rates['log_hz'])}"],
             ["link: max_age_periods", sc["link"]["max_age_periods"]],
             ["link: faults", link_faults(sc["link"])]]
+    rows += [[f"link: from {e['from']} to {e['to']}", link_faults(e)] for e in sc["link"]["edges"]]
     rows += [[f"gains: {k} ({GAIN_GLOSS.get(k, '')})", named(v)] for k, v in sc["gains"].items()]
     rows += [["schedule: base_velocity [m/s]", vector(schedule["base_velocity"])],
              ["schedule: origin [m]", vector(schedule["origin"])],

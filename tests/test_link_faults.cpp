@@ -7,6 +7,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "bsw/agent_runtime.hpp"
 #include "bsw/link.hpp"
 #include "bsw/rng.hpp"
 #include "bsw/simulator.hpp"
@@ -49,7 +50,7 @@ RunSummary square_with(const LinkFaults& f, double duration = 0.0) {
   Scenario s = load_scenario(kDir + "square.yaml");
   LinkParams link = s.link;
   link.faults = f;
-  set_link(s, link, "test");
+  set_link(s, link, s.link_edges, "test");
   SimOptions opt;
   if (duration > 0.0) opt.duration_s = duration;
   return simulate(s, opt);
@@ -174,7 +175,7 @@ TEST_CASE("Link faults are validated in the scenario and on the command line, an
   LinkParams bad = s.link;
   bad.faults.delay_periods = 9;
   try {
-    set_link(s, bad, "command line");
+    set_link(s, bad, s.link_edges, "command line");
     FAIL("a delay beyond max_age_periods was accepted");
   } catch (const ScenarioError& e) {
     CHECK(std::string(e.what()).rfind("command line: link.delay_periods: exceeds link.max_age_periods (5)", 0) == 0);
@@ -183,7 +184,7 @@ TEST_CASE("Link faults are validated in the scenario and on the command line, an
   // The feed-forward lag of law (22) grows with the delay: (1 + d) times.
   LinkParams delayed = s.link;
   delayed.faults.delay_periods = 3;
-  set_link(s, delayed, "test");
+  set_link(s, delayed, s.link_edges, "test");
   CHECK(s.checks.ff_lag_s == Approx(4.0 * before.checks.ff_lag_s).epsilon(1e-12));
   CHECK(s.checks.ff_lag_limit_s == before.checks.ff_lag_limit_s);
   // Links seed by direction: i's link from j is not j's link from i.
@@ -325,4 +326,114 @@ TEST_CASE("A follower that hears nobody coasts for kCoastLimit_s, then brakes to
   CHECK(rt.truth().v_W.norm() == Approx(expected).epsilon(0.02));
   CHECK(rt.truth().v_W.norm() < 0.2);  // exp(-2) = 0.135
   CHECK(std::abs(rt.truth().v_W.z()) < 1e-12);  // at its altitude
+}
+
+namespace {
+std::string file_text(const std::string& name) {
+  std::ifstream in(kDir + name);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+/// The square with a `link:` section of this text.
+Scenario square_with_link(const std::string& link_yaml) { return parse_scenario(file_text("square.yaml") + link_yaml, "edges.yaml"); }
+
+std::string refusal(const std::string& scenario, const std::string& link_yaml) {
+  try {
+    parse_scenario(file_text(scenario) + link_yaml, "edges.yaml");
+  } catch (const ScenarioError& e) {
+    return e.what();
+  }
+  return "accepted";
+}
+}  // namespace
+
+TEST_CASE("link.edges: a link's own faults, by direction, in every agent's runtime; refused when wrong", "[link][faults]") {
+  const std::string edges =
+      "link:\n  drop: 0.1\n  edges:\n"
+      "    - {between: [1, 3], drop: 0.6, burst_length: 8}\n"
+      "    - {from: 2, to: 4, delay_periods: 2}\n";
+  const Scenario s = square_with_link(edges);
+  REQUIRE(s.link_edges.size() == 3);
+  // between: both directions, the fields it gives; the others are the link's.
+  for (const auto& [to, from] : {std::pair{3, 1}, std::pair{1, 3}}) {
+    const LinkFaults f = link_params(s, to, from).faults;
+    CHECK(f.drop == 0.6);
+    CHECK(f.burst_length == 8.0);
+    CHECK(f.delay_periods == 0);
+  }
+  // from/to: that direction only.
+  CHECK(link_params(s, 4, 2).faults.delay_periods == 2);
+  CHECK(link_params(s, 4, 2).faults.drop == 0.1);
+  CHECK(link_params(s, 2, 4).faults.delay_periods == 0);
+  CHECK(link_params(s, 2, 1).faults.drop == 0.1);
+  CHECK(link_params(s, 2, 1).faults.burst_length == 0.0);
+  CHECK(max_link_delay_periods(s) == 2);
+  // The feed-forward check takes the worst link: the lag of a delay of 2 periods, (1 + 2) times.
+  const Scenario plain = load_scenario(kDir + "square.yaml");
+  CHECK(s.checks.ff_lag_s == Approx(3.0 * plain.checks.ff_lag_s).epsilon(1e-12));
+
+  // Every agent's runtime has them, link by link (AgentRuntime, the same in both executions).
+  const auto initial = initial_states(s);
+  for (int i = 0; i < static_cast<int>(s.agents.size()); ++i) {
+    AgentRuntime rt(s, i, initial[static_cast<size_t>(i)]);
+    for (size_t n = 0; n < rt.neighbors().size(); ++n) {
+      const int from = s.agents[static_cast<size_t>(rt.neighbors()[n])].id, to = s.agents[static_cast<size_t>(i)].id;
+      CAPTURE(from, to);
+      const LinkFaults want = link_params(s, to, from).faults, got = rt.link(n).params().faults;
+      CHECK(got.drop == want.drop);
+      CHECK(got.burst_length == want.burst_length);
+      CHECK(got.delay_periods == want.delay_periods);
+    }
+  }
+
+  // The run flies them: it passes, and differs from the run with the default on every link.
+  SimOptions opt;
+  opt.duration_s = 30.0;
+  const RunSummary own = simulate(s, opt);
+  const RunSummary uniform = simulate(square_with_link("link:\n  drop: 0.1\n"), opt);
+  CHECK(own.outcome == Outcome::completed);
+  CHECK(own.final.max_bearing_error_end < 1e-2);
+  CHECK(own.final.max_bearing_error_end != uniform.final.max_bearing_error_end);
+
+  // The command line sets a fault on every link, the ones with faults of their own too; a value
+  // refused names the link.
+  Scenario changed = s;
+  LinkParams all = changed.link;
+  all.faults.drop = 0.2;
+  std::vector<EdgeLinkFaults> own_links = changed.link_edges;
+  for (EdgeLinkFaults& e : own_links) e.faults.drop = 0.2;
+  set_link(changed, all, own_links, "command line");
+  CHECK(link_params(changed, 3, 1).faults.drop == 0.2);
+  CHECK(link_params(changed, 3, 1).faults.burst_length == 8.0);
+  CHECK(link_params(changed, 4, 2).faults.delay_periods == 2);
+  own_links.front().faults.drop = 1.5;
+  try {
+    set_link(changed, all, own_links, "command line");
+    FAIL("a drop of 1.5 was accepted");
+  } catch (const ScenarioError& e) {
+    CHECK(std::string(e.what()) == "command line: link.drop of the link from agent 1 to agent 3: must be in [0, 1)");
+  }
+  CHECK(link_params(changed, 3, 1).faults.drop == 0.2);  // unchanged
+
+  // Refused, with the entry and the reason.
+  const auto refused = [](const std::string& scenario, const std::string& entry) {
+    return refusal(scenario, "link:\n  edges:\n    - " + entry + "\n");
+  };
+  CHECK(refused("cube.yaml", "{between: [1, 8], drop: 0.3}") ==
+        "edges.yaml: link.edges[0]: agents 1 and 8 are not neighbours (adjacency): there is no link between them");
+  CHECK(refused("square.yaml", "{between: [1, 9], drop: 0.3}") == "edges.yaml: link.edges[0].between[1]: unknown agent id 9");
+  CHECK(refused("square.yaml", "{from: 1, to: 1, drop: 0.3}") == "edges.yaml: link.edges[0]: agent 1 has no link to itself");
+  CHECK(refused("square.yaml", "{from: 1, drop: 0.3}") ==
+        "edges.yaml: link.edges[0]: give between: [id_i, id_j] (both directions) or from and to (one)");
+  CHECK(refused("square.yaml", "{between: [1, 2], from: 1, to: 2, drop: 0.3}") ==
+        "edges.yaml: link.edges[0]: give either between or from and to, not both");
+  CHECK(refused("square.yaml", "{between: [1, 2]}") ==
+        "edges.yaml: link.edges[0]: gives no fault (drop, burst_length or delay_periods)");
+  CHECK(refused("square.yaml", "{between: [1, 2], drop: 1.2}") == "edges.yaml: link.edges[0].drop: must be in [0, 1)");
+  CHECK(refused("square.yaml", "{between: [1, 2], delay_periods: 6}").rfind("edges.yaml: link.edges[0].delay_periods: exceeds", 0) == 0);
+  CHECK(refused("square.yaml", "{between: [1, 2], loss: 0.3}").rfind("edges.yaml: link.edges[0].loss: unknown key", 0) == 0);
+  CHECK(refusal("square.yaml", "link:\n  edges:\n    - {between: [1, 3], drop: 0.3}\n    - {from: 3, to: 1, drop: 0.5}\n") ==
+        "edges.yaml: link.edges[1]: the link from agent 3 to agent 1 is given faults twice");
 }

@@ -21,23 +21,29 @@ void add_rt_priority_option(CLI::App& app, int& priority) {
 void add_link_options(CLI::App& app, LinkOverrides& o) {
   app.add_option("--link-drop", o.drop,
                  "Link faults: the fraction of every neighbour sample lost (broadcast and measurement, each its own "
-                 "seeded draws), in [0, 1); default: the scenario's link.drop");
+                 "seeded draws), in [0, 1), on every link (link.edges' own too); default: the scenario's");
   app.add_option("--link-burst", o.burst_length,
-                 "Link faults: losses come in bursts of this mean length [samples]; 0: independent; default: the "
-                 "scenario's link.burst_length");
+                 "Link faults: losses come in bursts of this mean length [samples]; 0: independent; on every link "
+                 "(link.edges' own too); default: the scenario's");
   app.add_option("--link-delay", o.delay_periods,
                  "Link faults: every sample is usable this many control periods after it was sent (at most "
-                 "link.max_age_periods); default: the scenario's link.delay_periods");
+                 "link.max_age_periods), on every link (link.edges' own too); default: the scenario's");
 }
 
 bool apply_link_overrides(Scenario& s, const LinkOverrides& o) {
   if (!o.drop && !o.burst_length && !o.delay_periods) return true;
+  // Every link: the scenario's default and the links with faults of their own alike.
+  const auto apply = [&](LinkFaults& f) {
+    if (o.drop) f.drop = *o.drop;
+    if (o.burst_length) f.burst_length = *o.burst_length;
+    if (o.delay_periods) f.delay_periods = *o.delay_periods;
+  };
   LinkParams link = s.link;
-  if (o.drop) link.faults.drop = *o.drop;
-  if (o.burst_length) link.faults.burst_length = *o.burst_length;
-  if (o.delay_periods) link.faults.delay_periods = *o.delay_periods;
+  apply(link.faults);
+  std::vector<EdgeLinkFaults> edges = s.link_edges;
+  for (EdgeLinkFaults& e : edges) apply(e.faults);
   try {
-    set_link(s, link, "command line");
+    set_link(s, link, edges, "command line");
   } catch (const ScenarioError& e) {
     std::fprintf(stderr, "error: %s\n", e.what());
     return false;

@@ -17,7 +17,10 @@ AgentRuntime::AgentRuntime(const Scenario& s, int index, const RigidBodyState& i
   // that the in-process simulator and the agent processes lose the same samples.
   const int own_id = s.agents[static_cast<size_t>(index)].id;
   links_.reserve(neighbors_.size());
-  for (const int j : neighbors_) links_.emplace_back(s.link, link_seed(s.seed, own_id, s.agents[static_cast<size_t>(j)].id));
+  for (const int j : neighbors_) {
+    const int sender = s.agents[static_cast<size_t>(j)].id;
+    links_.emplace_back(link_params(s, own_id, sender), link_seed(s.seed, own_id, sender));
+  }
   inputs_.resize(neighbors_.size());
 }
 

@@ -89,7 +89,7 @@ Analysis analyse(const Scenario& s) {
   // are those of B_FF, so only a unique target has them.
   if (solver.unique()) {
     const FeedforwardCheck ff = feedforward_check(solver.feedforward_nu_min(), s.formation, s.rates.control_hz,
-                                                  s.link.faults.delay_periods);
+                                                  max_link_delay_periods(s));
     a.checks.ff_nu_min = ff.nu_min;
     a.checks.ff_lag_s = ff.lag_s;
     a.checks.ff_lag_limit_s = ff.limit_s;

@@ -105,7 +105,14 @@ std::string json_resolved_scenario(const Scenario& s) {
        json_number(s.rates.integration_hz) + ", \"log_hz\": " + json_number(s.rates.log_hz) + "},\n";
   j += "    \"link\": {\"max_age_periods\": " + std::to_string(s.link.max_age_periods) + ", \"drop\": " +
        json_number(s.link.faults.drop) + ", \"burst_length\": " + json_number(s.link.faults.burst_length) +
-       ", \"delay_periods\": " + std::to_string(s.link.faults.delay_periods) + "},\n";
+       ", \"delay_periods\": " + std::to_string(s.link.faults.delay_periods) + ",\n             \"edges\": [";
+  for (size_t k = 0; k < s.link_edges.size(); ++k) {
+    const EdgeLinkFaults& e = s.link_edges[k];
+    j += std::string(k ? ", " : "") + "{\"from\": " + std::to_string(e.from) + ", \"to\": " + std::to_string(e.to) +
+         ", \"drop\": " + json_number(e.faults.drop) + ", \"burst_length\": " + json_number(e.faults.burst_length) +
+         ", \"delay_periods\": " + std::to_string(e.faults.delay_periods) + "}";
+  }
+  j += "]},\n";
   j += "    \"gains\": {\"formation\": " + json_formation_gains(s.formation) + ", \"attitude\": " +
        json_attitude_gains(s.sync) + ",\n";
   j += "              \"leader_position\": " + json_formation_gains(s.leader_position) + ", \"leader_attitude\": " +

@@ -198,7 +198,7 @@ void read_header(const Reader& rd, const YAML::Node& root, Scenario& s) {
 void read_link(const Reader& rd, const YAML::Node& root, Scenario& s) {
   if (!root["link"]) return;
   const YAML::Node l = root["link"];
-  rd.keys(l, "link", {"max_age_periods", "drop", "burst_length", "delay_periods"});
+  rd.keys(l, "link", {"max_age_periods", "drop", "burst_length", "delay_periods", "edges"});
   if (l["max_age_periods"]) s.link.max_age_periods = rd.integer(l["max_age_periods"], "link.max_age_periods");
   if (l["drop"]) s.link.faults.drop = rd.number(l["drop"], "link.drop");
   if (l["burst_length"]) s.link.faults.burst_length = rd.number(l["burst_length"], "link.burst_length");
@@ -285,6 +285,55 @@ int agent_index(const Reader& rd, const Scenario& s, const YAML::Node& node, con
   const int i = s.index_of(id);
   if (i < 0) rd.fail(path, "unknown agent id " + std::to_string(id));
   return i;
+}
+
+/// The links with faults of their own (`link.edges`, after the agents and the adjacency): each
+/// entry names a pair of neighbours, both directions (`between: [i, j]`) or one (`from: i, to: j`),
+/// and the faults that differ from the scenario's link; the others are the link's.
+void read_link_edges(const Reader& rd, const YAML::Node& root, Scenario& s) {
+  if (!root["link"] || !root["link"]["edges"]) return;
+  const YAML::Node e = root["link"]["edges"];
+  if (!e.IsSequence()) rd.fail("link.edges", "expected a list of {between: [id_i, id_j], ...} or {from: id_i, to: id_j, ...}");
+  const auto neighbours = [&](int i, int j) {
+    const auto& n = s.graph.neighbors(i);
+    return std::any_of(n.begin(), n.end(), [&](const Graph::Neighbor& x) { return x.index == j; });
+  };
+  for (size_t k = 0; k < e.size(); ++k) {
+    const std::string f = "link.edges[" + std::to_string(k) + "]";
+    rd.keys(e[k], f, {"between", "from", "to", "drop", "burst_length", "delay_periods"});
+    std::vector<std::pair<int, int>> pairs;  // (from, to), indices
+    if (e[k]["between"]) {
+      if (e[k]["from"] || e[k]["to"]) rd.fail(f, "give either between or from and to, not both");
+      const YAML::Node b = e[k]["between"];
+      if (!b.IsSequence() || b.size() != 2) rd.fail(f + ".between", "expected [id_i, id_j]");
+      const int i = agent_index(rd, s, b[0], f + ".between[0]");
+      const int j = agent_index(rd, s, b[1], f + ".between[1]");
+      pairs = {{i, j}, {j, i}};
+    } else {
+      if (!e[k]["from"] || !e[k]["to"]) rd.fail(f, "give between: [id_i, id_j] (both directions) or from and to (one)");
+      pairs = {{agent_index(rd, s, e[k]["from"], f + ".from"), agent_index(rd, s, e[k]["to"], f + ".to")}};
+    }
+    const auto [i0, j0] = pairs.front();
+    const std::string id_i = std::to_string(s.agents[static_cast<size_t>(i0)].id);
+    const std::string id_j = std::to_string(s.agents[static_cast<size_t>(j0)].id);
+    if (i0 == j0) rd.fail(f, "agent " + id_i + " has no link to itself");
+    if (!neighbours(i0, j0)) rd.fail(f, "agents " + id_i + " and " + id_j + " are not neighbours (adjacency): there is no link between them");
+    if (!e[k]["drop"] && !e[k]["burst_length"] && !e[k]["delay_periods"]) rd.fail(f, "gives no fault (drop, burst_length or delay_periods)");
+    LinkParams p = s.link;
+    if (e[k]["drop"]) p.faults.drop = rd.number(e[k]["drop"], f + ".drop");
+    if (e[k]["burst_length"]) p.faults.burst_length = rd.number(e[k]["burst_length"], f + ".burst_length");
+    if (e[k]["delay_periods"]) p.faults.delay_periods = rd.integer(e[k]["delay_periods"], f + ".delay_periods");
+    if (const auto problem = link_problem(p)) rd.fail(f + problem->field.substr(std::string("link").size()), problem->reason);
+    for (const auto& [i, j] : pairs) {
+      const int from = s.agents[static_cast<size_t>(i)].id, to = s.agents[static_cast<size_t>(j)].id;
+      for (const EdgeLinkFaults& x : s.link_edges) {
+        if (x.from == from && x.to == to) {
+          rd.fail(f, "the link from agent " + std::to_string(from) + " to agent " + std::to_string(to) + " is given faults twice");
+        }
+      }
+      s.link_edges.push_back({from, to, p.faults});
+    }
+  }
 }
 
 /// Adjacency: a symmetric non-negative matrix, an edge list, or a complete graph.
@@ -520,22 +569,50 @@ Scenario read_scenario(const std::string& text, const std::string& file) {
   read_gains(rd, root, s);
   read_agents(rd, root, s);
   read_adjacency(rd, root, s);
+  read_link_edges(rd, root, s);
   read_bearings(rd, root, s);
   read_schedule(rd, root, s);
   return s;
 }
 
-void set_link(Scenario& s, const LinkParams& link, const std::string& origin) {
+void set_link(Scenario& s, const LinkParams& link, const std::vector<EdgeLinkFaults>& edges, const std::string& origin) {
   if (const auto problem = link_problem(link)) throw ScenarioError(origin + ": " + problem->field + ": " + problem->reason);
-  // The file again, with this link: the analysis and its warnings are those of the new link.
+  for (const EdgeLinkFaults& e : edges) {
+    if (const auto problem = link_problem({link.max_age_periods, e.faults})) {
+      throw ScenarioError(origin + ": " + problem->field + " of the link from agent " + std::to_string(e.from) + " to agent " +
+                          std::to_string(e.to) + ": " + problem->reason);
+    }
+  }
+  // The file again, with these links: the analysis and its warnings are those of the new links.
   Scenario changed = read_scenario(s.source_text, s.source_path);
+  if (changed.link_edges.size() != edges.size()) throw ScenarioError(origin + ": link.edges: not the file's links");
+  for (size_t k = 0; k < edges.size(); ++k) {
+    if (changed.link_edges[k].from != edges[k].from || changed.link_edges[k].to != edges[k].to) {
+      throw ScenarioError(origin + ": link.edges: not the file's links");
+    }
+  }
   changed.link = link;
+  changed.link_edges = edges;
   Analysis a = analyse(changed);
   if (!a.ok()) throw ScenarioError(origin + ": " + a.errors.front().field + ": " + a.errors.front().reason);
   changed.checks = a.checks;
   changed.shape_W0 = std::move(a.shape_F);
   changed.warnings.insert(changed.warnings.end(), a.warnings.begin(), a.warnings.end());
   s = std::move(changed);
+}
+
+LinkParams link_params(const Scenario& s, int receiver_id, int sender_id) {
+  LinkParams p = s.link;
+  for (const EdgeLinkFaults& e : s.link_edges) {
+    if (e.from == sender_id && e.to == receiver_id) p.faults = e.faults;
+  }
+  return p;
+}
+
+int max_link_delay_periods(const Scenario& s) {
+  int d = s.link.faults.delay_periods;
+  for (const EdgeLinkFaults& e : s.link_edges) d = std::max(d, e.faults.delay_periods);
+  return d;
 }
 
 Scenario parse_scenario(const std::string& text, const std::string& file) {

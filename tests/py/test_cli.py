@@ -44,6 +44,26 @@ def test_a_bad_scenario_exits_2_naming_file_field_and_reason(launcher, sim, sour
     assert "bad.yaml: adjacency.matrix[0][1]: asymmetric" in p.output()
 
 
+# Links with faults of their own (scenarios/README, link.edges) beside the scenario's default.
+LINK_EDGES = ("link:\n  drop: 0.3\n  burst_length: 4\n  edges:\n"
+              "    - {between: [1, 3], drop: 0.6, burst_length: 8}\n    - {from: 2, to: 4, delay_periods: 3}\n")
+
+
+def test_link_options_set_every_link_the_ones_with_faults_of_their_own_too(launcher, sim, source_dir, workdir):
+    (workdir / "edges.yaml").write_text((source_dir / "scenarios" / "square.yaml").read_text() + LINK_EDGES)
+    p = launcher.run("edges", [sim, workdir / "edges.yaml", "--duration", 1, "--out", workdir / "edges", "-q",
+                               "--link-drop", 0.2, "--link-delay", 2], timeout=30)
+    assert p.returncode == 1, p.output()   # 1 s: the phases are not reached, the final error fails
+    link = read_run(workdir / "edges").summary["resolved_scenario"]["link"]
+    assert (link["drop"], link["burst_length"], link["delay_periods"]) == (0.2, 4, 2)
+    assert link["edges"] == [{"from": 1, "to": 3, "drop": 0.2, "burst_length": 8, "delay_periods": 2},
+                             {"from": 3, "to": 1, "drop": 0.2, "burst_length": 8, "delay_periods": 2},
+                             {"from": 2, "to": 4, "drop": 0.2, "burst_length": 4, "delay_periods": 2}]
+    refused = launcher.run("edges_refused", [sim, workdir / "edges.yaml", "--link-burst", 0.5], timeout=30)
+    assert refused.returncode == 2
+    assert "error: command line: link.burst_length: must be 0 (independent losses)" in refused.output()
+
+
 def test_a_missing_file_is_refused_with_exit_2(launcher, sim):
     p = launcher.run("missing", [sim, "/nonexistent.yaml"], timeout=30)
     assert p.returncode == 2

@@ -301,30 +301,38 @@ class TestNeighboursOnly:
 
 class TestLossyLockstep:
     """Link faults (30 % of the samples lost, in bursts of 4 on average, and a delay of one control
-    period) are the core's link, in the agent processes as in-process: the simulated-clock DDS run
-    with them equals bsw_simulate with them, bit for bit, and differs from the perfect link's."""
+    period on every link; 60 % in bursts of 8 between agents 1 and 3, and a delay of 3 periods from
+    agent 2 to agent 4, link.edges) are the core's link, in the agent processes as in-process: the
+    simulated-clock DDS run with them equals bsw_simulate with them, bit for bit, and differs from
+    the perfect link's and from the run with the default faults on every link."""
 
-    FAULTS = ["--link-drop", 0.3, "--link-burst", 4, "--link-delay", 1]
+    LINK = ("link:\n  drop: 0.3\n  burst_length: 4\n  delay_periods: 1\n  edges:\n"
+            "    - {between: [1, 3], drop: 0.6, burst_length: 8}\n    - {from: 2, to: 4, delay_periods: 3}\n")
     DURATION = 30
 
     @pytest.fixture(scope="class")
     def runs(self, launcher, build_dir, domain, workdir):
         d = workdir / "lossy"
-        dds = run_square(launcher, "lossy_dds", build_dir, domain, "--clock", "sim", "--duration", self.DURATION,
-                         "--out", d / "dds", "--no-report", *self.FAULTS)
+        d.mkdir()
+        scenario = d / "square_lossy.yaml"
+        scenario.write_text(SQUARE.read_text() + self.LINK)
+        dds = run_square(launcher, "lossy_dds", build_dir, domain, "--scenario", scenario, "--clock", "sim",
+                         "--duration", self.DURATION, "--out", d / "dds", "--no-report")
         rc = dds.wait(timeout=600)
         print("\n".join(dds.output().rstrip("\n").split("\n")[-10:]))
         sim = build_dir / "sim" / "bsw_simulate"
-        inproc = launcher.run("lossy_inproc", [sim, SQUARE, "--duration", self.DURATION, "--out", d / "inproc", "-q",
-                                               *self.FAULTS], timeout=120)
+        inproc = launcher.run("lossy_inproc", [sim, scenario, "--duration", self.DURATION, "--out", d / "inproc", "-q"],
+                              timeout=120)
         perfect = launcher.run("perfect_inproc", [sim, SQUARE, "--duration", self.DURATION, "--out", d / "perfect",
                                                   "-q"], timeout=120)
-        return dict(rc=rc, rc_in=inproc.returncode, rc_perfect=perfect.returncode, dir=d,
+        uniform = launcher.run("uniform_inproc", [sim, SQUARE, "--duration", self.DURATION, "--out", d / "uniform", "-q",
+                                                  "--link-drop", 0.3, "--link-burst", 4, "--link-delay", 1], timeout=120)
+        return dict(rc=rc, rc_in=inproc.returncode, rc_perfect=perfect.returncode, rc_uniform=uniform.returncode, dir=d,
                     leftovers=stop_and_check_shared_memory(launcher, domain))
 
     def test_both_runs_passed_and_so_did_the_perfect_links(self, runs):
-        # 30 s of the 40 s acquisition phase: the final threshold (1e-2) is met (6.7e-4), faults or not.
-        assert runs["rc"] == runs["rc_in"] == runs["rc_perfect"] == 0
+        # 30 s of the 40 s acquisition phase: the final threshold (1e-2) is met (6.3e-4), faults or not.
+        assert runs["rc"] == runs["rc_in"] == runs["rc_perfect"] == runs["rc_uniform"] == 0
 
     def test_agents_csv_is_identical_byte_for_byte(self, runs):
         assert first_difference(runs["dir"] / "dds" / "agents.csv", runs["dir"] / "inproc" / "agents.csv") is None
@@ -337,12 +345,17 @@ class TestLossyLockstep:
         for s in (dds, inproc):
             del s["source"], s["run"]["wall_time_s"]
         assert dds == inproc
-        assert dds["resolved_scenario"]["link"] == {"max_age_periods": 5, "drop": 0.3, "burst_length": 4,
-                                                    "delay_periods": 1}
+        assert dds["resolved_scenario"]["link"] == {
+            "max_age_periods": 5, "drop": 0.3, "burst_length": 4, "delay_periods": 1,
+            "edges": [{"from": 1, "to": 3, "drop": 0.6, "burst_length": 8, "delay_periods": 1},
+                      {"from": 3, "to": 1, "drop": 0.6, "burst_length": 8, "delay_periods": 1},
+                      {"from": 2, "to": 4, "drop": 0.3, "burst_length": 4, "delay_periods": 3}]}
 
     def test_the_faults_reached_the_agents(self, runs):
-        # The perfect link's run differs: the options were not lost on the way to the agents.
-        assert first_difference(runs["dir"] / "perfect" / "agents.csv", runs["dir"] / "inproc" / "agents.csv") is not None
+        # The perfect link's run differs, and so does the run with the default faults on every
+        # link: the links' own faults were not lost on the way to the agents.
+        for other in ("perfect", "uniform"):
+            assert first_difference(runs["dir"] / other / "agents.csv", runs["dir"] / "inproc" / "agents.csv") is not None
 
     def test_no_process_killed_no_shared_memory_left(self, runs):
         assert_no_leftovers(runs["leftovers"])

@@ -184,9 +184,9 @@ BREAKERS = {  # name: (the message after FOLDER/, a regular expression; how the 
                   lambda d: (d / "agents.csv").write_bytes((d / "agents.csv").read_bytes()[:-25])),
     "short_row": (r"agents\.csv: line 40: truncated: [0-9]+ of 17 fields", lambda d: shorten_line(d / "agents.csv", 40, 30)),
     "empty_summary": (r"summary\.json: empty file", lambda d: (d / "summary.json").write_bytes(b"")),
-    "old_summary": (r"summary\.json: format_version 4: this tool reads format_version 5 .*",
+    "old_summary": (r"summary\.json: format_version 5: this tool reads format_version 6 .*",
                     lambda d: (d / "summary.json").write_text(
-                        (d / "summary.json").read_text().replace('"format_version": 5', '"format_version": 4'))),
+                        (d / "summary.json").read_text().replace('"format_version": 6', '"format_version": 5'))),
     "no_resolved_gains": (r"summary\.json: missing key 'resolved_scenario\.gains\.leader_attitude'",
                           lambda d: edit_summary(d, lambda s: s["resolved_scenario"]["gains"].pop("leader_attitude"))),
     "bad_manoeuvre": (r"summary\.json: resolved_scenario\.schedule\.phases\[4\]\.manoeuvres\[0\]\.kind: "
@@ -295,6 +295,19 @@ def test_the_reports_gains_follow_summary_json_not_scenario_yaml(square, launche
     made = make_report(launcher, "edited", d, "-q")
     assert made.returncode == 0, made.tail()
     assert gains_of(scenario_rows(d / "report.md"), "formation")["kp"] == 0.625
+
+
+def test_the_report_names_the_links_with_faults_of_their_own(square, launcher, workdir):
+    # GIVEN a folder whose links lose 10 %, and 60 % in bursts of 8 from agent 1 to agent 3
+    d = copy_run(square, workdir, "link_edges")
+    edit_summary(d, lambda s: s["resolved_scenario"]["link"].update(
+        drop=0.1, edges=[{"from": 1, "to": 3, "drop": 0.6, "burst_length": 8, "delay_periods": 2}]))
+    # WHEN the report is made THEN its scenario table says both
+    made = make_report(launcher, "link_edges", d, "-q")
+    assert made.returncode == 0, made.tail()
+    rows = scenario_rows(d / "report.md")
+    assert rows["link: faults"] == "10.0 % of samples lost, independently"
+    assert rows["link: from 1 to 3"] == "60.0 % of samples lost, in bursts of 8.0 on average; delayed 2 control periods"
 
 
 def test_the_report_runs_with_pyyaml_unimportable(square, launcher, workdir):

@@ -98,7 +98,7 @@ def test_the_resolved_rates_seed_and_duration_are_the_files_not_the_runs(resolve
     assert (resolved["seed"], resolved["duration"]) == (seed, duration) == (2022, 210)
     run = read_run(written).summary
     assert (run["duration"], run["rates"]["log_hz"]) == (2, 50)     # --duration 2 --log-hz 50
-    assert resolved["link"] == {"max_age_periods": 5, "drop": 0, "burst_length": 0, "delay_periods": 0}
+    assert resolved["link"] == {"max_age_periods": 5, "drop": 0, "burst_length": 0, "delay_periods": 0, "edges": []}
     assert resolved["dynamics"] == "double_integrator"
 
 

@@ -50,6 +50,14 @@ struct LinkParams {
   LinkFaults faults;
 };
 
+/// A directed link whose faults are its own (the scenario's `link.edges`): agent `from`'s data,
+/// its broadcast and its truth, on the way to agent `to` (agent ids, not indices).
+struct EdgeLinkFaults {
+  int from = 0;
+  int to = 0;
+  LinkFaults faults;
+};
+
 /// Why a link is not valid, and the field it is about (nothing when it is valid): drop in
 /// [0, 1), burst_length 0 or at least max(1, drop / (1 - drop)), 0 <= delay_periods <=
 /// max_age_periods.

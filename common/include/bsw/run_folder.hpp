@@ -20,10 +20,10 @@
 
 namespace bsw {
 
-constexpr int kRunFolderFormatVersion = 5;  // 2: agents.csv gained position_error; 3: outcome, losses, edges_unjudged;
+constexpr int kRunFolderFormatVersion = 6;  // 2: agents.csv gained position_error; 3: outcome, losses, edges_unjudged;
                                             // 4: summary.json's resolved_scenario (no reader needs scenario.yaml);
                                             // 5: rejected (the samples the judge refused, by cause),
-                                            //    losses[].edges
+                                            //    losses[].edges; 6: resolved_scenario.link.edges (links with faults of their own)
 
 /// max(a, b) that keeps NaN: a diverged error must never read as zero.
 inline double max_keep_nan(double a, double b) { return (b > a || b != b) && a == a ? b : a; }

@@ -59,6 +59,7 @@ struct Scenario {
   double duration_s = 0.0;
   Dynamics dynamics = Dynamics::double_integrator;  ///< every agent's airframe model
   LinkParams link;                 ///< every neighbour link: the stale limit and the faults
+  std::vector<EdgeLinkFaults> link_edges;  ///< links with faults of their own, each directed pair at most once
   Rates rates;
   FormationGains formation;        ///< followers, law (22)
   FormationGains leader_position;  ///< leaders, reference tracking
@@ -79,10 +80,17 @@ struct Scenario {
   std::vector<bool> leader_mask() const;
 };
 
-/// Replaces the scenario's link (command-line overrides), validated as the file's `link:` is and
-/// with the analysis run again (the feed-forward lag grows with the delay); throws ScenarioError
-/// "<origin>: <field>: <reason>" and leaves `s` unchanged when it is refused.
-void set_link(Scenario& s, const LinkParams& link, const std::string& origin);
+/// Replaces the scenario's links (command-line overrides): the default and the links with faults
+/// of their own (the same pairs as the file's, new values), validated as the file's `link:` is
+/// and with the analysis run again (the feed-forward lag grows with the delay); throws
+/// ScenarioError "<origin>: <field>: <reason>" and leaves `s` unchanged when it is refused.
+void set_link(Scenario& s, const LinkParams& link, const std::vector<EdgeLinkFaults>& edges, const std::string& origin);
+
+/// The link that carries agent `sender_id`'s data to agent `receiver_id`: the scenario's link,
+/// with that directed pair's own faults when `link.edges` gives them.
+LinkParams link_params(const Scenario& s, int receiver_id, int sender_id);
+/// The longest delay of any link [control periods].
+int max_link_delay_periods(const Scenario& s);
 
 /// Reads a scenario file and parse_scenario()s it.
 Scenario load_scenario(const std::string& path);
