@@ -169,10 +169,11 @@ class LeaderNode {
           watch_leader_agents(k);
         }
       }
-      take_commands(gen);
+      // A command taken is in the record at once: a restart must not take it a second time.
+      const bool took = take_commands(gen);
       publish(gen.next(k));
-      if (!opt_.schedule_file.empty() && Clock::now() >= next_record) {
-        keep_record(ScheduleRecord{k, gen.schedule_step(), gen.held(), gen.landed_at() >= 0});
+      if (!opt_.schedule_file.empty() && (took || Clock::now() >= next_record)) {
+        keep_record(ScheduleRecord{k, gen.schedule_step(), gen.held(), gen.landed_at() >= 0, newest_command_seq_});
         next_record = Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(kScheduleRecordPeriod_s));
       }
     }
@@ -304,15 +305,26 @@ class LeaderNode {
 
   /// The operator's commands go to the core's reference generator (HOLD, RESUME, LAND; see
   /// ReferenceGenerator). A command with an effective step applies there (deterministic on the
-  /// simulated clock); without one (step 0), at the next step.
-  void take_commands(ReferenceGenerator& gen) {
+  /// simulated clock); without one (step 0), at the next step. A restarted process ignores the
+  /// ones its record says the lost process took (an operator's lingering writer sends its last
+  /// one to every new reader). True when a command was taken.
+  bool take_commands(ReferenceGenerator& gen) {
     std::lock_guard<std::mutex> lock(m_);
+    bool took = false;
     for (const auto& c : pending_) {
       const TimedCommand tc{from_idl(c.kind()), static_cast<std::int64_t>(c.effective_step())};
+      if (opt_.restart && c.sequence_number() <= opt_.restart->command_seq) {
+        spdlog::info("leader process: command {} (sequence {}) ignored: the lost leader process took it (its record: "
+                     "sequence {})", to_string(tc.kind), c.sequence_number(), opt_.restart->command_seq);
+        continue;
+      }
       spdlog::info("leader process: command {} (sequence {}) for step {}", to_string(tc.kind), c.sequence_number(), tc.step);
       gen.command(tc);
+      newest_command_seq_ = std::max(newest_command_seq_, c.sequence_number());
+      took = true;
     }
     pending_.clear();
+    return took;
   }
 
   void publish(const ReferenceGenerator::Step& st) {
@@ -339,6 +351,7 @@ class LeaderNode {
   PeerWatch agents_{0, false};  // the leader agents, by the run policy's rule
   std::set<size_t> stopped_;
   std::vector<v1::SwarmCommand> pending_;
+  std::uint32_t newest_command_seq_ = opt_.restart ? opt_.restart->command_seq : 0;  // the record's command_seq
   v1::LeaderReference msg_;  // reused every step
   std::uint64_t write_failures_ = 0;
   bool record_failed_ = false;

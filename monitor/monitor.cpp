@@ -86,7 +86,7 @@ class MonitorNode {
     ref_r_ = dds_.reader<Topic::reference>(anchor_id, [this, anchor_id](const Reader<v1::LeaderReference>& r) {
       std::lock_guard<std::mutex> lock(m_);
       r.take_each([&](const v1::LeaderReference& ref) {
-        if (!gate_.accept(Topic::reference, anchor_id, gate_.header(ref.leader_id(), ref.step(), ref.stamp_s(), anchor_id, newest_ref_),
+        if (!gate_.accept(Topic::reference, anchor_id, header(ref.leader_id(), ref.step(), ref.stamp_s(), anchor_id, newest_ref_),
                     check_value(from_reference(ref), ref.scale()))) {
           return;
         }
@@ -133,11 +133,12 @@ class MonitorNode {
   }
 
  private:
-  /// The header check of an agent's truth or status on a stream whose newest accepted step is
-  /// `newest` (gate_). In lockstep a process that replaced a lost one (bsw_agent --rejoin) comes
-  /// back far ahead of its stream's newest step: a step outside that window is accepted when it
-  /// lies in the window of the median of every agent's newest truth step (so that one stranger's
-  /// well-formed sample far ahead cannot move the window of everyone). Call with m_ held.
+  /// The header check of a sample (an agent's truth or status, the leader process's reference) on
+  /// a stream whose newest accepted step is `newest` (gate_). In lockstep a process that replaced
+  /// a lost one (bsw_agent --rejoin, bsw_leader --restart) comes back far ahead of its stream's
+  /// newest step, since the swarm flew on without it: a step outside that window is accepted when
+  /// it lies in the window of the median of every agent's newest truth step (so that one
+  /// stranger's well-formed sample far ahead cannot move the window of everyone). Call with m_ held.
   std::optional<Reject> header(std::uint64_t sender, std::uint64_t step, double stamp, int owner, std::int64_t newest) {
     std::optional<Reject> r = gate_.header(sender, step, stamp, owner, newest);
     if (r != Reject::step_outside_window || !lockstep_ || newest < 0) return r;

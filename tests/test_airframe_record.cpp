@@ -84,7 +84,7 @@ TEST_CASE("Airframe record: the file is replaced whole, and the replacement take
 }
 
 TEST_CASE("Schedule record: where the leader process's schedule is reads back exactly; malformed lines are refused", "[record]") {
-  const ScheduleRecord r{123456789012LL, 98765, true, false};
+  const ScheduleRecord r{123456789012LL, 98765, true, false, 4294967295u};
   std::string why;
   const auto back = parse_schedule_record(format_schedule_record(r), &why);
   REQUIRE(back.has_value());
@@ -92,15 +92,17 @@ TEST_CASE("Schedule record: where the leader process's schedule is reads back ex
   CHECK(back->schedule_step == r.schedule_step);
   CHECK(back->held);
   CHECK_FALSE(back->landed);
-  CHECK(format_schedule_record(r) == "bsw-schedule 1 step=123456789012 schedule_step=98765 held=1 landed=0");
+  CHECK(back->command_seq == 4294967295u);
+  CHECK(format_schedule_record(r) == "bsw-schedule 2 step=123456789012 schedule_step=98765 held=1 landed=0 command_seq=4294967295");
   const std::pair<std::string, std::string> bad[] = {
       {"", "not a schedule record"},
-      {"bsw-schedule 2 step=1", "version 2"},
-      {"bsw-schedule 1 step=1 schedule_step=1 held=0", "missing 'landed'"},
-      {"bsw-schedule 1 step=-1 schedule_step=1 held=0 landed=0", "'step=-1'"},
-      {"bsw-schedule 1 step=1 schedule_step=1 held=2 landed=0", "'held=2'"},
-      {"bsw-schedule 1 step=1 schedule_step=x held=0 landed=0", "'schedule_step=x'"},
-      {"bsw-schedule 1 step=1 schedule_step=1 held=0 landed=0 speed=3", "unknown key 'speed'"},
+      {"bsw-schedule 1 step=1 schedule_step=1 held=0 landed=0", "version 1"},
+      {"bsw-schedule 2 step=1 schedule_step=1 held=0 landed=0", "missing 'command_seq'"},
+      {"bsw-schedule 2 step=-1 schedule_step=1 held=0 landed=0 command_seq=0", "'step=-1'"},
+      {"bsw-schedule 2 step=1 schedule_step=1 held=2 landed=0 command_seq=0", "'held=2'"},
+      {"bsw-schedule 2 step=1 schedule_step=x held=0 landed=0 command_seq=0", "'schedule_step=x'"},
+      {"bsw-schedule 2 step=1 schedule_step=1 held=0 landed=0 command_seq=4294967296", "beyond a 32-bit"},
+      {"bsw-schedule 2 step=1 schedule_step=1 held=0 landed=0 command_seq=0 speed=3", "unknown key 'speed'"},
   };
   for (const auto& [line, reason] : bad) {
     INFO(line);

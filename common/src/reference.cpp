@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <charconv>
+#include <limits>
 #include <cmath>
 #include <sstream>
 #include <stdexcept>
@@ -173,8 +174,8 @@ ReferenceGenerator::Step ReferenceGenerator::next(std::int64_t k) {
 }
 
 std::string format_schedule_record(const ScheduleRecord& r) {
-  return "bsw-schedule 1 step=" + std::to_string(r.step) + " schedule_step=" + std::to_string(r.schedule_step) +
-         " held=" + (r.held ? "1" : "0") + " landed=" + (r.landed ? "1" : "0");
+  return "bsw-schedule 2 step=" + std::to_string(r.step) + " schedule_step=" + std::to_string(r.schedule_step) +
+         " held=" + (r.held ? "1" : "0") + " landed=" + (r.landed ? "1" : "0") + " command_seq=" + std::to_string(r.command_seq);
 }
 
 std::int64_t restart_schedule_step(const ScheduleRecord& r, double control_hz) {
@@ -189,11 +190,11 @@ std::optional<ScheduleRecord> parse_schedule_record(const std::string& line, std
   std::istringstream in(line);
   std::string magic, field;
   int version = 0;
-  if (!(in >> magic >> version) || magic != "bsw-schedule") return fail("not a schedule record (it starts 'bsw-schedule 1')");
-  if (version != 1) return fail("schedule record version " + std::to_string(version) + ", this program reads 1");
+  if (!(in >> magic >> version) || magic != "bsw-schedule") return fail("not a schedule record (it starts 'bsw-schedule 2')");
+  if (version != 2) return fail("schedule record version " + std::to_string(version) + ", this program reads 2");
   ScheduleRecord r;
-  const std::array<const char*, 4> keys = {"step", "schedule_step", "held", "landed"};
-  std::array<bool, 4> got{};
+  const std::array<const char*, 5> keys = {"step", "schedule_step", "held", "landed", "command_seq"};
+  std::array<bool, 5> got{};
   while (in >> field) {
     const auto eq = field.find('=');
     const std::string key = field.substr(0, eq == std::string::npos ? field.size() : eq);
@@ -204,12 +205,14 @@ std::optional<ScheduleRecord> parse_schedule_record(const std::string& line, std
     const char* end = value.data() + value.size();
     if (value.empty() || std::from_chars(value.data(), end, v).ptr != end || v < 0) return fail("'" + field + "': not a valid value");
     const auto i = static_cast<size_t>(at - keys.begin());
-    if (i >= 2 && v > 1) return fail("'" + field + "': 0 or 1");
+    if ((i == 2 || i == 3) && v > 1) return fail("'" + field + "': 0 or 1");
+    if (i == 4 && v > std::numeric_limits<std::uint32_t>::max()) return fail("'" + field + "': beyond a 32-bit sequence number");
     got[i] = true;
     if (i == 0) r.step = v;
     if (i == 1) r.schedule_step = v;
     if (i == 2) r.held = v == 1;
     if (i == 3) r.landed = v == 1;
+    if (i == 4) r.command_seq = static_cast<std::uint32_t>(v);
   }
   for (size_t i = 0; i < keys.size(); ++i) {
     if (!got[i]) return fail(std::string("missing '") + keys[i] + "'");

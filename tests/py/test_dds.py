@@ -2,6 +2,7 @@
 each on its own DDS domain given by --domain). Every case runs its processes in its class
 fixture, under deadlines, stops every process it started (also on failure), and then checks that
 none left Fast DDS shared memory behind on its domain."""
+import concurrent.futures
 import math
 import os
 import re
@@ -1076,42 +1077,79 @@ class TestLeaderProcessKilled:
 
 class TestLeaderProcessRestarted:
     """The leader process is killed with SIGKILL in mid-flight and, once the leader agents have
-    found it lost and decelerated, restarted from its schedule record (bsw_leader --restart,
-    simulated clock). It holds the swarm where the decelerated references came to rest until the
-    operator resumes (bsw_command resume), then the schedule goes on: no jump at the restart, none
-    at the resume, and the run completes with every agent."""
+    found it lost and decelerated, restarted from its schedule record (bsw_leader --restart), under
+    the simulated clock (1 kHz) and in real time (200 Hz; the two swarms at once, on two domains).
+    It holds the swarm where the decelerated references came to rest until the operator resumes
+    (bsw_command resume), then the schedule goes on: no jump at the restart, none at the resume,
+    and the run completes with every agent. An earlier RESUME, whose bsw_command still lingers and
+    so sends it to the restarted process too, was taken by the lost one: the restarted process
+    ignores it (its record says so) and holds on."""
 
     SECONDS = 40
     LEADERS = (1, 2)
     HOLD = 10.0   # seconds of flight between the restart and the resume
 
-    @pytest.fixture(scope="class")
-    def run(self, launcher, build_dir, domain, workdir):
-        out = workdir / "leader_restarted"
-        p = run_square(launcher, "leader_restart", build_dir, domain, "--clock", "sim", "--duration", self.SECONDS,
-                       "--out", out, "--no-report")
+    @pytest.fixture(params=["sim", "real"])
+    def clock(self, request):
+        return request.param
+
+    def fly(self, launcher, build_dir, on, clock, scenario, out):
+        """One swarm's flight, its leader process killed, restarted and resumed."""
+        command = build_dir / "leader" / "bsw_command"
+        p = run_square(launcher, f"leader_restart_{clock}", build_dir, on, "--clock", clock, "--scenario", scenario,
+                       "--duration", self.SECONDS, "--out", out, "--no-report")
         wait_until(lambda: flown(out, 3.0), timeout=120, what="the square to fly 3 s", process=p, interval=0.05)
-        [pid] = [pid for pid, cmd in processes_on_domain(domain) if "bsw_leader" in cmd]
+        early = launcher.start(f"resume_early_{clock}", [command, "resume", "--domain", on, "--seq", 1, "--readers", 5,
+                                                         "--wait", 30, "--linger", 600])
+        wait_until(lambda: "resume sent" in early.output(), timeout=60, what="the early RESUME to be sent", process=early)
+        wait_until(lambda: "command resume (sequence 1)" in text_of(out / "logs" / "leader.log"), timeout=30,
+                   what="the leader process to take the early RESUME", process=p)
+        [pid] = [pid for pid, cmd in processes_on_domain(on) if "bsw_leader" in cmd]
         argv = [a.decode() for a in Path(f"/proc/{pid}/cmdline").read_bytes().rstrip(b"\0").split(b"\0")]
         os.kill(pid, signal.SIGKILL)
         logs = [out / "logs" / f"agent_{j}.log" for j in self.LEADERS]
         wait_until(lambda: all("the leader process is lost" in text_of(f) for f in logs), timeout=60,
                    what="the leader agents to find the leader process lost", process=p)
-        r = launcher.start("leader_restarted", argv + ["--restart"])
+        hz = float(re.search(r"^rates: \{control_hz: (\d+)", scenario.read_text(), re.M).group(1))
+        # Restarted once the swarm has flown on 1.5 s beyond the step it found the loss at (in
+        # lockstep, that of the last reference): beyond the 1 s step window of its receivers
+        # around the newest reference they had (sample_check.hpp), as after any restart by hand.
+        lost = int(re.search(r"at step (\d+): the leader process is lost", text_of(logs[0])).group(1))
+        wait_until(lambda: flown(out, lost / hz + 1.5), timeout=60, what="the swarm to fly on 1.5 s", process=p)
+        r = launcher.start(f"leader_restarted_{clock}", argv + ["--restart"])
         wait_until(lambda: all("references again" in text_of(f) for f in logs), timeout=60,
                    what="the leader agents to have references again", process=r)
         k0 = int(re.search(r"restarting at step (\d+)", r.output()).group(1))
         # Held for 10 s of flight, then resumed (at once: the step is the one the swarm is at).
-        wait_until(lambda: flown(out, k0 / 1000 + self.HOLD), timeout=120, what="the hold", process=p)
-        resume = launcher.run("resume", [build_dir / "leader" / "bsw_command", "resume", "--domain", domain,
-                                         "--readers", 5, "--wait", 30], timeout=90)
+        wait_until(lambda: flown(out, k0 / hz + self.HOLD), timeout=120, what="the hold", process=p)
+        resume = launcher.run(f"resume_{clock}", [command, "resume", "--domain", on, "--readers", 5, "--wait", 30],
+                              timeout=90)
         rc = p.wait(timeout=600)
         rrc = r.popen.wait(timeout=60)
-        print("\n".join(p.output().rstrip("\n").split("\n")[-4:]))
-        return dict(rc=rc, out=out, k0=k0, restarted=r.output(), restart_rc=rrc, resume=resume, log=p.output(),
-                    leftovers=stop_and_check_shared_memory(launcher, domain))
+        early.signal(signal.SIGINT)
+        early_rc = early.popen.wait(timeout=30)
+        print(f"{clock}: " + " / ".join(p.output().rstrip("\n").split("\n")[-3:]))
+        return dict(rc=rc, out=out, k0=k0, hz=hz, restarted=r.output(), restart_rc=rrc, resume=resume, log=p.output(),
+                    early_rc=early_rc)
 
     @pytest.fixture(scope="class")
+    def runs(self, launcher, build_dir, domain, spare_domain, workdir):
+        d = workdir / "leader_restarted"
+        d.mkdir()
+        cases = {"real": (spare_domain, square_200hz(d / "square200.yaml")), "sim": (domain, SQUARE)}
+        with concurrent.futures.ThreadPoolExecutor(max_workers=2) as pool:
+            flights = {clock: pool.submit(self.fly, launcher, build_dir, on, clock, scenario, d / clock)
+                       for clock, (on, scenario) in cases.items()}
+            found = {clock: f.result() for clock, f in flights.items()}
+        killed, shm = stop_and_check_shared_memory(launcher, domain)
+        found["leftovers"] = (killed, shm + shared_memory_files(spare_domain))
+        return found
+
+    @pytest.fixture
+    def run(self, runs, clock):
+        return runs[clock]
+
+    @pytest.fixture
     def flight(self, run):
         return read_run(run["out"])
 
@@ -1130,19 +1168,34 @@ class TestLeaderProcessRestarted:
         assert run["resume"].returncode == 0, run["resume"].output()
         assert re.search(r"leader process: command resume \(sequence \d+\) for step 0", run["restarted"])
 
-    def test_each_leader_agent_found_it_lost_once_and_both_decelerated_from_the_same_step(self, run):
+    def test_the_lingering_earlier_resume_reached_the_restarted_process_which_ignored_it(self, run):
+        assert re.search(r"leader process: command resume \(sequence 1\) ignored: the lost leader process took it "
+                         r"\(its record: sequence 1\)", run["restarted"]), run["restarted"]
+        assert "command resume (sequence 1) for step" not in run["restarted"]
+        assert run["early_rc"] == 130
+
+    def test_each_leader_agent_found_it_lost_once_and_both_decelerated_from_the_same_step(self, run, clock):
         held = []
         for j in self.LEADERS:
             text = text_of(run["out"] / "logs" / f"agent_{j}.log")
             assert len(re.findall(r"the leader process is lost; decelerating to hover on the last reference", text)) == 1
             held.append(int(re.search(r"^steps on a decelerated reference (\d+)$", text, re.M).group(1)))
-        print(f"steps on a decelerated reference {held}")
-        assert held[0] == held[1] > 0  # lost at the same step, back at the same: the formation as one
+        print(f"{clock}: steps on a decelerated reference {held}")
+        assert min(held) > 0
+        # Lockstep: lost at the same step, back at the same, the formation as one. Real time: each
+        # on its own clock, within 0.25 s of each other (75 ms in one run).
+        assert abs(held[0] - held[1]) <= (0 if clock == "sim" else 0.25 * run["hz"])
 
     def test_the_monitor_and_the_script_said_it_was_lost(self, run):
         monitor = text_of(run["out"] / "logs" / "monitor.log") + text_of(run["out"] / "logs" / "monitor.err")
         assert "the leader process is lost; the leader agents decelerate to hover" in monitor
         assert re.search(r"leader process \(pid \d+\) died of signal 9 \(KILL\)", run["log"])
+
+    def test_the_monitor_took_the_restarted_process_references_rejecting_none(self, run):
+        # In lockstep they start far beyond the newest reference it had (the swarm flew on).
+        monitor = text_of(run["out"] / "logs" / "monitor.log")
+        assert re.search(r"monitor: references again \(step \d+\)", monitor)
+        assert re.search(r"^rejected none$", monitor, re.M), re.findall(r"^rejected .*$", monitor, re.M)
 
     def test_each_leader_agent_took_the_references_of_the_restarted_process_again(self, run):
         # Once the leader agents found the leader process lost, their lockstep no longer waits for
@@ -1153,10 +1206,10 @@ class TestLeaderProcessRestarted:
             text = text_of(run["out"] / "logs" / f"agent_{j}.log")
             again = [int(k) for k in re.findall(r"references again at step (\d+)", text)]
             print(f"leader agent {j}: references again at step {again} (the restart's first step {run['k0']})")
-            assert len(again) == 1 and run["k0"] <= again[0] < run["k0"] + 1000
+            assert len(again) == 1 and run["k0"] <= again[0] < run["k0"] + run["hz"]
 
     def test_the_swarm_held_still_then_flew_the_schedule_on(self, run, flight):
-        t0 = run["k0"] / 1000
+        t0 = run["k0"] / run["hz"]
         held = self.speeds(flight, t0 + self.HOLD - 2.0, t0 + self.HOLD)
         after = self.speeds(flight, self.SECONDS - 5.0, self.SECONDS + 0.01)
         print(f"restart at {t0:.2f} s: speeds while held up to {held.max():.4f} m/s; at the end {after.min():.3f} to "
@@ -1167,17 +1220,17 @@ class TestLeaderProcessRestarted:
     def test_no_jump_at_the_restart_or_at_the_resume(self, run, flight):
         # The schedule's base speed is 0.5 m/s: a reference that jumped would drive the agents
         # well beyond it.
-        t0 = run["k0"] / 1000
+        t0 = run["k0"] / run["hz"]
         speeds = self.speeds(flight, t0, self.SECONDS + 0.01)
         top = speeds.max()
         print(f"the largest speed from the restart on: {top:.3f} m/s, at {t0 + 0.01 * speeds.argmax():.2f} s")
         assert top < 0.6
 
-    def test_the_run_completed_with_every_agent_in_formation(self, run):
+    def test_the_run_completed_with_every_agent_in_formation(self, run, clock):
         summary = read_summary(run["out"])
         assert (summary["outcome"], summary["losses"]) == ("completed", [])
-        print(f"final bearing error {summary['final']['max_bearing_error_end']:.3g}")
+        print(f"{clock}: final bearing error {summary['final']['max_bearing_error_end']:.3g}")
         assert summary["final"]["max_bearing_error_end"] < 1e-2
 
-    def test_no_process_killed_no_shared_memory_left(self, run):
-        assert_no_leftovers(run["leftovers"])
+    def test_no_process_killed_no_shared_memory_left(self, runs):
+        assert_no_leftovers(runs["leftovers"])

@@ -130,7 +130,7 @@ class ReferenceGenerator {
 /// Where the leader process's schedule is, kept beyond the life of its process (bsw_leader
 /// --schedule-file writes it every kScheduleRecordPeriod_s; a restarted leader process, bsw_leader
 /// --restart, continues from it). One line:
-///   bsw-schedule 1 step=K schedule_step=S held=0|1 landed=0|1
+///   bsw-schedule 2 step=K schedule_step=S held=0|1 landed=0|1 command_seq=N
 /// `step`: the last control step published; `schedule_step`: the schedule tick the next step
 /// evaluates (ReferenceGenerator::schedule_step); held, landed: the operator's commands in force.
 struct ScheduleRecord {
@@ -138,6 +138,10 @@ struct ScheduleRecord {
   std::int64_t schedule_step = 0;
   bool held = false;
   bool landed = false;
+  /// The newest operator command's sequence number the process took (0: none). A restarted
+  /// process ignores every command up to it: an operator's writer still lingering with its last
+  /// RESUME must not end the restart's hold.
+  std::uint32_t command_seq = 0;
 };
 constexpr double kScheduleRecordPeriod_s = 0.1;
 /// The schedule tick a restarted leader process holds at (bsw_leader --restart): kReferenceDecay_s
