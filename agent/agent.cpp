@@ -39,6 +39,9 @@ constexpr int kClaimWait_ms = 1500;
 
 /// Lockstep, --rejoin: neighbours further ahead than this have not waited for this agent.
 constexpr std::int64_t kRejoinBehind = 64;
+/// Lockstep: how long a process that was stopped (SIGSTOP) or starved listens for its neighbours
+/// before it rejoins ahead of them (their statuses come every kStatusPeriod_s).
+constexpr double kStalledListen_s = 3.0;
 /// Lockstep, --rejoin: how far ahead of the newest step heard a replacement joins (at most 3/4 of
 /// the neighbours' step window): its readers take no history, so the newest step heard is live
 /// (the neighbours' truth and state), and its first data reaches them within milliseconds, while
@@ -238,6 +241,8 @@ class AgentNode {
       std::printf("neighbours lost %s\n", neighbour_events_.empty() ? "none" : neighbour_events_.c_str());
       // Steps flown without every neighbour (degraded or held, StepStatus), and held.
       std::printf("steps degraded %lld held %lld\n", static_cast<long long>(degraded_), static_cast<long long>(held_));
+      // Lockstep: how often it stalled, was left behind, and took off again (rejoin_after_stall).
+      std::printf("left behind %lld\n", static_cast<long long>(left_behind_));
       if (rt_.role() == Role::leader) {
         std::printf("steps on a decelerated reference %lld\n", static_cast<long long>(ref_held_steps_));
       }
@@ -289,9 +294,11 @@ class AgentNode {
 
   /// The header check of a sample claimed by agent `owner`, against this agent's own step. A
   /// lockstep --rejoin process receives the neighbours' histories, thousands of honest steps
-  /// behind: its window is the whole run ([0, k_end]).
+  /// behind, and one that stalled hears its neighbours thousands ahead (rejoin_after_stall): their
+  /// window is the whole run ([0, k_end]).
   std::optional<Reject> header(std::uint64_t sender, std::uint64_t step, double stamp, int owner) const {
-    return gate_.header(sender, step, stamp, owner, opt_.rejoin && lockstep_ ? -1 : k_now_.load(std::memory_order_relaxed));
+    const bool open = lockstep_ && (opt_.rejoin || open_window_.load(std::memory_order_relaxed));
+    return gate_.header(sender, step, stamp, owner, open ? -1 : k_now_.load(std::memory_order_relaxed));
   }
 
   /// Something of neighbour n arrived: it is alive and has reached `step`. Call with inbox_.m held.
@@ -319,7 +326,10 @@ class AgentNode {
         spdlog::info("agent {}: references again at step {}", opt_.id, k_);
       }
     }
-    inbox_.peers.poll(now);
+    // Liveness counts no silence for the time this process itself did not run: that stall is
+    // returned, and in lockstep a long one means the neighbours have flown on (rejoin_after_stall).
+    const double stalled = inbox_.peers.poll(now);
+    if (lockstep_ && stalled >= kLivenessTimeout_s) stalled_s_ = std::max(stalled_s_, stalled);
     for (size_t n = 0; n < inbox_.slots.size(); ++n) {
       const Inbox::Slot& slot = inbox_.slots[n];
       const int jid = s_.agents[static_cast<size_t>(rt_.neighbors()[n])].id;
@@ -515,16 +525,71 @@ class AgentNode {
                  opt_.id, k_, from, newest);
   }
 
-  /// Lockstep, --rejoin: the neighbours flew on while this process joined (they wait for it only
-  /// from the first step whose data of it they hold in time). One more than kRejoinBehind steps
-  /// ahead of it means it is not waited for: it jumps ahead again. A neighbour that waits for it
-  /// is never more than one step ahead, so this never fires once it has rejoined.
+  /// Lockstep, --rejoin (or rejoined after a stall): the neighbours flew on while this process
+  /// joined (they wait for it only from the first step whose data of it they hold in time). One
+  /// more than kRejoinBehind steps ahead of it means it is not waited for: it jumps ahead again. A
+  /// neighbour that waits for it is never more than one step ahead, so this never fires once it
+  /// has rejoined.
   void rejoin_if_left_behind(std::int64_t k_end) {
+    if (!opt_.rejoin && left_behind_ == 0) return;
     std::int64_t newest = -1;
     for (size_t n = 0; n < inbox_.slots.size(); ++n) {
       if (!inbox_.peers.lost(n)) newest = std::max(newest, inbox_.slots[n].newest);
     }
     if (newest > k_ + kRejoinBehind) jump_ahead_of(newest, k_end);
+  }
+
+  /// Lockstep: this process did not run for `stalled_s_` (stopped with SIGSTOP, or starved) of at
+  /// least kLivenessTimeout_s, so its neighbours have found it lost and flown on: they are ahead
+  /// by more than its step window, which rejects what they send (sample_check.hpp). It opens the
+  /// window and listens (kStalledListen_s at most); if they are ahead, its airframe takes off
+  /// again at rest where it is (the replacement's rule, AgentRuntime::take_off_again: nothing flew
+  /// it meanwhile) and it rejoins ahead of them, as a replacement does. If they are not (the whole
+  /// host was stopped), it flies on. Call with inbox_.m held (`lock`).
+  void rejoin_after_stall(std::unique_lock<std::mutex>& lock, std::int64_t k_end) {
+    const double stalled = stalled_s_;
+    stalled_s_ = 0.0;
+    open_window_.store(true, std::memory_order_relaxed);
+    // A status says the step its sender is at; the truths and states that arrive first are the
+    // history its reliable writers replay, behind it (as for join_lockstep).
+    for (auto& slot : inbox_.slots) slot.status_heard = false;
+    const auto t0 = Clock::now();
+    std::optional<Clock::time_point> first;
+    std::int64_t newest = -1;
+    while (!shutdown_requested() && Clock::now() - t0 < std::chrono::duration<double>(kStalledListen_s)) {
+      newest = -1;
+      bool status = false;
+      for (const auto& slot : inbox_.slots) {
+        newest = std::max(newest, slot.newest);
+        status = status || slot.status_heard;
+      }
+      if (status && !first) first = Clock::now();
+      // Once one is heard, a little longer: the others' statuses are on their way too.
+      if (first && Clock::now() - *first > std::chrono::milliseconds(300)) break;
+      inbox_.cv.wait_for(lock, std::chrono::milliseconds(20));
+    }
+    open_window_.store(false, std::memory_order_relaxed);
+    if (newest <= k_ + kRejoinBehind) {
+      spdlog::warn("agent {}: this process did not run for {:.1f} s at step {}; its neighbours are not ahead (newest step {}): "
+                   "flying on", opt_.id, stalled, k_, newest);
+      return;
+    }
+    const RigidBodyState& x = rt_.truth();
+    spdlog::warn("agent {}: left behind at step {}: this process did not run for {:.1f} s and its neighbours flew on to step {}; "
+                 "its airframe takes off again at rest at ({:.3f}, {:.3f}, {:.3f}) m",
+                 opt_.id, k_, stalled, newest, x.p_W.x(), x.p_W.y(), x.p_W.z());
+    rt_.take_off_again();
+    ++left_behind_;
+    jump_ahead_of(newest, k_end);
+  }
+
+  /// Lockstep: rejoins after a stall of this process, or when a replacement is left behind.
+  void catch_up(std::unique_lock<std::mutex>& lock, std::int64_t k_end) {
+    if (stalled_s_ > 0.0) {
+      rejoin_after_stall(lock, k_end);
+    } else {
+      rejoin_if_left_behind(k_end);
+    }
   }
 
   int run_lockstep(std::int64_t k_end) {
@@ -542,9 +607,9 @@ class AgentNode {
       // Wait for every neighbour's step-k truth and state (and the leader's reference k).
       const auto step = static_cast<std::uint64_t>(k_);
       std::unique_lock<std::mutex> lock(inbox_.m);
-      if (opt_.rejoin) {
+      {
         const std::int64_t before = k_;
-        rejoin_if_left_behind(k_end);
+        catch_up(lock, k_end);
         if (k_ != before) continue;  // publish the new step first
       }
       waiting_for_.store(step, std::memory_order_relaxed);
@@ -555,16 +620,16 @@ class AgentNode {
         if (shutdown_requested()) return 130;
         inbox_.cv.wait_for(lock, std::chrono::milliseconds(50));
         watch_neighbours();
-        if (opt_.rejoin) {  // its readers take no history: a step its neighbours have passed never comes
+        {  // a step its neighbours have passed never comes (to a replacement, whose readers take no history)
           const std::int64_t before = k_;
-          rejoin_if_left_behind(k_end);
+          catch_up(lock, k_end);
           jumped = k_ != before;
         }
         // Waiting is not silence: the status topic keeps saying this process is alive.
         lock.unlock();
         maybe_status();
         lock.lock();
-        if (Clock::now() - waited > std::chrono::seconds(5)) {
+        if (!jumped && Clock::now() - waited > std::chrono::seconds(5)) {
           spdlog::warn("agent {}: still waiting for step {} data from its neighbours{}", opt_.id, k_,
                        rt_.role() == Role::leader ? " or the leader process" : "");
           waited = Clock::now();
@@ -784,6 +849,9 @@ class AgentNode {
   std::atomic<std::int64_t> k_now_{0};   // k_, for the listeners' step window
   std::vector<std::uint64_t> received_;  // accepted truth + state samples per neighbour
   std::string neighbour_events_;         // "3 lost at step 2040, 3 back at step 5100", under inbox_.m
+  std::int64_t left_behind_ = 0;         // rejoin_after_stall's take-offs, under inbox_.m
+  double stalled_s_ = 0.0;               // a stall of this process not yet handled (watch_neighbours), under inbox_.m
+  std::atomic<bool> open_window_{false}; // rejoin_after_stall listens to every step
   std::uint64_t write_failures_ = 0;
   /// Latency and lateness samples [s], for quantiles.
   struct Samples {

@@ -10,6 +10,7 @@
 #include <fstream>
 #include <limits>
 
+#include "bsw/agent_runtime.hpp"
 #include "bsw/airframe_record.hpp"
 #include "bsw/quaternion.hpp"
 #include "bsw/reference.hpp"
@@ -155,4 +156,31 @@ TEST_CASE("restart_schedule_step: the held tick is where the decelerated referen
   // A record that was held (or landed) had stopped already: the same tick.
   CHECK(restart_schedule_step({10000, 7000, true, false}, hz) == 7000);
   CHECK(restart_schedule_step({10000, 7000, true, true}, hz) == 7000);
+}
+
+TEST_CASE("AgentRuntime::take_off_again: at rest and level where it is, heading kept, nothing held", "[record][runtime]") {
+  // A follower of the square flown alone for 2 s from its seeded start (its neighbours' data never
+  // arrive: it coasts, then holds), then taken off again, as a process that was stopped rejoins.
+  const Scenario s = load_scenario(std::string(BSW_SOURCE_DIR) + "/scenarios/square.yaml");
+  const int i = s.index_of(3);
+  RigidBodyState start = initial_states(s)[static_cast<size_t>(i)];
+  start.v_W = Vec3(0.3, -0.2, 0.1);
+  start.omega_B = Vec3(0.0, 0.0, 0.2);
+  AgentRuntime rt(s, i, start);
+  for (std::int64_t k = 0; k < 2000; ++k) rt.step(k, nullptr);
+  const RigidBodyState before = rt.truth();
+  REQUIRE(before.v_W.norm() > 1e-3);
+  rt.take_off_again();
+  const RigidBodyState& x = rt.truth();
+  CHECK(x.p_W == before.p_W);
+  CHECK(x.v_W == Vec3::Zero());
+  CHECK(x.omega_B == Vec3::Zero());
+  CHECK((x.q_WB.toRotationMatrix() * Vec3::UnitZ() - Vec3::UnitZ()).norm() < 1e-12);  // level
+  CHECK(std::abs(heading_of(x.q_WB).angularDistance(heading_of(before.q_WB))) < 1e-12);
+  CHECK(rt.airframe().achieved_accel_W() == Vec3::Zero());  // nothing held from before
+  CHECK(rt.broadcast().accel_B == Vec3::Zero());
+  // It flies on from there: with no neighbour data the step holds, and nothing diverges.
+  for (std::int64_t k = 2000; k < 2100; ++k) rt.step(k, nullptr);
+  CHECK(rt.truth().p_W.allFinite());
+  CHECK((rt.truth().p_W - before.p_W).norm() < 0.05);
 }

@@ -2,11 +2,15 @@
 
 #include <cmath>
 
+#include "bsw/airframe_record.hpp"
+
 namespace bsw {
 
 AgentRuntime::AgentRuntime(const Scenario& s, int index, const RigidBodyState& initial)
     : params_(controller_params(s, index)),
-      airframe_(make_airframe(s.dynamics, s.agents[static_cast<size_t>(index)].airframe)),
+      dynamics_(s.dynamics),
+      airframe_params_(s.agents[static_cast<size_t>(index)].airframe),
+      airframe_(make_airframe(dynamics_, airframe_params_)),
       h_(1.0 / s.rates.control_hz),
       dt_integration_(1.0 / s.rates.integration_hz),
       substeps_(s.rates.substeps()),
@@ -63,6 +67,13 @@ void edge_errors(const Scenario& s, const std::vector<RigidBodyState>& x, const 
     (*out)[e].bearing = (bearing(xi.p_W, xj.p_W) - q_WD * s.edge_bearings_F[e]).norm();
     (*out)[e].attitude = relative_attitude(xi.q_WB, xj.q_WB).vec().norm();
   }
+}
+
+void AgentRuntime::take_off_again() {
+  x_ = replacement_state(x_);
+  airframe_ = make_airframe(dynamics_, airframe_params_);
+  out_ = ControllerOutput{};
+  holding_ = 0;
 }
 
 }  // namespace bsw

@@ -136,12 +136,39 @@ STOPPABLE = {"bsw_agent": "agent 3 (", "bsw_leader": "leader process: ", "bsw_mo
 class TestSignals:
     """Every executable answers --help, and shuts down cleanly, with exit status 130, on SIGINT and
     on SIGTERM; so does the main job on a group SIGINT (a terminal's Ctrl-C). An agent killed with
-    SIGKILL ends the main job lost, and the script says which process died of what."""
+    SIGKILL ends the main job lost, and the script says which process died of what. An agent
+    stopped with SIGSTOP (simulated clock, on the spare domain, at the same time) until its
+    neighbours have found it lost and flown on 3 s (3000 steps, beyond its 1 s step window), then
+    continued, finds itself left behind, takes off again at rest where it was and rejoins; the
+    formation converges again."""
+
+    STOP_SECONDS = 40
+
+    @staticmethod
+    def stop_and_continue(launcher, build_dir, on, out):
+        """The lockstep square with agent 4 stopped 2 s into its flight and continued once its
+        neighbours have flown on 3 s without it."""
+        p = run_square(launcher, "run_square_stop", build_dir, on, "--clock", "sim", "--duration", TestSignals.STOP_SECONDS,
+                       "--out", out, "--no-report")
+        wait_until(lambda: flown(out, 2.0), timeout=120, what="the square to fly 2 s", process=p, interval=0.05)
+        [pid] = [pid for pid, cmd in processes_on_domain(on) if "bsw_agent" in cmd and " --id 4 " in f"{cmd} "]
+        os.kill(pid, signal.SIGSTOP)
+        logs = [out / "logs" / f"agent_{j}.log" for j in (1, 2, 3)]
+        try:
+            wait_until(lambda: all("neighbour 4 lost" in text_of(f) for f in logs), timeout=60,
+                       what="the neighbours to find agent 4 lost", process=p)
+            lost = int(re.search(r"neighbour 4 lost at step (\d+)", text_of(logs[0])).group(1))
+            wait_until(lambda: flown(out, lost / 1000 + 3.0), timeout=120, what="the swarm to fly on 3 s", process=p)
+        finally:
+            os.kill(pid, signal.SIGCONT)
+        return dict(rc=p.wait(timeout=600), out=out, log=p.output(), lost=lost)
 
     @pytest.fixture(scope="class")
-    def results(self, launcher, build_dir, domain, workdir):
+    def results(self, launcher, build_dir, domain, spare_domain, workdir):
         d = workdir / "signals"
         d.mkdir()
+        pool = concurrent.futures.ThreadPoolExecutor(max_workers=1)
+        stopped_run = pool.submit(self.stop_and_continue, launcher, build_dir, spare_domain, d / "sq_stop")
         helps = {exe: launcher.run(f"help_{exe.split('/')[1]}", [build_dir / exe, "--help"], timeout=30)
                  for exe in EXECUTABLES}
         stopped = {}
@@ -189,8 +216,13 @@ class TestSignals:
         assert len(agent3) == 1, processes_on_domain(domain)
         os.kill(agent3[0], signal.SIGKILL)
         killed = dict(rc=k.popen.wait(timeout=120), pid=agent3[0], log=k.output(), out=killed_out)
+        try:
+            continued = stopped_run.result(timeout=600)
+        finally:
+            pool.shutdown(wait=False)
+        killed_all, shm = stop_and_check_shared_memory(launcher, domain)
         return dict(helps=helps, stopped=stopped, rc=rc, left=left, out=out, mon=d / "mon_SIGINT",
-                    killed=killed, leftovers=stop_and_check_shared_memory(launcher, domain))
+                    killed=killed, continued=continued, leftovers=(killed_all, shm + shared_memory_files(spare_domain)))
 
     @pytest.mark.parametrize("exe", EXECUTABLES)
     def test_help_exits_0_and_describes_its_options(self, results, exe):
@@ -217,6 +249,31 @@ class TestSignals:
     def test_its_report_was_drawn(self, results):
         report = text_of(results["out"] / "report.md")
         assert report and "INTERRUPTED" in report
+
+    def test_a_stopped_agent_continued_after_its_neighbours_history_took_off_again_and_rejoined(self, results):
+        run = results["continued"]
+        text = text_of(run["out"] / "logs" / "agent_4.log")
+        m = re.search(r"agent 4: left behind at step (\d+): this process did not run for ([\d.]+) s and its neighbours "
+                      r"flew on to step (\d+); its airframe takes off again at rest", text)
+        assert m, text[-3000:]
+        print(f"stopped at step {m.group(1)} for {m.group(2)} s, its neighbours at step {m.group(3)} when it was continued")
+        assert int(m.group(3)) - int(m.group(1)) > 3000
+        assert "neighbour 1 lost" not in text  # its own stall is not its neighbours' silence
+        assert re.search(r"rejoining the lockstep at step \d+", text)
+        assert re.search(r"^left behind 1$", text, re.M)
+        for j in (1, 2, 3):
+            back = re.findall(r"neighbour 4 is back at step (\d+)", text_of(run["out"] / "logs" / f"agent_{j}.log"))
+            assert len(back) == 1 and int(back[0]) > run["lost"], (j, back)
+
+    def test_the_continued_agents_run_ends_lost_and_back_and_in_formation_again(self, results):
+        run = results["continued"]
+        assert run["rc"] == 4, run["log"]
+        summary = read_summary(run["out"])
+        [loss] = summary["losses"]
+        assert (loss["agent"], loss["reason"]) == (4, "silent") and loss["step_back"] > loss["step"]
+        final = summary["final"]
+        print(f"final bearing error {final['max_bearing_error_end']:.3g}, edges unjudged {final['edges_unjudged']}")
+        assert final["edges_unjudged"] == 0 and final["max_bearing_error_end"] < 1e-2
 
     def test_a_killed_agent_ends_the_run_lost_and_run_square_says_it_died_of_sigkill(self, results):
         k = results["killed"]

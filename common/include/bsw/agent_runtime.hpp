@@ -54,8 +54,15 @@ class AgentRuntime {
   /// followers.
   void step(std::int64_t k, const LeaderReference* reference);
 
+  /// The airframe takes off again where it is, at rest and level (replacement_state, the rule of
+  /// a replacement process), with nothing held: an agent process that was stopped while the swarm
+  /// flew on rejoins this way (agent.cpp). Nothing flew the airframe meanwhile.
+  void take_off_again();
+
  private:
   ControllerParams params_;
+  Dynamics dynamics_;
+  AirframeParams airframe_params_;
   std::unique_ptr<Airframe> airframe_;
   Sensor sensor_;
   std::vector<Link> links_;
