@@ -719,6 +719,7 @@ class AgentNode {
     bool have_ref = false;
     while (!shutdown_requested()) {
       const auto start = Clock::now();
+      if (start - next >= std::chrono::duration<double>(kLivenessTimeout_s)) skip_to_grid(start, period, k_end, &next);
       const double late_s = std::chrono::duration<double>(start - next).count();
       lateness_.add(late_s);
       if (start - next > period) {  // started more than one period late
@@ -802,6 +803,29 @@ class AgentNode {
       sleep_until(next);
     }
     return shutdown_requested() ? 130 : 0;
+  }
+
+  /// Real time: this process did not run for kLivenessTimeout_s or more (stopped with SIGSTOP, or
+  /// starved), so its neighbours have found it lost and flown on. Rather than fly every missed
+  /// step in a burst on data that is gone, it skips them (each counts as a missed deadline): it
+  /// goes on at the grid's current step, its airframe taken off again at rest where it is (the
+  /// replacement's rule, AgentRuntime::take_off_again: nothing flew it meanwhile), and its
+  /// neighbours take it back when they hear it.
+  void skip_to_grid(Clock::time_point now, Clock::duration period, std::int64_t k_end, Clock::time_point* next) {
+    const std::int64_t behind = (now - *next) / period;
+    const double stalled = std::chrono::duration<double>(now - *next).count();
+    const std::int64_t from = k_;
+    k_ = std::min(k_end, k_ + behind);
+    *next += period * (k_ - from);
+    k_now_.store(k_, std::memory_order_relaxed);
+    missed_ += k_ - from;
+    const RigidBodyState& x = rt_.truth();
+    spdlog::warn("agent {}: this process did not run for {:.1f} s at step {}: its neighbours have found it lost; it goes on at "
+                 "step {} of the grid, its airframe taken off again at rest at ({:.3f}, {:.3f}, {:.3f}) m",
+                 opt_.id, stalled, from, k_, x.p_W.x(), x.p_W.y(), x.p_W.z());
+    rt_.take_off_again();
+    std::lock_guard<std::mutex> lock(inbox_.m);
+    ++left_behind_;
   }
 
   Options opt_;

@@ -137,19 +137,24 @@ class TestSignals:
     """Every executable answers --help, and shuts down cleanly, with exit status 130, on SIGINT and
     on SIGTERM; so does the main job on a group SIGINT (a terminal's Ctrl-C). An agent killed with
     SIGKILL ends the main job lost, and the script says which process died of what. An agent
-    stopped with SIGSTOP (simulated clock, on the spare domain, at the same time) until its
-    neighbours have found it lost and flown on 3 s (3000 steps, beyond its 1 s step window), then
-    continued, finds itself left behind, takes off again at rest where it was and rejoins; the
-    formation converges again."""
+    stopped with SIGSTOP (on the spare domain, at the same time as the rest) until its neighbours
+    have found it lost and flown on 3 s (beyond its 1 s step window), then continued, finds itself
+    left behind, takes off again at rest where it was and rejoins: under the simulated clock ahead
+    of its neighbours, in real time (200 Hz) at the grid's step. The formation converges again."""
 
-    STOP_SECONDS = 40
+    STOP_SECONDS = {"sim": 30, "real": 25}
 
     @staticmethod
-    def stop_and_continue(launcher, build_dir, on, out):
-        """The lockstep square with agent 4 stopped 2 s into its flight and continued once its
-        neighbours have flown on 3 s without it."""
-        p = run_square(launcher, "run_square_stop", build_dir, on, "--clock", "sim", "--duration", TestSignals.STOP_SECONDS,
-                       "--out", out, "--no-report")
+    def stop_and_continue(launcher, build_dir, on, d):
+        """The square with agent 4 stopped 2 s into its flight and continued once its neighbours
+        have flown on 3 s without it: in lockstep, then in real time."""
+        return {clock: TestSignals.stop_and_continue_once(launcher, build_dir, on, d / f"sq_stop_{clock}", clock, scenario)
+                for clock, scenario in (("sim", SQUARE), ("real", square_200hz(d / "square200.yaml")))}
+
+    @staticmethod
+    def stop_and_continue_once(launcher, build_dir, on, out, clock, scenario):
+        p = run_square(launcher, f"run_square_stop_{clock}", build_dir, on, "--clock", clock, "--scenario", scenario,
+                       "--duration", TestSignals.STOP_SECONDS[clock], "--out", out, "--no-report")
         wait_until(lambda: flown(out, 2.0), timeout=120, what="the square to fly 2 s", process=p, interval=0.05)
         [pid] = [pid for pid, cmd in processes_on_domain(on) if "bsw_agent" in cmd and " --id 4 " in f"{cmd} "]
         os.kill(pid, signal.SIGSTOP)
@@ -158,7 +163,8 @@ class TestSignals:
             wait_until(lambda: all("neighbour 4 lost" in text_of(f) for f in logs), timeout=60,
                        what="the neighbours to find agent 4 lost", process=p)
             lost = int(re.search(r"neighbour 4 lost at step (\d+)", text_of(logs[0])).group(1))
-            wait_until(lambda: flown(out, lost / 1000 + 3.0), timeout=120, what="the swarm to fly on 3 s", process=p)
+            hz = 1000 if clock == "sim" else 200
+            wait_until(lambda: flown(out, lost / hz + 3.0), timeout=120, what="the swarm to fly on 3 s", process=p)
         finally:
             os.kill(pid, signal.SIGCONT)
         return dict(rc=p.wait(timeout=600), out=out, log=p.output(), lost=lost)
@@ -168,7 +174,7 @@ class TestSignals:
         d = workdir / "signals"
         d.mkdir()
         pool = concurrent.futures.ThreadPoolExecutor(max_workers=1)
-        stopped_run = pool.submit(self.stop_and_continue, launcher, build_dir, spare_domain, d / "sq_stop")
+        stopped_run = pool.submit(self.stop_and_continue, launcher, build_dir, spare_domain, d)
         helps = {exe: launcher.run(f"help_{exe.split('/')[1]}", [build_dir / exe, "--help"], timeout=30)
                  for exe in EXECUTABLES}
         stopped = {}
@@ -250,30 +256,44 @@ class TestSignals:
         report = text_of(results["out"] / "report.md")
         assert report and "INTERRUPTED" in report
 
-    def test_a_stopped_agent_continued_after_its_neighbours_history_took_off_again_and_rejoined(self, results):
-        run = results["continued"]
+    @pytest.mark.parametrize("clock", ["sim", "real"])
+    def test_a_stopped_agent_continued_took_off_again_and_rejoined(self, results, clock):
+        run = results["continued"][clock]
         text = text_of(run["out"] / "logs" / "agent_4.log")
-        m = re.search(r"agent 4: left behind at step (\d+): this process did not run for ([\d.]+) s and its neighbours "
-                      r"flew on to step (\d+); its airframe takes off again at rest", text)
-        assert m, text[-3000:]
-        print(f"stopped at step {m.group(1)} for {m.group(2)} s, its neighbours at step {m.group(3)} when it was continued")
-        assert int(m.group(3)) - int(m.group(1)) > 3000
+        if clock == "sim":
+            m = re.search(r"agent 4: left behind at step (\d+): this process did not run for ([\d.]+) s and its neighbours "
+                          r"flew on to step (\d+); its airframe takes off again at rest", text)
+            assert m, text[-3000:]
+            assert int(m.group(3)) - int(m.group(1)) > 3000
+            assert re.search(r"rejoining the lockstep at step \d+", text)
+        else:
+            m = re.search(r"agent 4: this process did not run for ([\d.]+) s at step (\d+): its neighbours have found it "
+                          r"lost; it goes on at step (\d+) of the grid, its airframe taken off again at rest", text)
+            assert m, text[-3000:]
+            assert int(m.group(3)) - int(m.group(2)) > 3 * 200
+        print(f"{clock}: {m.group(0)}")
         assert "neighbour 1 lost" not in text  # its own stall is not its neighbours' silence
-        assert re.search(r"rejoining the lockstep at step \d+", text)
         assert re.search(r"^left behind 1$", text, re.M)
         for j in (1, 2, 3):
             back = re.findall(r"neighbour 4 is back at step (\d+)", text_of(run["out"] / "logs" / f"agent_{j}.log"))
             assert len(back) == 1 and int(back[0]) > run["lost"], (j, back)
 
-    def test_the_continued_agents_run_ends_lost_and_back_and_in_formation_again(self, results):
-        run = results["continued"]
+    # The bound at the end: under the simulated clock the run's final threshold (at 25 s: 8.5e-3,
+    # too close; where the stall ends depends on the wall clock); in real time, with about 17 s
+    # left after the take-off at rest while the swarm flies on at 0.5 m/s, 0.1 (1.9e-2 in the
+    # test; 5.4e-3 with 22 s left, 3.8e-2 with 14 s, by hand).
+    STOP_BOUND = {"sim": 1e-2, "real": 0.1}
+
+    @pytest.mark.parametrize("clock", ["sim", "real"])
+    def test_the_continued_agents_run_ends_lost_and_back_and_in_formation_again(self, results, clock):
+        run = results["continued"][clock]
         assert run["rc"] == 4, run["log"]
         summary = read_summary(run["out"])
         [loss] = summary["losses"]
         assert (loss["agent"], loss["reason"]) == (4, "silent") and loss["step_back"] > loss["step"]
         final = summary["final"]
-        print(f"final bearing error {final['max_bearing_error_end']:.3g}, edges unjudged {final['edges_unjudged']}")
-        assert final["edges_unjudged"] == 0 and final["max_bearing_error_end"] < 1e-2
+        print(f"{clock}: final bearing error {final['max_bearing_error_end']:.3g}, edges unjudged {final['edges_unjudged']}")
+        assert final["edges_unjudged"] == 0 and final["max_bearing_error_end"] < self.STOP_BOUND[clock]
 
     def test_a_killed_agent_ends_the_run_lost_and_run_square_says_it_died_of_sigkill(self, results):
         k = results["killed"]
