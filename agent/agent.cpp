@@ -241,7 +241,8 @@ class AgentNode {
       std::printf("neighbours lost %s\n", neighbour_events_.empty() ? "none" : neighbour_events_.c_str());
       // Steps flown without every neighbour (degraded or held, StepStatus), and held.
       std::printf("steps degraded %lld held %lld\n", static_cast<long long>(degraded_), static_cast<long long>(held_));
-      // Lockstep: how often it stalled, was left behind, and took off again (rejoin_after_stall).
+      // How often it did not run for the liveness timeout and took off again (rejoin_after_stall,
+      // skip_to_grid).
       std::printf("left behind %lld\n", static_cast<long long>(left_behind_));
       if (rt_.role() == Role::leader) {
         std::printf("steps on a decelerated reference %lld\n", static_cast<long long>(ref_held_steps_));
@@ -873,7 +874,7 @@ class AgentNode {
   std::atomic<std::int64_t> k_now_{0};   // k_, for the listeners' step window
   std::vector<std::uint64_t> received_;  // accepted truth + state samples per neighbour
   std::string neighbour_events_;         // "3 lost at step 2040, 3 back at step 5100", under inbox_.m
-  std::int64_t left_behind_ = 0;         // rejoin_after_stall's take-offs, under inbox_.m
+  std::int64_t left_behind_ = 0;         // take-offs after a stall (rejoin_after_stall, skip_to_grid), under inbox_.m
   double stalled_s_ = 0.0;               // a stall of this process not yet handled (watch_neighbours), under inbox_.m
   std::atomic<bool> open_window_{false}; // rejoin_after_stall listens to every step
   std::uint64_t write_failures_ = 0;
