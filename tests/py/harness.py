@@ -298,9 +298,12 @@ def square_200hz(path):
     return path
 
 
-def run_square(launcher, name, build_dir, domain, *options, env=None):
-    """Starts scripts/run_square.sh (the README's main job) in a process group of its own."""
-    return launcher.start(name, [RUN_SQUARE, "--domain", domain, *options],
+def run_square(launcher, name, build_dir, domain, *options, env=None, build=False):
+    """Starts scripts/run_square.sh (the README's main job) in a process group of its own. With
+    --no-build unless `build`: the executables are the build folder's as they are (CTest's run
+    builds first), and two swarms started at once never run two builds in one folder (one
+    relinking what the other's processes are starting)."""
+    return launcher.start(name, [RUN_SQUARE, "--domain", domain, *options, *([] if build else ["--no-build"])],
                           env={"BUILD_DIR": str(build_dir), **(env or {})})
 
 

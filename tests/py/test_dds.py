@@ -32,7 +32,7 @@ class TestLockstepEqualsInprocess:
         d = workdir / "lockstep"
         # The main job as the README runs it: with its figures and report (no --no-report).
         dds = run_square(launcher, "lockstep_dds", build_dir, domain, "--clock", "sim",
-                         "--duration", duration, "--out", d / "dds")
+                         "--duration", duration, "--out", d / "dds", build=True)
         rc = dds.wait(timeout=720)
         print("\n".join(dds.output().rstrip("\n").split("\n")[-10:]))
         inproc = launcher.run("lockstep_inproc", [build_dir / "sim" / "bsw_simulate", SQUARE, "--duration", duration,
@@ -137,7 +137,8 @@ class TestSignals:
     """Every executable answers --help, and shuts down cleanly, with exit status 130, on SIGINT and
     on SIGTERM; so does the main job on a group SIGINT (a terminal's Ctrl-C). An agent killed with
     SIGKILL ends the main job lost, and the script says which process died of what. An agent
-    stopped with SIGSTOP (on the spare domain, at the same time as the rest) until its neighbours
+    stopped with SIGSTOP (lockstep: on the spare domain, at the same time as the rest; real time:
+    once the rest is done) until its neighbours
     have found it lost and flown on 3 s (beyond its 1 s step window), then continued, finds itself
     left behind, takes off again at rest where it was and rejoins: under the simulated clock ahead
     of its neighbours, in real time (200 Hz) at the grid's step. The formation converges again."""
@@ -145,14 +146,9 @@ class TestSignals:
     STOP_SECONDS = {"sim": 30, "real": 25}
 
     @staticmethod
-    def stop_and_continue(launcher, build_dir, on, d):
+    def stop_and_continue(launcher, build_dir, on, out, clock, scenario):
         """The square with agent 4 stopped 2 s into its flight and continued once its neighbours
-        have flown on 3 s without it: in lockstep, then in real time."""
-        return {clock: TestSignals.stop_and_continue_once(launcher, build_dir, on, d / f"sq_stop_{clock}", clock, scenario)
-                for clock, scenario in (("sim", SQUARE), ("real", square_200hz(d / "square200.yaml")))}
-
-    @staticmethod
-    def stop_and_continue_once(launcher, build_dir, on, out, clock, scenario):
+        have flown on 3 s without it."""
         p = run_square(launcher, f"run_square_stop_{clock}", build_dir, on, "--clock", clock, "--scenario", scenario,
                        "--duration", TestSignals.STOP_SECONDS[clock], "--out", out, "--no-report")
         wait_until(lambda: flown(out, 2.0), timeout=120, what="the square to fly 2 s", process=p, interval=0.05)
@@ -174,7 +170,7 @@ class TestSignals:
         d = workdir / "signals"
         d.mkdir()
         pool = concurrent.futures.ThreadPoolExecutor(max_workers=1)
-        stopped_run = pool.submit(self.stop_and_continue, launcher, build_dir, spare_domain, d)
+        stopped_run = pool.submit(self.stop_and_continue, launcher, build_dir, spare_domain, d / "sq_stop_sim", "sim", SQUARE)
         helps = {exe: launcher.run(f"help_{exe.split('/')[1]}", [build_dir / exe, "--help"], timeout=30)
                  for exe in EXECUTABLES}
         stopped = {}
@@ -223,7 +219,9 @@ class TestSignals:
         os.kill(agent3[0], signal.SIGKILL)
         killed = dict(rc=k.popen.wait(timeout=120), pid=agent3[0], log=k.output(), out=killed_out)
         try:
-            continued = stopped_run.result(timeout=600)
+            continued = {"real": self.stop_and_continue(launcher, build_dir, domain, d / "sq_stop_real", "real",
+                                                        square_200hz(d / "square200.yaml")),
+                         "sim": stopped_run.result(timeout=600)}
         finally:
             pool.shutdown(wait=False)
         killed_all, shm = stop_and_check_shared_memory(launcher, domain)
@@ -655,7 +653,7 @@ class TestTransport:
                 before = ns.udp_datagrams_sent()
                 p = launcher.start(f"transport_{name}", [*ns.prefix(), RUN_SQUARE, "--domain", domain, "--scenario", scenario,
                                                          "--clock", "real", "--duration", self.SECONDS, *qos,
-                                                         "--out", d / name, "--no-report"],
+                                                         "--out", d / name, "--no-report", "--no-build"],
                                    env={"BUILD_DIR": str(build_dir)})
                 rc = p.wait(timeout=240)
                 steps = sum(int(m) for i in (1, 2, 3, 4) for m in re.findall(
