@@ -7,6 +7,7 @@ add_library(bsw_core
   src/bearing.cpp
   src/control.cpp
   src/link.cpp
+  src/quadrotor.cpp
   src/sample_check.cpp
   src/reference.cpp
   src/run_policy.cpp

@@ -5,6 +5,7 @@ add_executable(bsw_tests
   main.cpp
   test_airframe_record.cpp
   test_analysis.cpp
+  test_quadrotor.cpp
   test_quaternion.cpp
   test_bearing.cpp
   test_control.cpp

@@ -280,7 +280,7 @@ TEST_CASE("Theorem 2: synchronization alone makes attitudes and rates agree, V n
   for (int i = 0; i < n; ++i) {
     const Eigen::Matrix3d a = Eigen::Matrix3d::Random() * 0.05;
     J[static_cast<size_t>(i)] = Vec3(0.01 + 0.01 * i, 0.02, 0.03).asDiagonal().toDenseMatrix() + a * a.transpose();
-    models.emplace_back(AirframeParams{1.0, J[static_cast<size_t>(i)]});
+    models.emplace_back(AirframeParams{1.0, J[static_cast<size_t>(i)], {}});
     x[static_cast<size_t>(i)].q_WB = random_quat(r, 2.5);
     x[static_cast<size_t>(i)].omega_B = 0.5 * random_vec(r);
   }
@@ -342,7 +342,7 @@ TEST_CASE("Theorem 2: synchronization alone makes attitudes and rates agree, V n
 TEST_CASE("Leader attitude tracking follows a turning Q_d(t) with omega_d feed-forward", "[control]") {
   // A leader alone tracks a heading ramp of 0.1 rad/s about z from a 40 degree initial error.
   SplitMix64 r(51);
-  AirframeParams af{0.8, (Mat3() << 1.0, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 0.9).finished()};
+  AirframeParams af{0.8, (Mat3() << 1.0, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 0.9).finished(), {}};
   DoubleIntegratorAirframe model(af);
   RigidBodyState x;
   x.q_WB = random_quat(r, 0.7);
@@ -501,7 +501,7 @@ TEST_CASE("Leader attitude tracking of a Q_d(t) with a time-varying omega_d(t) f
 }
 
 TEST_CASE("The paper model integrates torque-free rotation conserving energy and momentum", "[dynamics]") {
-  AirframeParams af{1.0, Vec3(0.02, 0.03, 0.05).asDiagonal().toDenseMatrix()};
+  AirframeParams af{1.0, Vec3(0.02, 0.03, 0.05).asDiagonal().toDenseMatrix(), {}};
   DoubleIntegratorAirframe model(af);
   RigidBodyState x;
   model.hold(x, AccelerationTorque{Vec3(0, 0, 1), Vec3::Zero()});  // +z is unchanged by any heading

@@ -130,9 +130,58 @@ Vec3 tracking_angular_accel(const AttitudeGains& g, const OwnState& own, const L
   return -g.kq * q_err.vec() - g.kw * omega_err - omega_err.cross(omega_d_B) + R_err * ref.domega_D;
 }
 
+double heading_sync_accel(const ControllerParams& p, const OwnState& own, const std::vector<NeighborInput>& nbrs) {
+  const Quat q_FB = heading_of(own.q_WB).conjugate() * own.q_WB;  // own tilt, in own heading frame
+  const double rate_i = heading_rate(own.q_WB, own.omega_B);
+  double sum = 0.0;
+  for (size_t k = 0; k < nbrs.size(); ++k) {
+    const NeighborInput& nb = nbrs[k];
+    if (!nb.valid) continue;
+    const Quat q_FBj = q_FB * nb.meas.q_ij.conjugate();  // j's attitude in F_i: q_FiBi q_BiBj
+    const double err = heading_error(q_FB, q_FBj);       // sin((psi_i - psi_j) / 2)
+    const double rate_j = heading_rate(q_FBj, nb.msg.omega_B);
+    sum += p.weight[k] * (p.sync.kq * err + p.sync.kw * (rate_i - rate_j));
+  }
+  return -sum;
+}
+
+double heading_tracking_accel(const AttitudeGains& g, const OwnState& own, const LeaderReference& ref) {
+  const double rate_d = heading_rate(ref.q_WD, ref.omega_D);
+  const double accel_d = (ref.q_WD * ref.domega_D).z();
+  return accel_d - g.kq * heading_error(own.q_WB, ref.q_WD) - g.kw * (heading_rate(own.q_WB, own.omega_B) - rate_d);
+}
+
+namespace {
+// The quadrotor's step: the same translational laws, the heading form of (34), the cascade.
+ControllerOutput quadrotor_step(const ControllerParams& p, const ControllerInputs& in,
+                                const std::vector<NeighborInput>& nbrs) {
+  ControllerOutput out;
+  double psi_ddot = heading_sync_accel(p, in.own, nbrs);
+  const Quat q_WF = heading_of(in.own.q_WB);
+  if (p.role == Role::follower) {
+    out.accel_demand_F = follower_accel_F(p, in.own, nbrs, in.hold, &out.status);
+  } else {
+    if (in.reference == nullptr || in.navigation == nullptr) {
+      throw std::invalid_argument("step: a leader needs its reference and navigation");
+    }
+    for (const NeighborInput& nb : nbrs) {
+      if (!nb.valid) out.status = StepStatus::degraded;
+    }
+    out.accel_demand_F = q_WF.conjugate() * leader_accel_W(p.formation, *in.navigation, *in.reference);
+    psi_ddot += heading_tracking_accel(p.tracking, in.own, *in.reference);
+  }
+  const QuadrotorParams& q = *p.quadrotor;
+  const Vec3 f_F = limited_thrust_vector_F(q, p.mass_kg, out.accel_demand_F);
+  out.command = cascade(q, p.inertia, q_WF.conjugate() * in.own.q_WB, in.own.omega_B, f_F, psi_ddot,
+                        &out.angular_accel_B);
+  return out;
+}
+}  // namespace
+
 ControllerOutput step(const ControllerParams& p, const ControllerInputs& in) {
   static const std::vector<NeighborInput> kNone;
   const std::vector<NeighborInput>& nbrs = in.neighbors ? *in.neighbors : kNone;
+  if (p.quadrotor) return quadrotor_step(p, in, nbrs);
   ControllerOutput out;
   AccelerationTorque cmd;
   Vec3 omega_dot = sync_angular_accel(p, in.own, nbrs);
@@ -152,6 +201,7 @@ ControllerOutput step(const ControllerParams& p, const ControllerInputs& in) {
     omega_dot += tracking_angular_accel(p.tracking, in.own, *in.reference);
   }
   out.angular_accel_B = omega_dot;
+  out.accel_demand_F = cmd.accel_F;
   cmd.torque_B = torque_for(p.inertia, in.own.omega_B, omega_dot);
   out.command = cmd;
   return out;

@@ -101,6 +101,16 @@ std::string json_resolved_scenario(const Scenario& s) {
   j += "    \"name\": " + json_string(s.name) + ", \"description\": " + json_string(s.description) + ",\n";
   j += "    \"seed\": " + std::to_string(s.seed) + ", \"duration\": " + json_number(s.duration_s) +
        ", \"dynamics\": " + json_string(to_string(s.dynamics)) + ",\n";
+  if (s.dynamics == Dynamics::quadrotor && !s.agents.empty()) {
+    // The file's quadrotor: block, the same for every agent.
+    const QuadrotorParams& q = s.agents.front().airframe.quadrotor;
+    j += "    \"quadrotor\": {\"thrust_min\": " + json_number(q.thrust_min_N) + ", \"thrust_max\": " + json_number(q.thrust_max_N) +
+         ", \"tilt_max_rad\": " + json_number(q.tilt_max_rad) + ", \"body_rate_max_rad_s\": " + json_number(q.body_rate_max_rad_s) +
+         ",\n                  \"torque_max\": " + json_vec3(q.torque_max_Nm) + ", \"motor_time_constant\": " +
+         json_number(q.motor_time_constant_s) + ", \"k_att\": " + json_number(q.k_att) + ", \"k_rate\": " + json_number(q.k_rate) + "},\n";
+  } else {
+    j += "    \"quadrotor\": null,\n";
+  }
   j += "    \"rates\": {\"control_hz\": " + json_number(s.rates.control_hz) + ", \"integration_hz\": " +
        json_number(s.rates.integration_hz) + ", \"log_hz\": " + json_number(s.rates.log_hz) + "},\n";
   j += "    \"link\": {\"max_age_periods\": " + std::to_string(s.link.max_age_periods) + ", \"drop\": " +

@@ -190,7 +190,7 @@ void read_header(const Reader& rd, const YAML::Node& root, Scenario& s) {
   if (root["dynamics"]) {
     const std::string d = rd.string(root["dynamics"], "dynamics");
     const std::optional<Dynamics> kind = parse_dynamics(d);
-    if (!kind) rd.fail("dynamics", "unknown model '" + d + "' (this build has: double_integrator)");
+    if (!kind) rd.fail("dynamics", "unknown model '" + d + "' (this build has: double_integrator, quadrotor)");
     s.dynamics = *kind;
   }
 }
@@ -243,9 +243,55 @@ void read_gains(const Reader& rd, const YAML::Node& root, Scenario& s) {
   }
 }
 
+/// The quadrotor's limits and attitude loop (`quadrotor:`, with `dynamics: quadrotor` only), for
+/// every agent.
+void read_quadrotor(const Reader& rd, const YAML::Node& root, const Scenario& s, QuadrotorParams* q) {
+  if (!root["quadrotor"]) return;
+  if (s.dynamics != Dynamics::quadrotor) rd.fail("quadrotor", "only with dynamics: quadrotor (this scenario flies " + std::string(to_string(s.dynamics)) + ")");
+  const YAML::Node n = root["quadrotor"];
+  rd.keys(n, "quadrotor", {"thrust", "tilt_max_deg", "body_rate_max_deg_s", "torque_max", "motor_time_constant", "attitude_loop"});
+  if (n["thrust"]) {
+    rd.keys(n["thrust"], "quadrotor.thrust", {"min", "max"});
+    if (n["thrust"]["min"]) q->thrust_min_N = rd.number(n["thrust"]["min"], "quadrotor.thrust.min");
+    if (n["thrust"]["max"]) q->thrust_max_N = rd.positive(n["thrust"]["max"], "quadrotor.thrust.max");
+    if (q->thrust_min_N < 0.0) rd.fail("quadrotor.thrust.min", "must not be negative");
+    if (!(q->thrust_min_N < q->thrust_max_N)) rd.fail("quadrotor.thrust", "min must be below max");
+  }
+  if (n["tilt_max_deg"]) {
+    const double d = rd.number(n["tilt_max_deg"], "quadrotor.tilt_max_deg");
+    if (!(d > 0.0 && d < 90.0)) rd.fail("quadrotor.tilt_max_deg", "must be within (0, 90)");
+    q->tilt_max_rad = d * kPi / 180.0;
+  }
+  if (n["body_rate_max_deg_s"]) q->body_rate_max_rad_s = rd.positive(n["body_rate_max_deg_s"], "quadrotor.body_rate_max_deg_s") * kPi / 180.0;
+  if (n["torque_max"]) {
+    const YAML::Node t = n["torque_max"];
+    q->torque_max_Nm = t.IsSequence() ? rd.vec3(t, "quadrotor.torque_max") : Vec3::Constant(rd.number(t, "quadrotor.torque_max"));
+    if (!(q->torque_max_Nm.minCoeff() > 0.0)) rd.fail("quadrotor.torque_max", "must be positive");
+  }
+  if (n["motor_time_constant"]) {
+    q->motor_time_constant_s = rd.number(n["motor_time_constant"], "quadrotor.motor_time_constant");
+    if (q->motor_time_constant_s < 0.0) rd.fail("quadrotor.motor_time_constant", "must not be negative (0: no lag)");
+    if (q->motor_time_constant_s > 0.0 && q->motor_time_constant_s < 2.0 / s.rates.integration_hz) {
+      rd.fail("quadrotor.motor_time_constant", "below two integration steps (" + std::to_string(2.0 / s.rates.integration_hz) +
+                                                   " s): raise rates.integration_hz or give 0");
+    }
+  }
+  if (n["attitude_loop"]) {
+    rd.keys(n["attitude_loop"], "quadrotor.attitude_loop", {"k_att", "k_rate"});
+    if (n["attitude_loop"]["k_att"]) q->k_att = rd.positive(n["attitude_loop"]["k_att"], "quadrotor.attitude_loop.k_att");
+    if (n["attitude_loop"]["k_rate"]) q->k_rate = rd.positive(n["attitude_loop"]["k_rate"], "quadrotor.attitude_loop.k_rate");
+  }
+  // The rate loop is explicit at the control rate: k_rate h well below 2 keeps it stable.
+  if (q->k_rate / s.rates.control_hz > 0.5) {
+    rd.fail("quadrotor.attitude_loop.k_rate", "k_rate / control_hz = " + std::to_string(q->k_rate / s.rates.control_hz) +
+                                                  " above 0.5: the discrete rate loop would ring or diverge");
+  }
+}
+
 /// The agents, with the defaults applied; the anchor is the first leader.
 void read_agents(const Reader& rd, const YAML::Node& root, Scenario& s) {
   AirframeParams default_airframe;
+  read_quadrotor(rd, root, s, &default_airframe.quadrotor);
   InitialSpec default_initial;
   if (root["defaults"]) {
     const YAML::Node d = root["defaults"];
@@ -270,6 +316,14 @@ void read_agents(const Reader& rd, const YAML::Node& root, Scenario& s) {
     if (a["initial"]) parse_initial(rd, a["initial"], path + ".initial", &spec.initial);
     if (a["target"]) spec.target_F = rd.vec3(a["target"], path + ".target");
     if (spec.role == Role::leader && !spec.target_F) rd.fail(path + ".target", "a leader needs a target position (its reference starts there)");
+    if (s.dynamics == Dynamics::quadrotor) {
+      const QuadrotorParams& q = spec.airframe.quadrotor;
+      const double hover = spec.airframe.mass_kg * kGravity;
+      if (!(q.thrust_min_N < hover && hover < q.thrust_max_N)) {
+        rd.fail(path + ".mass", "its hover thrust m g = " + std::to_string(hover) + " N is outside quadrotor.thrust [" +
+                                    std::to_string(q.thrust_min_N) + ", " + std::to_string(q.thrust_max_N) + "] N");
+      }
+    }
     s.agents.push_back(spec);
   }
   s.anchor = -1;
@@ -558,7 +612,7 @@ Scenario read_scenario(const std::string& text, const std::string& file) {
     rd.fail("(document)", std::string("invalid YAML: ") + e.what());
   }
   if (!root || !root.IsMap()) rd.fail("(document)", "expected a mapping at the top level");
-  rd.keys(root, "", {"format_version", "name", "description", "seed", "duration", "dynamics", "link", "rates", "gains",
+  rd.keys(root, "", {"format_version", "name", "description", "seed", "duration", "dynamics", "quadrotor", "link", "rates", "gains",
                      "defaults", "agents", "adjacency", "bearings", "schedule", "thresholds"});
   Scenario s;
   s.source_text = text;
@@ -671,8 +725,11 @@ ControllerParams controller_params(const Scenario& s, int index) {
     w.push_back(nb.weight);
   }
   const bool leader = a.role == Role::leader;
-  return make_params(a.role, a.airframe.inertia, leader ? s.leader_position : s.formation, s.sync,
-                     s.leader_attitude, g, w);
+  ControllerParams p = make_params(a.role, a.airframe.inertia, leader ? s.leader_position : s.formation, s.sync,
+                                   s.leader_attitude, g, w);
+  p.mass_kg = a.airframe.mass_kg;
+  if (s.dynamics == Dynamics::quadrotor) p.quadrotor = a.airframe.quadrotor;
+  return p;
 }
 
 Vec3 leader_offset_F(const Scenario& s, int index) {

@@ -3,9 +3,11 @@
 // process both call AgentController::step with inputs built by the same functions.
 #pragma once
 
+#include <optional>
 #include <variant>
 #include <vector>
 
+#include "bsw/quadrotor.hpp"
 #include "bsw/quaternion.hpp"
 
 namespace bsw {
@@ -87,6 +89,11 @@ struct ControllerParams {
   std::vector<Mat3> p_star_F;
   std::vector<double> weight;
   Mat3 xi_inv_F = Mat3::Identity();  ///< xi_i^-1 over all neighbours (Lemma 1)
+  /// Set for a thrust-coupled quadrotor (model (6)): the laws' outputs go through the cascade of
+  /// quadrotor.hpp and the command is a ThrustTorque; synchronization acts on the heading only.
+  /// Unset: the double integrator's AccelerationTorque, with (34) on the whole attitude.
+  std::optional<QuadrotorParams> quadrotor;
+  double mass_kg = 1.0;  ///< m [kg]; used by the quadrotor's cascade only
 };
 
 /// Builds the per-neighbour constants and xi_i^-1 from the desired bearings.
@@ -124,14 +131,17 @@ struct AccelerationTorque {
   Vec3 torque_B = Vec3::Zero();  ///< tau_i from (34) [N m]
 };
 
-/// What a controller commands an airframe. A thrust-and-torque command for a thrust-coupled
-/// airframe joins this variant without changing the control loop.
-using Command = std::variant<AccelerationTorque>;
+/// What a controller commands an airframe: the double integrator's acceleration and torque, or
+/// the quadrotor's collective thrust and torque (quadrotor.hpp).
+using Command = std::variant<AccelerationTorque, ThrustTorque>;
 
 /// The output of one step, held by the airframe over the next control period.
 struct ControllerOutput {
   Command command;
   Vec3 angular_accel_B = Vec3::Zero();  ///< commanded omega_dot_i [rad/s^2]
+  /// The translational law's acceleration u_i in the formation frame, before any limit [m/s^2]
+  /// (for the double integrator the command's accel_F).
+  Vec3 accel_demand_F = Vec3::Zero();
   StepStatus status = StepStatus::ok;
   /// The acceleration-and-torque command (throws std::bad_variant_access for another kind).
   const AccelerationTorque& accel_torque() const { return std::get<AccelerationTorque>(command); }
@@ -165,6 +175,17 @@ Vec3 sync_angular_accel(const ControllerParams& p, const OwnState& own,
 /// Leader attitude tracking of Q_d(t), omega_d(t) ((29)-(33)): with Q~ = Q_d^-1 (x) Q_i and
 /// omega~ = omega_i - R(Q~) omega_d, omega~_dot = -k_q q~ - k_omega omega~ (plus synchronization).
 Vec3 tracking_angular_accel(const AttitudeGains& g, const OwnState& own, const LeaderReference& ref);
+
+/// The heading form of (34) for a quadrotor (quadrotor.hpp, step 4): psi_ddot_i =
+/// -sum_j a_ij [k_q sin((psi_i - psi_j)/2) + k_omega (psi_dot_i - psi_dot_j)]. Agent i needs no
+/// absolute heading: psi_i - psi_j and psi_dot_j come from the measured Q_ij, its own tilt and
+/// j's broadcast body rate.
+double heading_sync_accel(const ControllerParams& p, const OwnState& own, const std::vector<NeighborInput>& nbrs);
+
+/// A leader quadrotor's tracking of Q_d's heading: psi_ddot_d - k_q sin((psi_i - psi_d)/2) -
+/// k_omega (psi_dot_i - psi_dot_d), with psi_ddot_d the world-z part of Q_d's angular
+/// acceleration (exact for a Q_d that turns about z, as every schedule here does).
+double heading_tracking_accel(const AttitudeGains& g, const OwnState& own, const LeaderReference& ref);
 
 /// tau = S(omega) J omega + J omega_dot: the torque that realises omega_dot for any J (34).
 inline Vec3 torque_for(const Mat3& J, const Vec3& omega_B, const Vec3& omega_dot_B) {
