@@ -4,6 +4,8 @@ and the tests (tests/py/).
 A run folder is written by bsw_simulate and bsw_monitor (common/src/run_folder.cpp):
   agents.csv     header AGENT_COLUMNS, one row per agent per logged sample
   edges.csv      header EDGE_COLUMNS, one row per edge per logged sample
+  actuators.csv  quadrotor runs of bsw_simulate only: header ACTUATOR_COLUMNS, one row per agent
+                 per logged sample but the last (the command computed then, and the tilt)
   summary.json   FORMAT_VERSION: the resolved scenario, phases, final, checks, graph, run
                  (SUMMARY_LAYOUT: what is read)
   scenario.yaml  the scenario that ran, as text: kept for people, never parsed here (every number
@@ -24,22 +26,28 @@ import os
 
 import numpy as np
 
-FORMAT_VERSION = 6              # summary.json's format_version this reader reads
+FORMAT_VERSION = 7              # summary.json's format_version this reader reads
 FILES = ("agents.csv", "edges.csv", "summary.json", "scenario.yaml")   # what a run folder holds
 
 AGENT_COLUMNS = ("t", "agent", "role", "px", "py", "pz", "vx", "vy", "vz", "qw", "qx", "qy", "qz",
                  "wx", "wy", "wz", "position_error")
 EDGE_COLUMNS = ("t", "i", "j", "bearing_error", "attitude_error")
+ACTUATOR_COLUMNS = ("t", "agent", "ux", "uy", "uz", "ux_limited", "uy_limited", "uz_limited", "thrust_demand", "thrust",
+                    "tau_demand_x", "tau_demand_y", "tau_demand_z", "tau_x", "tau_y", "tau_z", "tilt", "saturated")
+# actuators.csv "saturated": a bit per limit that acted on the sample's command
+SATURATION_BITS = {1: "acceleration (tilt limit or thrust range)", 2: "thrust clipped", 4: "torque clipped"}
 
 NUMBER = "number"                   # a summary.json leaf that must be a number or null
 PHASE_LAYOUT = {"t_start": NUMBER, "t_end": NUMBER, "max_bearing_error_end": NUMBER,
                 "max_attitude_error_end": NUMBER, "edges_unjudged": None, "threshold_bearing_error": NUMBER,
                 "threshold_attitude_error": NUMBER, "pass": None}
 VECTOR = [NUMBER]                   # x, y, z
+QUADROTOR_LAYOUT = {"thrust_min": NUMBER, "thrust_max": NUMBER, "tilt_max_rad": NUMBER, "body_rate_max_rad_s": NUMBER,
+                    "torque_max": [NUMBER], "motor_time_constant": NUMBER, "k_att": NUMBER, "k_rate": NUMBER}
 FORMATION_GAINS = {"kp": NUMBER, "kv": NUMBER, "accel_feedforward": NUMBER}
 ATTITUDE_GAINS = {"kq": NUMBER, "kw": NUMBER}
 RESOLVED_LAYOUT = {   # the scenario as loaded, defaults applied; angles in radians
-    "name": None, "description": None, "seed": None, "duration": NUMBER, "dynamics": None,
+    "name": None, "description": None, "seed": None, "duration": NUMBER, "dynamics": None, "quadrotor": None,
     "rates": {"control_hz": NUMBER, "integration_hz": NUMBER, "log_hz": NUMBER},
     "link": {"max_age_periods": None, "drop": NUMBER, "burst_length": NUMBER, "delay_periods": None,
              "edges": [{"from": None, "to": None, "drop": NUMBER, "burst_length": NUMBER, "delay_periods": None}]},
@@ -226,6 +234,16 @@ def read_agents(path):
     return grid
 
 
+def read_actuators(path):
+    table = read_csv(path, ACTUATOR_COLUMNS)
+    (ids,) = integral_ids(path, table, ("agent",))
+    bad = np.flatnonzero((table["saturated"] != np.round(table["saturated"])) | (table["saturated"] < 0) |
+                         (table["saturated"] > 7))
+    if bad.size:
+        raise RunError(path, f"line {bad[0] + 2}: saturated is not a set of the bits 1, 2, 4: {table['saturated'][bad[0]]!r}")
+    return Grid(path, table, ids, lambda a: f"agent {a}", ACTUATOR_COLUMNS[2:])
+
+
 def read_edges(path):
     table = read_csv(path, EDGE_COLUMNS)
     i, j = integral_ids(path, table, ("i", "j"))
@@ -281,6 +299,11 @@ def read_summary(path):
             if key not in manoeuvre:
                 raise RunError(path, f"missing key '{where}.{key}'")
             check_layout(path, manoeuvre[key], NUMBER, f"{where}.{key}")
+    quadrotor = summary["resolved_scenario"]["quadrotor"]
+    if (quadrotor is None) != (summary["resolved_scenario"]["dynamics"] != "quadrotor"):
+        raise RunError(path, "resolved_scenario.quadrotor: given exactly when dynamics is quadrotor")
+    if quadrotor is not None:
+        check_layout(path, quadrotor, QUADROTOR_LAYOUT, "resolved_scenario.quadrotor")
     return summary
 
 
@@ -294,5 +317,7 @@ class Run:
         self.scenario_text = read_text(os.path.join(folder, "scenario.yaml"))   # shown, never parsed
         self.agents = read_agents(os.path.join(folder, "agents.csv"))
         self.edges = read_edges(os.path.join(folder, "edges.csv"))
+        actuators = os.path.join(folder, "actuators.csv")
+        self.actuators = read_actuators(actuators) if os.path.exists(actuators) else None
         self.name = str(self.summary["scenario"])
         self.graph_pairs = [(int(e["i"]), int(e["j"])) for e in self.summary["graph"]["edges"]]

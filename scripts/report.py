@@ -80,6 +80,13 @@ FIGURES = (  # file, caption
     ("fig11_euler_angles.png", "Fig. 11: roll, pitch and (unwrapped) yaw per agent, ZYX convention"),
     ("graph.png", "The formation graph at the run's last sample: leaders, followers, edges"),
 )
+ACTUATOR_FIGURE = ("actuators.png", "The quadrotor's actuators per agent (actuators.csv): tilt, thrust and "
+                   "torque applied, and the torque demanded, each limit dashed")
+
+
+def figures_of(run):
+    """The figures a run gets: FIGURES, and the actuators' for a folder with actuators.csv."""
+    return FIGURES + ((ACTUATOR_FIGURE,) if run.actuators is not None else ())
 
 
 # ----------------------------------------------------------------------------- series helpers
@@ -209,9 +216,9 @@ def time_figure(path, title, t, panels, series, phases, log=False, decorate=None
             series.draw(ax, t, grid)
         else:
             ax.text(0.5, 0.5, "no values in this run", transform=ax.transAxes, ha="center", color="0.4")
+        ax.set_ylabel(ylabel)
         if decorate:
             decorate(ax)
-        ax.set_ylabel(ylabel)
         ax.grid(True, which="major", lw=0.3, alpha=0.5)
     if axes[0].get_legend_handles_labels()[0]:
         axes[0].legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
@@ -378,7 +385,34 @@ def plot_all(run, out):
     banded = plot_error_figures(run, out, t, agent_grids, edge_t, edge_grids)
     banded.update(plot_state_figures(run, out, t, agent_grids))
     plot_graph(run, out)
+    if run.actuators is not None:
+        banded.update(plot_actuators(run, out))
     return banded
+
+
+def plot_actuators(run, out):
+    c, q = run.actuators, run.scenario["quadrotor"]
+    columns = ("tilt", "thrust", "tau_x", "tau_y", "tau_z", "tau_demand_x", "tau_demand_y", "tau_demand_z")
+    t, grids = decimate(c.times, [c.values[k] for k in columns])
+    g = dict(zip(columns, grids))
+    leader = np.isin(c.keys, run.agents.keys[run.agents.leader])
+    labels = [f"agent {a} ({'leader' if l else 'follower'})" for a, l in zip(c.keys, leader)]
+    series = Series(labels, [{"ls": "--" if l else "-"} for l in leader],
+                    [("leaders", leader, LEADER), ("followers", ~leader, FOLLOWER)], MAX_LEGEND_AGENTS)
+    limits = {"tilt [deg]": [math.degrees(q["tilt_max_rad"])], "thrust [N]": [q["thrust_min"], q["thrust_max"]],
+              "max |τ_k| applied [N m]": [max(q["torque_max"])],
+              "max |τ_k| asked [N m]": [max(q["torque_max"])]}
+
+    def decorate(ax):
+        for y in limits.get(ax.get_ylabel(), []):
+            ax.axhline(y, color="k", ls="--", lw=0.9)
+    applied = np.maximum.reduce([np.abs(g[k]) for k in ("tau_x", "tau_y", "tau_z")])
+    demanded = np.maximum.reduce([np.abs(g[k]) for k in ("tau_demand_x", "tau_demand_y", "tau_demand_z")])
+    panels = [(np.degrees(g["tilt"]), "tilt [deg]"), (g["thrust"], "thrust [N]"),
+              (applied, "max |τ_k| applied [N m]"), (demanded, "max |τ_k| asked [N m]")]
+    time_figure(os.path.join(out, ACTUATOR_FIGURE[0]), f"Actuators per agent, limits dashed — {run.name}{series.note('agents')}", t, panels,
+                series, run.summary["phases"], decorate=decorate)
+    return {ACTUATOR_FIGURE[0]: series.banded}
 
 
 def phase_at(phases, t):
@@ -580,6 +614,7 @@ def section_scenario(run):
     rates, schedule = sc["rates"], sc["schedule"]
     rows = [["description", inline(sc["description"]) or "—"], ["seed", sc["seed"]],
             ["duration [s]", num(sc["duration"])], ["dynamics", sc["dynamics"]],
+            *([["quadrotor limits and attitude loop", inline(sc["quadrotor"])]] if sc["quadrotor"] else []),
             ["rates [Hz]", f"control {num(rates['control_hz'])}, integration {num(rates['integration_hz'])}, "
                            f"log {num(rates['log_hz'])}"],
             ["link: max_age_periods", sc["link"]["max_age_periods"]],
@@ -656,11 +691,48 @@ def section_gaps(run):
     return lines
 
 
-def section_figures(banded, report_dir, figures_dir, animation=None):
+def stretches(flags):
+    """Lengths of the runs of True in a 1-D boolean array."""
+    edges = np.diff(np.concatenate(([0], flags.astype(np.int8), [0])))
+    return np.flatnonzero(edges == -1) - np.flatnonzero(edges == 1)
+
+
+def section_actuators(run):
+    c = run.actuators
+    if c is None:
+        if run.scenario["dynamics"] != "quadrotor":
+            return []
+        return ["", "## Actuators", "", "Not logged: a DDS run's agents do not publish their actuators yet "
+                "(bsw_simulate writes actuators.csv)."]
+    q = run.scenario["quadrotor"]
+    dt = float(np.median(np.diff(c.times))) if len(c.times) > 1 else 0.0
+    sat = np.where(c.present, c.values["saturated"], 0).astype(np.int64)
+    rows = []
+    for k, agent in enumerate(c.keys):
+        n = int(c.present[:, k].sum())
+        share = [f"{100.0 * np.count_nonzero(sat[:, k] & bit) / max(n, 1):.2f} %" for bit in (1, 2, 4)]
+        runs = stretches(sat[:, k] != 0)
+        longest = f"{runs.max() * dt:.2f}" if runs.size else "0"
+        tilt = np.nanmax(c.values["tilt"][:, k])
+        thrust = c.values["thrust"][:, k]
+        rows.append([agent, n, *share, runs.size, longest, f"{math.degrees(tilt):.2f}",
+                     f"{np.nanmin(thrust):.3f} – {np.nanmax(thrust):.3f}"])
+    lines = ["", "## Actuators", "",
+             f"How often and how long the quadrotor's demands met its limits (actuators.csv, {len(c.times)} samples "
+             f"{dt:g} s apart): tilt ≤ {math.degrees(q['tilt_max_rad']):g}°, thrust {q['thrust_min']:g} – "
+             f"{q['thrust_max']:g} N, |τ_k| ≤ {inline(q['torque_max'])} N m, motor lag {q['motor_time_constant']:g} s. "
+             "A sample counts as saturated when a limit changed its command: the acceleration cut (tilt limit or "
+             "thrust range), the thrust clipped, a torque component clipped.", ""]
+    lines += table(["agent", "samples", "acceleration cut", "thrust clipped", "torque clipped", "saturated stretches",
+                    "longest [s]", "max tilt [deg]", "thrust applied [N]"], rows)
+    return lines
+
+
+def section_figures(banded, report_dir, figures_dir, figures, animation=None):
     lines = ["", "## Figures", "", f"Every figure is {FIG_PIXELS[0]}×{FIG_PIXELS[1]} pixels; time series "
              f"are drawn from at most {MAX_PLOT_SAMPLES} samples; log axes draw values below "
              f"{LOG_FLOOR:g} (exact zeros) at {LOG_FLOOR:g}."]
-    for file, caption in FIGURES:
+    for file, caption in figures:
         link = os.path.relpath(os.path.join(figures_dir, file), report_dir).replace(os.sep, "/")
         more = (" Drawn as summary bands (median, min–max band and max) for readability."
                 if banded.get(file) else "")
@@ -683,7 +755,8 @@ def section_yaml(run):
 def write_report(run, banded, report_path, figures_dir, animation=None):
     report_dir = os.path.dirname(os.path.abspath(report_path))
     lines = (section_result(run) + section_run(run) + section_scenario(run) + section_graph(run)
-             + section_gaps(run) + section_figures(banded, report_dir, figures_dir, animation) + section_yaml(run))
+             + section_gaps(run) + section_actuators(run)
+             + section_figures(banded, report_dir, figures_dir, figures_of(run), animation) + section_yaml(run))
     with open(report_path, "w", encoding="utf-8") as f:
         f.write("\n".join(lines) + "\n")
 
@@ -716,7 +789,7 @@ def main(argv=None):
     figures_dir = os.path.join(out, "figures")
     os.makedirs(figures_dir, exist_ok=True)
     banded = plot_all(run, figures_dir)
-    say(f"wrote {len(FIGURES)} figures into {figures_dir} ({time.monotonic() - start:.2f} s)")
+    say(f"wrote {len(figures_of(run))} figures into {figures_dir} ({time.monotonic() - start:.2f} s)")
     animation = None
     if args.animate:
         animation = os.path.join(figures_dir, "animation.gif")

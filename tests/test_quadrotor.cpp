@@ -2,8 +2,14 @@
 // acceleration, limits, the sign of Q, the heading form of (34), the square flown by it.
 #include <catch2/catch.hpp>
 
+#include <unistd.h>
+
 #include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <limits>
+#include <sstream>
 
 #include "bsw/airframe.hpp"
 #include "bsw/control.hpp"
@@ -239,4 +245,90 @@ TEST_CASE("Quadrotor: the square flies every phase of the four cases below 1e-2"
   }
   CHECK(r.final.max_bearing_error_end < 1e-2);
   CHECK(r.pass());
+}
+
+TEST_CASE("Quadrotor: under tight limits the airframe stays within them, the demands saturate, nothing winds up", "[quadrotor][simulation][runfolder]") {
+  // square_quadrotor.yaml with a 4 degree tilt, 7.7 to 8.0 N of thrust (hover: 7.85 N) and
+  // 5 N m of torque: the acquisition's demands saturate the tilt and the torque for a second.
+  std::ifstream in(kDir + "square_quadrotor.yaml");
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const auto replace = [&](const std::string& a, const std::string& b) {
+    const size_t at = text.find(a);
+    REQUIRE(at != std::string::npos);
+    text.replace(at, a.size(), b);
+  };
+  replace("thrust: {min: 0.0, max: 16.0}", "thrust: {min: 7.7, max: 8.0}");
+  replace("tilt_max_deg: 35.0", "tilt_max_deg: 4.0");
+  replace("torque_max: 20.0", "torque_max: 5.0");
+  const Scenario s = parse_scenario(text, "tight.yaml");
+  const std::string dir = (std::filesystem::temp_directory_path() / ("bsw_tight_" + std::to_string(::getpid()))).string();
+  SimOptions opt;
+  opt.out_dir = dir;
+  opt.duration_s = 40.0;
+  const RunSummary r = simulate(s, opt);
+  CHECK(r.pass());
+  CHECK(r.final.max_bearing_error_end < 1e-3);
+
+  std::ifstream csv(dir + "/actuators.csv");
+  std::string line;
+  std::getline(csv, line);
+  REQUIRE(line.rfind("t,agent,ux,uy,uz,ux_limited", 0) == 0);
+  int rows = 0, accel_cut = 0, torque_cut = 0;
+  double max_tilt = 0.0, max_thrust = 0.0, min_thrust = 1e9, max_torque = 0.0, max_torque_demand = 0.0;
+  while (std::getline(csv, line)) {
+    std::vector<double> v;
+    std::stringstream ss(line);
+    std::string cell;
+    while (std::getline(ss, cell, ',')) v.push_back(std::stod(cell));
+    REQUIRE(v.size() == 18);
+    for (const double x : v) REQUIRE(std::isfinite(x));
+    ++rows;
+    max_thrust = std::max(max_thrust, v[9]);
+    min_thrust = std::min(min_thrust, v[9]);
+    for (int k = 13; k < 16; ++k) max_torque = std::max(max_torque, std::abs(v[static_cast<size_t>(k)]));
+    for (int k = 10; k < 13; ++k) max_torque_demand = std::max(max_torque_demand, std::abs(v[static_cast<size_t>(k)]));
+    max_tilt = std::max(max_tilt, v[16]);
+    const int sat = static_cast<int>(v[17]);
+    accel_cut += (sat & 1) != 0;
+    torque_cut += (sat & 4) != 0;
+  }
+  std::filesystem::remove_all(dir);
+  CHECK(rows == 4 * 4000);  // every logged tick but the last, 4 agents
+  INFO("tilt " << max_tilt * 180 / kPi << " deg, thrust " << min_thrust << ".." << max_thrust << " N, torque "
+               << max_torque << " N m (demanded " << max_torque_demand << "), samples cut: accel " << accel_cut
+               << ", torque " << torque_cut);
+  CHECK(max_thrust <= 8.0);
+  CHECK(min_thrust >= 7.7);
+  CHECK(max_torque <= 5.0);
+  CHECK(max_torque_demand > 5.0);  // the limits really acted
+  CHECK(max_tilt < 4.0 * kPi / 180.0 + 1e-3);
+  CHECK(accel_cut > 50);
+  CHECK(torque_cut > 5);
+}
+
+TEST_CASE("Quadrotor: the loader refuses limits that cannot fly", "[quadrotor][scenario]") {
+  std::ifstream in(kDir + "square_quadrotor.yaml");
+  const std::string base((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const auto refused = [&](const std::string& a, const std::string& b) {
+    std::string text = base;
+    const size_t at = text.find(a);
+    REQUIRE(at != std::string::npos);
+    text.replace(at, a.size(), b);
+    try {
+      parse_scenario(text, "q.yaml");
+    } catch (const ScenarioError& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  CHECK_THAT(refused("thrust: {min: 0.0, max: 16.0}", "thrust: {min: 0.0, max: 7.0}"),
+             Catch::Contains("agents[0].mass: its hover thrust m g = 7.845") && Catch::Contains("outside quadrotor.thrust"));
+  CHECK_THAT(refused("thrust: {min: 0.0, max: 16.0}", "thrust: {min: 9.0, max: 8.0}"), Catch::Contains("quadrotor.thrust: min must be below max"));
+  CHECK_THAT(refused("tilt_max_deg: 35.0", "tilt_max_deg: 90.0"), Catch::Contains("quadrotor.tilt_max_deg: must be within (0, 90)"));
+  CHECK_THAT(refused("torque_max: 20.0", "torque_max: [1, 0, 1]"), Catch::Contains("quadrotor.torque_max: must be positive"));
+  CHECK_THAT(refused("motor_time_constant: 0.02", "motor_time_constant: 0.001"), Catch::Contains("below two integration steps"));
+  CHECK_THAT(refused("k_rate: 25.0", "k_rate: 600.0"), Catch::Contains("the discrete rate loop would ring"));
+  CHECK_THAT(refused("dynamics: quadrotor ", "dynamics: double_integrator "), Catch::Contains("quadrotor: only with dynamics: quadrotor"));
+  CHECK_THAT(refused("tilt_max_deg: 35.0", "tilt_max: 35.0"), Catch::Contains("quadrotor.tilt_max: unknown key"));
+  CHECK(refused("tilt_max_deg: 35.0", "tilt_max_deg: 30.0") == "accepted");
 }

@@ -151,7 +151,7 @@ TEST_CASE("Run folder: columns, sample counts, full-precision numbers, summary",
   std::stringstream summary;
   summary << std::ifstream(dir / "summary.json").rdbuf();
   const std::string j = summary.str();
-  for (const char* key : {"\"format_version\": 6", "\"rejected\": {\"non_finite\": 0,", "\"scenario\": \"square\"", "\"phases\"", "\"max_bearing_error_end\"",
+  for (const char* key : {"\"format_version\": 7", "\"rejected\": {\"non_finite\": 0,", "\"scenario\": \"square\"", "\"phases\"", "\"max_bearing_error_end\"",
                           "\"max_attitude_error_end\"", "\"final\"", "\"infinitesimally_rigid\": true", "\"unique\": true",
                           "\"threshold_bearing_error\"", "\"pass\"",
                           "\"leaders\": [1, 2]", "\"duration\": 2,", "\"log_hz\": 50}", "{\"i\": 3, \"j\": 4, \"weight\": 1, \"g_F\": [1, 0, 0]}",

@@ -69,6 +69,16 @@ void edge_errors(const Scenario& s, const std::vector<RigidBodyState>& x, const 
   }
 }
 
+std::optional<ActuatorSample> AgentRuntime::actuators() const {
+  if (airframe_->kind() != Dynamics::quadrotor) return std::nullopt;
+  ActuatorSample a;
+  a.accel_demand_F = out_.accel_demand_F;
+  a.accel_limited_F = out_.accel_limited_F;
+  if (const auto* c = std::get_if<ThrustTorque>(&out_.command)) a.demand = *c;
+  a.applied = static_cast<const QuadrotorAirframe&>(*airframe_).applied();
+  return a;
+}
+
 void AgentRuntime::take_off_again() {
   x_ = replacement_state(x_);
   airframe_ = make_airframe(dynamics_, airframe_params_);

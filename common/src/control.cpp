@@ -172,6 +172,7 @@ ControllerOutput quadrotor_step(const ControllerParams& p, const ControllerInput
   }
   const QuadrotorParams& q = *p.quadrotor;
   const Vec3 f_F = limited_thrust_vector_F(q, p.mass_kg, out.accel_demand_F);
+  out.accel_limited_F = f_F / p.mass_kg + kGravity * Vec3::UnitZ();
   out.command = cascade(q, p.inertia, q_WF.conjugate() * in.own.q_WB, in.own.omega_B, f_F, psi_ddot,
                         &out.angular_accel_B);
   return out;
@@ -201,7 +202,7 @@ ControllerOutput step(const ControllerParams& p, const ControllerInputs& in) {
     omega_dot += tracking_angular_accel(p.tracking, in.own, *in.reference);
   }
   out.angular_accel_B = omega_dot;
-  out.accel_demand_F = cmd.accel_F;
+  out.accel_demand_F = out.accel_limited_F = cmd.accel_F;
   cmd.torque_B = torque_for(p.inertia, in.own.omega_B, omega_dot);
   out.command = cmd;
   return out;

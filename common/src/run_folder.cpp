@@ -268,6 +268,11 @@ RunFolderWriter::RunFolderWriter(const std::string& dir, const Scenario& s)
   edges_ = open_or_throw(fs::path(dir_) / "edges.csv");
   abuf_ = "t,agent,role,px,py,pz,vx,vy,vz,qw,qx,qy,qz,wx,wy,wz,position_error\n";
   ebuf_ = "t,i,j,bearing_error,attitude_error\n";
+  if (s.dynamics == Dynamics::quadrotor) {
+    actuators_ = open_or_throw(fs::path(dir_) / "actuators.csv");
+    cbuf_ = "t,agent,ux,uy,uz,ux_limited,uy_limited,uz_limited,thrust_demand,thrust,tau_demand_x,tau_demand_y,tau_demand_z,"
+            "tau_x,tau_y,tau_z,tilt,saturated\n";
+  }
   batch_size_ = std::max<size_t>(1, 2048 / std::max<size_t>(1, s.agents.size() + s.graph.edges().size()));
   thread_ = std::thread(&RunFolderWriter::worker, this);
 }
@@ -279,6 +284,35 @@ RunFolderWriter::~RunFolderWriter() {
   }
   if (agents_) std::fclose(agents_);
   if (edges_) std::fclose(edges_);
+  if (actuators_) std::fclose(actuators_);
+}
+
+void RunFolderWriter::log_actuators(double t, const std::vector<RigidBodyState>& x, const std::vector<ActuatorSample>& a) {
+  if (actuators_ == nullptr) return;
+  for (size_t i = 0; i < a.size() && i < x.size(); ++i) {
+    const ActuatorSample& c = a[i];
+    const double tilt = std::acos(std::clamp((x[i].q_WB * Vec3::UnitZ()).z(), -1.0, 1.0));
+    // saturated: 1 the acceleration was cut (tilt limit or thrust range), 2 the thrust clipped,
+    // 4 a torque component clipped.
+    int saturated = 0;
+    if ((c.accel_demand_F - c.accel_limited_F).norm() > 1e-12 * std::max(1.0, c.accel_demand_F.norm())) saturated |= 1;
+    if (c.demand.thrust_N != c.applied.thrust_N) saturated |= 2;
+    if (c.demand.torque_B != c.applied.torque_B) saturated |= 4;
+    append_number(cbuf_, t);
+    cbuf_ += ',';
+    append_int(cbuf_, s_.agents[i].id);
+    for (const double v : {c.accel_demand_F.x(), c.accel_demand_F.y(), c.accel_demand_F.z(), c.accel_limited_F.x(),
+                           c.accel_limited_F.y(), c.accel_limited_F.z(), c.demand.thrust_N, c.applied.thrust_N,
+                           c.demand.torque_B.x(), c.demand.torque_B.y(), c.demand.torque_B.z(), c.applied.torque_B.x(),
+                           c.applied.torque_B.y(), c.applied.torque_B.z(), tilt}) {
+      cbuf_ += ',';
+      append_number(cbuf_, v);
+    }
+    cbuf_ += ',';
+    append_int(cbuf_, saturated);
+    cbuf_ += '\n';
+  }
+  if (cbuf_.size() > (1u << 20)) write_all(actuators_, cbuf_, dir_ + "/actuators.csv");
 }
 
 void RunFolderWriter::stop_worker() {
@@ -410,6 +444,10 @@ void RunFolderWriter::finish(const RunSummary& r) {
   write_all(edges_, ebuf_, dir_ + "/edges.csv");
   if (std::fflush(agents_) != 0 || std::ferror(agents_)) throw std::runtime_error(dir_ + "/agents.csv: write failed");
   if (std::fflush(edges_) != 0 || std::ferror(edges_)) throw std::runtime_error(dir_ + "/edges.csv: write failed");
+  if (actuators_) {
+    write_all(actuators_, cbuf_, dir_ + "/actuators.csv");
+    if (std::fflush(actuators_) != 0 || std::ferror(actuators_)) throw std::runtime_error(dir_ + "/actuators.csv: write failed");
+  }
   const ScenarioChecks& c = s_.checks;
   std::string j = "{\n";
   j += "  \"format_version\": " + std::to_string(kRunFolderFormatVersion) + ",\n";

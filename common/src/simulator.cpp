@@ -63,6 +63,14 @@ const std::vector<EdgeError>& Simulation::errors() {
   return errors_;
 }
 
+const std::vector<ActuatorSample>& Simulation::actuators() {
+  actuators_.clear();
+  for (const AgentRuntime& a : agents_) {
+    if (const auto sample = a.actuators()) actuators_.push_back(*sample);
+  }
+  return actuators_;
+}
+
 RunSummary simulate(const Scenario& s, const SimOptions& opt) {
   const auto wall0 = std::chrono::steady_clock::now();
   const TickSchedule ticks(s, opt.duration_s.value_or(s.duration_s), opt.log_hz.value_or(s.rates.log_hz));
@@ -73,6 +81,8 @@ RunSummary simulate(const Scenario& s, const SimOptions& opt) {
   RunRecorder rec(s, ticks, "in-process", writer ? &*writer : nullptr);
   Simulation sim(s, opt.commands);
   Outcome outcome = Outcome::completed;
+  const bool log_actuators = writer && s.dynamics == Dynamics::quadrotor;
+  std::vector<RigidBodyState> x_logged;
   for (std::int64_t k = 0;; ++k) {
     // A LAND that took effect ends the run kLandSettle_s later, or at its end if that comes first.
     const std::int64_t land_stop = sim.land_stop();
@@ -85,7 +95,11 @@ RunSummary simulate(const Scenario& s, const SimOptions& opt) {
       outcome = stopping ? Outcome::interrupted : land_stop >= 0 ? Outcome::landed : Outcome::completed;
       break;
     }
+    const bool logged = log_actuators && ticks.needed(k);
+    if (logged) x_logged = sim.states();
     sim.step();
+    // The command computed at t_k and held over the next period, beside the attitude at t_k.
+    if (logged) writer->log_actuators(tick_time(k, s.rates.control_hz), x_logged, sim.actuators());
   }
   RunSummary& summary = rec.finish(outcome, std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count());
   if (writer) writer->finish(summary);

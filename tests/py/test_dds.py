@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from harness import (RUN_SQUARE, SQUARE, NetworkNamespace, assert_no_leftovers, discovery_port, first_difference, flown,
+from harness import (QUADROTOR, RUN_SQUARE, SQUARE, NetworkNamespace, assert_no_leftovers, discovery_port, first_difference, flown,
                      processes_on_domain, read_run, read_summary, remove_shared_memory, run_square, shared_memory_files,
                      square_200hz, stop_and_check_shared_memory, text_of, udp_port_bound, wait_until)
 
@@ -67,6 +67,63 @@ class TestLockstepEqualsInprocess:
         assert (d / "report.md").stat().st_size > 0
         assert len(list((d / "figures").glob("*.png"))) == 9
         assert re.search(rf"^report: {re.escape(str(d))}/report\.md", runs["log"], re.M)
+
+    def test_no_process_killed_no_shared_memory_left(self, runs):
+        assert_no_leftovers(runs["leftovers"])
+
+
+# ------------------------------------------------------------------------------------------
+
+class TestQuadrotorLockstep:
+    """The thrust-coupled quadrotor (square_quadrotor.yaml, model (6) and its cascade) as agent
+    processes under the simulated clock equals its in-process run bit for bit. The agents start
+    tilted and with differing headings (up to 30 degrees about random axes), so that the tilt loop
+    and the heading form of (34) both act from the first step."""
+
+    DURATION = 15
+
+    @pytest.fixture(scope="class")
+    def runs(self, launcher, build_dir, domain, workdir):
+        d = workdir / "quadrotor"
+        d.mkdir()
+        scenario = d / "square_quadrotor_tilted.yaml"
+        text = QUADROTOR.read_text()
+        spread = "  initial: {position_spread: 2.0}\n"
+        assert spread in text
+        scenario.write_text(text.replace(spread, "  initial: {position_spread: 2.0, attitude_spread_deg: 30.0}\n"))
+        dds = run_square(launcher, "quadrotor_dds", build_dir, domain, "--scenario", scenario, "--clock", "sim",
+                         "--duration", self.DURATION, "--out", d / "dds", "--no-report")
+        rc = dds.wait(timeout=600)
+        print("\n".join(dds.output().rstrip("\n").split("\n")[-10:]))
+        inproc = launcher.run("quadrotor_inproc", [build_dir / "sim" / "bsw_simulate", scenario, "--duration",
+                                                   self.DURATION, "--out", d / "inproc", "-q"], timeout=120)
+        return dict(rc=rc, rc_in=inproc.returncode, dir=d, leftovers=stop_and_check_shared_memory(launcher, domain))
+
+    def test_both_runs_end_alike(self, runs):
+        # 15 s is far from enough for 30 degrees of heading to synchronize at (34)'s rate (about
+        # k_q / (2 k_omega) = 0.05 1/s): both runs fail the final threshold, the same way.
+        assert runs["rc"] == runs["rc_in"] == 1
+
+    def test_agents_csv_is_identical_byte_for_byte(self, runs):
+        assert first_difference(runs["dir"] / "dds" / "agents.csv", runs["dir"] / "inproc" / "agents.csv") is None
+
+    def test_edges_csv_is_identical_byte_for_byte(self, runs):
+        assert first_difference(runs["dir"] / "dds" / "edges.csv", runs["dir"] / "inproc" / "edges.csv") is None
+
+    def test_summary_json_agrees_and_records_the_quadrotor(self, runs):
+        dds, inproc = read_summary(runs["dir"] / "dds"), read_summary(runs["dir"] / "inproc")
+        for s in (dds, inproc):
+            del s["source"], s["run"]["wall_time_s"]
+        assert dds == inproc
+        assert dds["resolved_scenario"]["dynamics"] == "quadrotor"
+        assert dds["resolved_scenario"]["quadrotor"]["thrust_max"] == 16.0
+
+    def test_the_agents_really_tilted_and_turned(self, runs):
+        a = read_run(runs["dir"] / "dds").agents
+        b3z = a["qw"] ** 2 - a["qx"] ** 2 - a["qy"] ** 2 + a["qz"] ** 2
+        tilt = np.degrees(np.arccos(np.clip(b3z, -1, 1)))
+        assert tilt.max() > 10.0
+        assert np.abs(a["wz"]).max() > 0.05
 
     def test_no_process_killed_no_shared_memory_left(self, runs):
         assert_no_leftovers(runs["leftovers"])

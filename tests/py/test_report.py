@@ -184,9 +184,9 @@ BREAKERS = {  # name: (the message after FOLDER/, a regular expression; how the 
                   lambda d: (d / "agents.csv").write_bytes((d / "agents.csv").read_bytes()[:-25])),
     "short_row": (r"agents\.csv: line 40: truncated: [0-9]+ of 17 fields", lambda d: shorten_line(d / "agents.csv", 40, 30)),
     "empty_summary": (r"summary\.json: empty file", lambda d: (d / "summary.json").write_bytes(b"")),
-    "old_summary": (r"summary\.json: format_version 5: this tool reads format_version 6 .*",
+    "old_summary": (r"summary\.json: format_version 6: this tool reads format_version 7 .*",
                     lambda d: (d / "summary.json").write_text(
-                        (d / "summary.json").read_text().replace('"format_version": 6', '"format_version": 5'))),
+                        (d / "summary.json").read_text().replace('"format_version": 7', '"format_version": 6'))),
     "no_resolved_gains": (r"summary\.json: missing key 'resolved_scenario\.gains\.leader_attitude'",
                           lambda d: edit_summary(d, lambda s: s["resolved_scenario"]["gains"].pop("leader_attitude"))),
     "bad_manoeuvre": (r"summary\.json: resolved_scenario\.schedule\.phases\[4\]\.manoeuvres\[0\]\.kind: "
@@ -454,3 +454,66 @@ def test_without_animate_there_is_none(ico):
     out = ico[2]
     assert not (out / "figures" / "animation.gif").exists()
     assert "animation.gif" not in (out / "report.md").read_text()
+
+
+# ------------------------------------------- a quadrotor under tight limits: the actuators
+
+@pytest.fixture(scope="module")
+def tight(launcher, sim, source_dir, workdir):
+    """square_quadrotor.yaml with a 4 degree tilt limit, 7.7 to 8 N of thrust and 5 N m of torque
+    for 10 s at 20 Hz: the acquisition saturates the tilt and the torque in its first second."""
+    d = workdir / "tight"
+    d.mkdir()
+    text = (source_dir / "scenarios" / "square_quadrotor.yaml").read_text()
+    for a, b in (("thrust: {min: 0.0, max: 16.0}", "thrust: {min: 7.7, max: 8.0}"), ("tilt_max_deg: 35.0", "tilt_max_deg: 4.0"),
+                 ("torque_max: 20.0", "torque_max: 5.0")):
+        assert a in text
+        text = text.replace(a, b)
+    (d / "tight.yaml").write_text(text)
+    run = d / "run"
+    simulated = launcher.run("sim_tight", [sim, d / "tight.yaml", "--out", run, "--duration", 10, "--log-hz", 20, "-q"],
+                             timeout=120)
+    assert simulated.returncode in (0, 1), simulated.tail()
+    return make_report(launcher, "tight", run), run
+
+
+def actuator_rows(report_md):
+    text = report_md.read_text()
+    section = text[text.index("## Actuators"):text.index("## Figures")]
+    rows = [[c.strip() for c in line.strip().strip("|").split("|")] for line in section.split("\n") if line.startswith("| ")]
+    return section, {r[0]: r for r in rows[1:]}
+
+
+def test_a_quadrotor_report_draws_the_actuators_figure(tight):
+    report_run, run = tight
+    assert report_run.returncode == 0, report_run.tail()
+    png = run / "figures" / "actuators.png"
+    assert png.is_file() and png_size(png) == SIZE
+    assert "](figures/actuators.png)" in (run / "report.md").read_text()
+    assert figure_problems(run) == []
+
+
+def test_the_actuators_section_counts_what_actuators_csv_says(tight):
+    _, run = tight
+    section, rows = actuator_rows(run / "report.md")
+    assert "tilt ≤ 4°, thrust 7.7 – 8 N" in section
+    c = read_run(run).actuators
+    assert sorted(rows) == [str(int(a)) for a in c.keys]
+    for k, agent in enumerate(c.keys):
+        sat = c.values["saturated"][:, k].astype(int)
+        row = rows[str(int(agent))]
+        assert row[1] == str(int(c.present[:, k].sum()))
+        for cell, bit in zip(row[2:5], (1, 2, 4)):
+            assert cell == f"{100.0 * np.count_nonzero(sat & bit) / len(sat):.2f} %"
+        assert float(row[7]) == pytest.approx(np.degrees(np.nanmax(c.values["tilt"][:, k])), abs=0.005)
+        assert float(row[7]) <= 4.0 + 0.05
+    # The limits acted: some agent's acceleration was cut and some torque clipped, for a while.
+    assert any(float(r[2].rstrip(" %")) > 0 for r in rows.values())
+    assert any(float(r[4].rstrip(" %")) > 0 for r in rows.values())
+    assert max(float(r[6]) for r in rows.values()) >= 0.05
+
+
+def test_a_double_integrator_report_has_no_actuators(square):
+    _, _, run = square
+    text = (run / "report.md").read_text()
+    assert "## Actuators" not in text and not (run / "figures" / "actuators.png").exists()

@@ -51,12 +51,57 @@ def test_the_reader_accepts_the_written_folder(written):
     assert run.agents.rows == 404 and run.edges.rows == 606
 
 
+@pytest.fixture(scope="module")
+def quadrotor(launcher, build_dir, workdir):
+    """A run folder of square_quadrotor.yaml, with its actuators.csv."""
+    out = workdir / "quadrotor"
+    p = launcher.run("sim_quadrotor", [build_dir / "sim" / "bsw_simulate", SOURCE_DIR / "scenarios" / "square_quadrotor.yaml",
+                                       "--duration", 2, "--log-hz", 50, "-q", "--out", out], timeout=60)
+    assert p.returncode in (0, 1), p.tail()
+    return out
+
+
+def test_a_quadrotor_run_adds_actuators_csv_with_the_readers_header(quadrotor):
+    assert sorted(f.name for f in quadrotor.iterdir()) == sorted(bsw_runfolder.FILES + ("actuators.csv",))
+    header = (quadrotor / "actuators.csv").read_text().split("\n", 1)[0]
+    assert header == ",".join(bsw_runfolder.ACTUATOR_COLUMNS)
+
+
+def test_the_reader_reads_a_quadrotor_folder(quadrotor):
+    run = read_run(quadrotor)
+    # Every logged sample but the last (no command is computed after it): 100 of 101.
+    assert (len(run.actuators.times), len(run.actuators.keys)) == (100, 4)
+    assert run.scenario["dynamics"] == "quadrotor"
+    q = run.scenario["quadrotor"]
+    assert (q["thrust_min"], q["thrust_max"], q["torque_max"], q["motor_time_constant"]) == (0, 16, [20, 20, 20], 0.02)
+    assert q["tilt_max_rad"] == pytest.approx(math.radians(35), rel=1e-15)
+    # The first row is the command of t = 0: thrust near m g = 7.85 N for agents at rest.
+    assert run.actuators.values["thrust"][0] == pytest.approx(0.8 * 9.80665, rel=0.1)
+
+
+def test_the_reader_refuses_a_quadrotor_folder_without_its_limits(quadrotor, tmp_path):
+    bad = tmp_path / "bad"
+    shutil.copytree(quadrotor, bad)
+    summary = json.loads((bad / "summary.json").read_text())
+    summary["resolved_scenario"]["quadrotor"] = None
+    (bad / "summary.json").write_text(json.dumps(summary))
+    with pytest.raises(bsw_runfolder.RunError, match="quadrotor: given exactly when dynamics is quadrotor"):
+        bsw_runfolder.Run(str(bad))
+    shutil.copytree(quadrotor, tmp_path / "bits")
+    text = (tmp_path / "bits" / "actuators.csv").read_text().split("\n")
+    text[1] = text[1].rpartition(",")[0] + ",9"
+    (tmp_path / "bits" / "actuators.csv").write_text("\n".join(text))
+    with pytest.raises(bsw_runfolder.RunError, match="line 2: saturated is not a set of the bits"):
+        bsw_runfolder.Run(str(tmp_path / "bits"))
+
+
 def test_readme_documents_the_same_headers_and_version():
     text = (SOURCE_DIR / "README.md").read_text()
     section = text[text.index("## Run folder"):]
     section = section[:section.index("\n## ", 1)]
     assert f"`agents.csv`: header `{','.join(bsw_runfolder.AGENT_COLUMNS)}`" in section
     assert f"`edges.csv`: header `{','.join(bsw_runfolder.EDGE_COLUMNS)}`" in section
+    assert f"`actuators.csv`: header `{','.join(bsw_runfolder.ACTUATOR_COLUMNS)}`" in section
     assert re.search(rf"`format_version` \({bsw_runfolder.FORMAT_VERSION};", section)
     assert "`resolved_scenario`" in section
 
@@ -100,6 +145,7 @@ def test_the_resolved_rates_seed_and_duration_are_the_files_not_the_runs(resolve
     assert (run["duration"], run["rates"]["log_hz"]) == (2, 50)     # --duration 2 --log-hz 50
     assert resolved["link"] == {"max_age_periods": 5, "drop": 0, "burst_length": 0, "delay_periods": 0, "edges": []}
     assert resolved["dynamics"] == "double_integrator"
+    assert resolved["quadrotor"] is None
 
 
 def test_the_resolved_schedule_is_square_yamls(resolved):

@@ -29,6 +29,15 @@ namespace bsw {
 /// (control.hpp, HoldMode): a lossy link's gaps are far shorter, a lost neighbour's is not.
 constexpr double kCoastLimit_s = 0.5;
 
+/// What a quadrotor's actuators did in one control period (run folder, actuators.csv): the
+/// controller's demands beside what the airframe applied.
+struct ActuatorSample {
+  Vec3 accel_demand_F = Vec3::Zero();   ///< the law's u_i, formation frame [m/s^2]
+  Vec3 accel_limited_F = Vec3::Zero();  ///< after the thrust range and the tilt limit [m/s^2]
+  ThrustTorque demand;                  ///< the cascade's command, unclipped
+  ThrustTorque applied;                 ///< clipped to the airframe's limits
+};
+
 /// Integer control ticks map to time in one way everywhere: t_k = k / control_hz.
 inline double tick_time(std::int64_t k, double control_hz) { return static_cast<double>(k) / control_hz; }
 
@@ -49,6 +58,9 @@ class AgentRuntime {
   /// The measurements and messages the last step used, in neighbour order.
   const std::vector<NeighborInput>& last_inputs() const { return inputs_; }
   const Airframe& airframe() const { return *airframe_; }
+  /// The last step's demands and what the airframe applied; nothing for an airframe that is not
+  /// a quadrotor.
+  std::optional<ActuatorSample> actuators() const;
 
   /// One control period, from t_k to t_{k+1}. `reference` is required for leaders and ignored for
   /// followers.

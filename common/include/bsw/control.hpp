@@ -142,6 +142,10 @@ struct ControllerOutput {
   /// The translational law's acceleration u_i in the formation frame, before any limit [m/s^2]
   /// (for the double integrator the command's accel_F).
   Vec3 accel_demand_F = Vec3::Zero();
+  /// The acceleration the command asks of the airframe after the cascade's thrust range and tilt
+  /// limit (quadrotor: f / m + g e3 of step 1), formation frame [m/s^2]; the double integrator's
+  /// equals accel_demand_F.
+  Vec3 accel_limited_F = Vec3::Zero();
   StepStatus status = StepStatus::ok;
   /// The acceleration-and-torque command (throws std::bad_variant_access for another kind).
   const AccelerationTorque& accel_torque() const { return std::get<AccelerationTorque>(command); }

@@ -20,10 +20,11 @@
 
 namespace bsw {
 
-constexpr int kRunFolderFormatVersion = 6;  // 2: agents.csv gained position_error; 3: outcome, losses, edges_unjudged;
+constexpr int kRunFolderFormatVersion = 7;  // 2: agents.csv gained position_error; 3: outcome, losses, edges_unjudged;
                                             // 4: summary.json's resolved_scenario (no reader needs scenario.yaml);
                                             // 5: rejected (the samples the judge refused, by cause),
-                                            //    losses[].edges; 6: resolved_scenario.link.edges (links with faults of their own)
+                                            //    losses[].edges; 6: resolved_scenario.link.edges (links with faults of their own);
+                                            // 7: resolved_scenario.quadrotor, actuators.csv (quadrotor scenarios)
 
 /// max(a, b) that keeps NaN: a diverged error must never read as zero.
 inline double max_keep_nan(double a, double b) { return (b > a || b != b) && a == a ? b : a; }
@@ -105,6 +106,10 @@ class RunFolderWriter {
   /// `present` flag is false are left out (a lost agent leaves a gap).
   void log(double t, const std::vector<RigidBodyState>& x, const Quat& q_WD, const std::vector<EdgeError>& errors,
            const std::vector<bool>* present = nullptr);
+  /// A quadrotor's actuators at time t (actuators.csv, quadrotor scenarios only): the command
+  /// computed at t and held over the next control period, and each airframe's tilt at t, from x.
+  /// Written by the caller's thread.
+  void log_actuators(double t, const std::vector<RigidBodyState>& x, const std::vector<ActuatorSample>& a);
   /// Writes every queued sample, closes the CSVs and writes summary.json. Throws on I/O errors.
   void finish(const RunSummary& summary);
   const std::string& dir() const { return dir_; }
@@ -130,7 +135,8 @@ class RunFolderWriter {
   std::string dir_;
   std::FILE* agents_ = nullptr;
   std::FILE* edges_ = nullptr;
-  std::string abuf_, ebuf_;
+  std::FILE* actuators_ = nullptr;  // quadrotor scenarios only
+  std::string abuf_, ebuf_, cbuf_;
 
   std::mutex mutex_;
   std::condition_variable cv_;

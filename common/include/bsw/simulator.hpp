@@ -35,6 +35,8 @@ class Simulation {
   std::int64_t land_stop() const;
   /// Per-edge errors at the current tick, against R_d of the current time.
   const std::vector<EdgeError>& errors();
+  /// Every agent's actuator sample of the last step (quadrotor scenarios; empty otherwise).
+  const std::vector<ActuatorSample>& actuators();
 
  private:
   const Scenario& s_;
@@ -46,6 +48,7 @@ class Simulation {
   std::vector<NeighborBroadcast> msgs_;     // broadcasts of tick k
   std::vector<Vec3> leader_offsets_;
   std::vector<EdgeError> errors_;
+  std::vector<ActuatorSample> actuators_;
 };
 
 struct SimOptions {
