@@ -268,11 +268,6 @@ RunFolderWriter::RunFolderWriter(const std::string& dir, const Scenario& s)
   edges_ = open_or_throw(fs::path(dir_) / "edges.csv");
   abuf_ = "t,agent,role,px,py,pz,vx,vy,vz,qw,qx,qy,qz,wx,wy,wz,position_error\n";
   ebuf_ = "t,i,j,bearing_error,attitude_error\n";
-  if (s.dynamics == Dynamics::quadrotor) {
-    actuators_ = open_or_throw(fs::path(dir_) / "actuators.csv");
-    cbuf_ = "t,agent,ux,uy,uz,ux_limited,uy_limited,uz_limited,thrust_demand,thrust,tau_demand_x,tau_demand_y,tau_demand_z,"
-            "tau_x,tau_y,tau_z,tilt,saturated\n";
-  }
   batch_size_ = std::max<size_t>(1, 2048 / std::max<size_t>(1, s.agents.size() + s.graph.edges().size()));
   thread_ = std::thread(&RunFolderWriter::worker, this);
 }
@@ -288,7 +283,12 @@ RunFolderWriter::~RunFolderWriter() {
 }
 
 void RunFolderWriter::log_actuators(double t, const std::vector<RigidBodyState>& x, const std::vector<ActuatorSample>& a) {
-  if (actuators_ == nullptr) return;
+  if (s_.dynamics != Dynamics::quadrotor) return;
+  if (actuators_ == nullptr) {  // opened by the first sample: a run that logs none has no actuators.csv
+    actuators_ = open_or_throw(fs::path(dir_) / "actuators.csv");
+    cbuf_ = "t,agent,ux,uy,uz,ux_limited,uy_limited,uz_limited,thrust_demand,thrust,tau_demand_x,tau_demand_y,tau_demand_z,"
+            "tau_x,tau_y,tau_z,tilt,saturated\n";
+  }
   for (size_t i = 0; i < a.size() && i < x.size(); ++i) {
     const ActuatorSample& c = a[i];
     const double tilt = std::acos(std::clamp((x[i].q_WB * Vec3::UnitZ()).z(), -1.0, 1.0));

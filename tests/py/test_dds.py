@@ -119,11 +119,14 @@ class TestQuadrotorLockstep:
         assert dds["resolved_scenario"]["quadrotor"]["thrust_max"] == 16.0
 
     def test_the_agents_really_tilted_and_turned(self, runs):
-        a = read_run(runs["dir"] / "dds").agents
+        a = read_run(runs["dir"] / "dds").agents.values
         b3z = a["qw"] ** 2 - a["qx"] ** 2 - a["qy"] ** 2 + a["qz"] ** 2
         tilt = np.degrees(np.arccos(np.clip(b3z, -1, 1)))
-        assert tilt.max() > 10.0
-        assert np.abs(a["wz"]).max() > 0.05
+        assert np.nanmax(tilt) > 10.0
+        assert np.nanmax(np.abs(a["wz"])) > 0.05
+        # A DDS run folder has no actuators.csv: the agents do not publish their actuators yet.
+        assert not (runs["dir"] / "dds" / "actuators.csv").exists()
+        assert (runs["dir"] / "inproc" / "actuators.csv").exists()
 
     def test_no_process_killed_no_shared_memory_left(self, runs):
         assert_no_leftovers(runs["leftovers"])
