@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Benchmark of the in-process simulator: prints wall times of the bsw_simulate executable itself
-# (not of this script), the median of several runs, and checks that every run converged.
+# (not of this script), the median of several runs, and checks that every run converged: the
+# square and a generated lattice, each under the double integrator and under the quadrotor.
 #   scripts/bench_sim.sh [--runs N] [--n AGENTS]
 #   scripts/bench_sim.sh --against OTHER_BSW_SIMULATE [--runs N]
 # The second form compares this build with another binary (an older commit's, say) on the
@@ -58,24 +59,28 @@ wall() {
 median() { sort -g | awk '{a[NR]=$1} END {m=(NR%2)?a[(NR+1)/2]:(a[NR/2]+a[NR/2+1])/2; printf "%.3f", m}'; }
 
 echo "machine: $(nproc) cores, $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ *//')"
-echo "square.yaml: 210 s simulated, 4 agents, 1 kHz control and integration, median of $runs runs"
-for mode in "no run folder" "run folder at 100 Hz"; do
-  times=()
-  for _ in $(seq "$runs"); do
-    if [ "$mode" = "no run folder" ]; then
-      times+=("$(wall "$sim" "$root/scenarios/square.yaml" -q --log-level warn)")
-    else
-      times+=("$(wall "$sim" "$root/scenarios/square.yaml" -q --log-level warn --out "$out/square")")
-    fi
+for scenario in square square_quadrotor; do
+  echo "$scenario.yaml: 210 s simulated, 4 agents, 1 kHz control and integration, median of $runs runs"
+  for mode in "no run folder" "run folder at 100 Hz"; do
+    times=()
+    for _ in $(seq "$runs"); do
+      if [ "$mode" = "no run folder" ]; then
+        times+=("$(wall "$sim" "$root/scenarios/$scenario.yaml" -q --log-level warn)")
+      else
+        times+=("$(wall "$sim" "$root/scenarios/$scenario.yaml" -q --log-level warn --out "$out/$scenario")")
+      fi
+    done
+    printf '  %-22s %s s wall\n' "$mode:" "$(printf '%s\n' "${times[@]}" | median)"
   done
-  printf '  %-22s %s s wall\n' "$mode:" "$(printf '%s\n' "${times[@]}" | median)"
 done
 
-lattice=$out/lattice_$n.yaml
-"$build/sim/bsw_generate" --n "$n" --log-hz 1 --out "$lattice" > "$out/gen.log" 2>&1
-grep -E '^# (A jittered|Feed-forward|slowest)' "$lattice" | sed 's/^# /  /'
-duration=$(sed -n 's/^duration: //p' "$lattice")
-t=$(wall "$sim" "$lattice" -q --log-level warn --out "$out/lattice")
-grep -E '^(rotation|final|PASS|FAIL)' "$out/last.log" | sed 's/^/  /'
-echo "lattice_$n: $duration s simulated at 1 kHz, run folder at 1 Hz: $(printf '%.2f' "$t") s wall," \
-     "$(echo "$duration / $t" | bc -l | xargs printf '%.2f')x real time"
+for dynamics in double_integrator quadrotor; do
+  lattice=$out/lattice_${n}_$dynamics.yaml
+  "$build/sim/bsw_generate" --n "$n" --log-hz 1 --dynamics "$dynamics" --out "$lattice" > "$out/gen.log" 2>&1
+  grep -E '^# (A jittered|Feed-forward|slowest)' "$lattice" | sed 's/^# /  /'
+  duration=$(sed -n 's/^duration: //p' "$lattice")
+  t=$(wall "$sim" "$lattice" -q --log-level warn --out "$out/lattice")
+  grep -E '^(rotation|final|PASS|FAIL)' "$out/last.log" | sed 's/^/  /'
+  echo "lattice_$n ($dynamics): $duration s simulated at 1 kHz, run folder at 1 Hz: $(printf '%.2f' "$t") s wall," \
+       "$(echo "$duration / $t" | bc -l | xargs printf '%.2f')x real time"
+done

@@ -34,6 +34,7 @@ struct Config {
   double log_hz = 1.0;
   double duration = 150.0;
   std::uint64_t seed = 1;
+  std::string dynamics = "double_integrator";
   std::string name;
   std::string out;
 };
@@ -115,6 +116,8 @@ int main(int argc, char** argv) {
   app.add_option("--log-hz", c.log_hz, "Logging rate [Hz]")->check(CLI::PositiveNumber);
   app.add_option("--duration", c.duration, "Simulated time [s]")->check(CLI::Range(100.0, 1e6));
   app.add_option("--seed", c.seed, "Seed of the jitter and of the initial positions");
+  app.add_option("--dynamics", c.dynamics, "Airframe model: double_integrator (Theorem 1's) or quadrotor (the paper's (6), with the loader's default limits)")
+      ->check(CLI::IsMember({"double_integrator", "quadrotor"}));
   app.add_option("--name", c.name, "Scenario name (default lattice_<n>)");
   app.add_option("--out", c.out, "Output file (default: standard output)");
   BSW_CLI_PARSE(app, argc, argv);
@@ -160,7 +163,9 @@ int main(int argc, char** argv) {
   for (int count = c.leaders > 0 ? c.leaders : 2;; count *= 2) {
     leader = spread_leaders(p, std::min(count, c.n - 1));
     const bsw::TargetSolver solver(graph, g, leader);
-    ff = bsw::feedforward_check(solver.feedforward_nu_min(), gains, c.control_hz);
+    // A quadrotor (with the loader's default limits) achieves its accelerations later: more leaders.
+    const double airframe_lag = c.dynamics == "quadrotor" ? bsw::acceleration_lag_s(bsw::QuadrotorParams{}) : 0.0;
+    ff = bsw::feedforward_check(solver.feedforward_nu_min(), gains, c.control_hz, 0, airframe_lag);
     if (!solver.unique()) ff.lag_s = INFINITY;  // no unique target: no formation to hold
     mu = bsw::attitude_sync_check(graph, leader, att, att, c.control_hz).mu_min;
     spdlog::info("{} leaders: unique {}, feed-forward lag {:.3g} s (limit {:.3g} s), attitude mu_min {:.3g} (want >= {:.3g})",
@@ -180,6 +185,7 @@ int main(int argc, char** argv) {
     << "description: >\n  Generated lattice of " << c.n << " agents: acquisition from +-0.3 m, scale down, a climb and a 30 degree turn.\n"
     << "seed: " << c.seed << "\nduration: " << num(c.duration) << "\n"
     << "rates: {control_hz: " << num(c.control_hz) << ", integration_hz: " << num(c.control_hz) << ", log_hz: " << num(c.log_hz) << "}\n"
+    << "dynamics: " << c.dynamics << "\n"
     << "gains:\n  formation: {kp: " << num(gains.kp) << ", kv: " << num(gains.kv) << "}\n  attitude: {kq: " << num(att.kq) << ", kw: " << num(att.kw) << "}\n"
     << "defaults:\n  mass: 0.80\n  inertia: [[0.0082, 0.0, 0.0], [0.0, 0.0082, 0.0], [0.0, 0.0, 0.0149]]\n"
     << "  initial: {position_spread: 0.3}\nagents:\n";

@@ -17,13 +17,20 @@ std::string id_of(const Scenario& s, int index) { return std::to_string(s.agents
 }  // namespace
 
 FeedforwardCheck feedforward_check(double nu_min, const FormationGains& formation, double control_hz,
-                                   int delay_periods) {
+                                   int delay_periods, double airframe_lag_s) {
   FeedforwardCheck c;
   c.nu_min = nu_min;
   const double h = 1.0 / control_hz;
-  c.lag_s = (1.0 + delay_periods) * h / (1.0 - formation.accel_feedforward * (1.0 - nu_min));
+  c.lag_s = ((1.0 + delay_periods) * h + airframe_lag_s) / (1.0 - formation.accel_feedforward * (1.0 - nu_min));
   c.limit_s = formation.kv / formation.kp;
   return c;
+}
+
+double airframe_lag_s(const Scenario& s) {
+  if (s.dynamics != Dynamics::quadrotor) return 0.0;
+  double lag = 0.0;
+  for (const AgentSpec& a : s.agents) lag = std::max(lag, acceleration_lag_s(a.airframe.quadrotor));
+  return lag;
 }
 
 AttitudeSyncCheck attitude_sync_check(const Graph& graph, const std::vector<bool>& is_leader,
@@ -89,7 +96,7 @@ Analysis analyse(const Scenario& s) {
   // are those of B_FF, so only a unique target has them.
   if (solver.unique()) {
     const FeedforwardCheck ff = feedforward_check(solver.feedforward_nu_min(), s.formation, s.rates.control_hz,
-                                                  max_link_delay_periods(s));
+                                                  max_link_delay_periods(s), airframe_lag_s(s));
     a.checks.ff_nu_min = ff.nu_min;
     a.checks.ff_lag_s = ff.lag_s;
     a.checks.ff_lag_limit_s = ff.limit_s;

@@ -197,6 +197,39 @@ def test_the_chosen_count_meets_the_criterion_and_half_of_it_does_not(generated_
 
 
 @pytest.fixture(scope="module")
+def quadrotor_64(launcher, gen, workdir):
+    """A 64-agent lattice of quadrotors with the automatic leader count."""
+    path = workdir / "quadrotor_64.yaml"
+    p = launcher.run("gen_q64", [gen, "--n", 64, "--dynamics", "quadrotor", "--out", path], timeout=60)
+    assert p.returncode == 0, p.tail()
+    return path
+
+
+def test_a_quadrotor_lattice_gets_the_airframes_lag_in_its_feedforward_and_more_leaders(launcher, gen, sim, workdir,
+                                                                                        quadrotor_64):
+    header = generated_header(quadrotor_64)
+    a = analysis_of(launcher, sim, quadrotor_64, "check_q64")["feedforward"]
+    assert (header["lag_s"], header["limit_s"]) == (a["lag_s"], a["limit_s"])
+    # The accelerations are one period plus the airframe's 1/k_att = 1/8 s old (no motor lag by default).
+    assert a["lag_s"] == pytest.approx((1e-3 + 1 / 8.0) / a["nu_min"], rel=1e-12)
+    assert a["lag_s"] <= 0.25 * a["limit_s"]
+    di = workdir / "di_64.yaml"
+    assert launcher.run("gen_di64", [gen, "--n", 64, "--out", di], timeout=60).returncode == 0
+    assert header["leaders"] == 16 and generated_header(di)["leaders"] == 2
+
+
+def test_a_quadrotor_lattice_with_the_double_integrators_leaders_is_refused(launcher, gen, workdir):
+    # Measured by hand before the analysis knew the airframe's lag (BENCHMARKS.md): this lattice
+    # flew and diverged, an oscillation of about 10 s growing until the bearing errors reached 2.
+    path = workdir / "quadrotor_64_two.yaml"
+    p = launcher.run("gen_q64_two", [gen, "--n", 64, "--dynamics", "quadrotor", "--leaders", 2, "--out", path],
+                     timeout=60)
+    assert p.returncode == 1
+    assert re.search(r"rates\.control_hz: the acceleration feed-forward of law \(22\) lags 10\.\d+ s on this graph, "
+                     r"beyond k_v/k_p = 4\.0+ s: the formation would diverge", p.output()), p.output()
+
+
+@pytest.fixture(scope="module")
 def lattice(launcher, gen, sim, workdir):
     """A generated 40-agent lattice and its in-process run."""
     generated = launcher.run("gen", [gen, "--n", 40, "--out", workdir / "lattice.yaml"], timeout=60)

@@ -28,6 +28,10 @@ struct Scenario;
 /// accel_feedforward gain (1 in the paper: tau = h / nu). Closing the loop around delta'' = u gives
 /// tau s^3 + s^2 + k_v s + k_p, stable only while tau < k_v / k_p (Routh). A link that delays
 /// every sample by d control periods makes the accelerations (1 + d) h old: tau grows by 1 + d.
+/// A thrust-coupled airframe achieves an acceleration only acceleration_lag_s (quadrotor.hpp)
+/// after it was asked for, and it broadcasts what it achieved: the accelerations are that much
+/// older again, tau = ((1 + d) h + airframe_lag) / (1 - gamma (1 - nu)). This is why a
+/// quadrotor lattice needs more leaders than the double integrator's (bsw_generate --dynamics).
 /// The fraction of k_v / k_p beyond which the analysis warns of the feed-forward lag (it refuses
 /// at 1). Chosen here, not the paper's: on a stiff square (k_p = 20, k_v = 0.4) whose link delay
 /// grows a period at a time it warns three periods before the formation is lost (tested).
@@ -40,7 +44,10 @@ struct FeedforwardCheck {
   bool diverges() const { return !(lag_s < limit_s); }
 };
 FeedforwardCheck feedforward_check(double nu_min, const FormationGains& formation, double control_hz,
-                                   int delay_periods = 0);
+                                   int delay_periods = 0, double airframe_lag_s = 0.0);
+/// The largest acceleration_lag_s of the scenario's airframes (0 for the double integrator, which
+/// applies its command at once).
+double airframe_lag_s(const Scenario& s);
 
 /// Attitude synchronization (34) with the leaders tracking Q_d, linearised: each mode mu of the
 /// grounded Laplacian L + D (D_ii = k_q(leaders) / k_q for leaders) obeys

@@ -82,6 +82,12 @@ double heading_error(const Quat& q_a, const Quat& q_b);
 ThrustTorque cascade(const QuadrotorParams& p, const Mat3& inertia, const Quat& q_FB, const Vec3& omega_B,
                      const Vec3& f_F, double psi_ddot, Vec3* omega_dot_B);
 
+/// How long the airframe takes to realise a commanded acceleration: the tilt loop's step response
+/// (e'' + k_rate e' + k_rate k_att e = 0) has its first moment at 1/k_att, and the motor lag adds
+/// its time constant [s]. The accelerations a quadrotor broadcasts are the ones it achieved, this
+/// much later than asked: the analysis adds it to the feed-forward loop's lag (analysis.hpp).
+inline double acceleration_lag_s(const QuadrotorParams& p) { return 1.0 / p.k_att + p.motor_time_constant_s; }
+
 /// The command the airframe applies: the thrust clipped to its range, the torque per axis; a NaN
 /// thrust gives thrust_min, a NaN torque component 0.
 ThrustTorque clip(const QuadrotorParams& p, const ThrustTorque& demand);
