@@ -48,6 +48,9 @@ FORMATION_GAINS = {"kp": NUMBER, "kv": NUMBER, "accel_feedforward": NUMBER}
 ATTITUDE_GAINS = {"kq": NUMBER, "kw": NUMBER}
 RESOLVED_LAYOUT = {   # the scenario as loaded, defaults applied; angles in radians
     "name": None, "description": None, "seed": None, "duration": NUMBER, "dynamics": None, "quadrotor": None,
+    "sensor": {"bearing_sigma_rad": NUMBER, "field_of_view_rad": NUMBER, "range_sigma": NUMBER, "velocity_sigma": NUMBER,
+               "attitude_sigma_rad": NUMBER, "period_steps": None, "latency_periods": None, "dropout": NUMBER,
+               "gyro_sigma_rad_s": NUMBER, "gyro_bias_sigma_rad_s": NUMBER},
     "rates": {"control_hz": NUMBER, "integration_hz": NUMBER, "log_hz": NUMBER},
     "link": {"max_age_periods": None, "drop": NUMBER, "burst_length": NUMBER, "delay_periods": None,
              "edges": [{"from": None, "to": None, "drop": NUMBER, "burst_length": NUMBER, "delay_periods": None}]},

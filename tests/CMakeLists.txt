@@ -13,6 +13,7 @@ add_executable(bsw_tests
   test_link_faults.cpp
   test_sample_check.cpp
   test_scenario.cpp
+  test_sensor.cpp
   test_simulation.cpp
   test_reference.cpp)
 target_link_libraries(bsw_tests PRIVATE bearingswarm::core Catch2::Catch2 bsw_flags)

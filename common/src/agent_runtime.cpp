@@ -11,6 +11,7 @@ AgentRuntime::AgentRuntime(const Scenario& s, int index, const RigidBodyState& i
       dynamics_(s.dynamics),
       airframe_params_(s.agents[static_cast<size_t>(index)].airframe),
       airframe_(make_airframe(dynamics_, airframe_params_)),
+      gyro_(s.gyro, sensor_seed(s.seed, s.agents[static_cast<size_t>(index)].id, -1)),
       h_(1.0 / s.rates.control_hz),
       dt_integration_(1.0 / s.rates.integration_hz),
       substeps_(s.rates.substeps()),
@@ -24,8 +25,10 @@ AgentRuntime::AgentRuntime(const Scenario& s, int index, const RigidBodyState& i
   for (const int j : neighbors_) {
     const int sender = s.agents[static_cast<size_t>(j)].id;
     links_.emplace_back(link_params(s, own_id, sender), link_seed(s.seed, own_id, sender));
+    sensors_.emplace_back(s.sensor, sensor_seed(s.seed, own_id, sender));
   }
   inputs_.resize(neighbors_.size());
+  omega_read_ = gyro_.read(x_.omega_B);
 }
 
 // The hot loop of every run: the links, the sensor and the controller are inlined into it
@@ -39,11 +42,15 @@ void AgentRuntime::step(std::int64_t k, const LeaderReference* reference) {
     const std::optional<Link::Use> got = links_[n].use(k);
     in.valid = got.has_value();
     if (!in.valid) continue;
-    in.meas = sensor_.measure(x_, *got->truth.value, static_cast<double>(k - got->truth.step) * h_);
+    const std::optional<RelativeMeasurement> m =
+        sensors_[n].measure(k, x_, *got->truth.value, static_cast<double>(k - got->truth.step) * h_);
+    in.valid = m.has_value();
+    if (!in.valid) continue;
+    in.meas = *m;
     in.msg = *got->msg.value;
   }
   ControllerInputs ci;
-  ci.own = {x_.q_WB, x_.omega_B, x_.v_W};
+  ci.own = {x_.q_WB, omega_read_, x_.v_W};
   ci.neighbors = &inputs_;
   LeaderNavigation nav{x_.p_W, x_.v_W};
   if (params_.role == Role::leader) {
@@ -55,6 +62,7 @@ void AgentRuntime::step(std::int64_t k, const LeaderReference* reference) {
   holding_ = out_.status == StepStatus::hold ? holding_ + 1 : 0;
   airframe_->hold(x_, out_.command);
   for (int i = 0; i < substeps_; ++i) airframe_->integrate(x_, dt_integration_);
+  omega_read_ = gyro_.read(x_.omega_B);
 }
 
 void edge_errors(const Scenario& s, const std::vector<RigidBodyState>& x, const Quat& q_WD,
@@ -82,6 +90,8 @@ std::optional<ActuatorSample> AgentRuntime::actuators() const {
 void AgentRuntime::take_off_again() {
   x_ = replacement_state(x_);
   airframe_ = make_airframe(dynamics_, airframe_params_);
+  for (Sensor& s : sensors_) s.reset();
+  omega_read_ = gyro_.read(x_.omega_B);
   out_ = ControllerOutput{};
   holding_ = 0;
 }

@@ -101,6 +101,15 @@ std::string json_resolved_scenario(const Scenario& s) {
   j += "    \"name\": " + json_string(s.name) + ", \"description\": " + json_string(s.description) + ",\n";
   j += "    \"seed\": " + std::to_string(s.seed) + ", \"duration\": " + json_number(s.duration_s) +
        ", \"dynamics\": " + json_string(to_string(s.dynamics)) + ",\n";
+  {
+    const SensorParams& n = s.sensor;
+    j += "    \"sensor\": {\"bearing_sigma_rad\": " + json_number(n.bearing_sigma_rad) + ", \"field_of_view_rad\": " +
+         json_number(n.field_of_view_rad) + ", \"range_sigma\": " + json_number(n.range_sigma_m) + ", \"velocity_sigma\": " +
+         json_number(n.velocity_sigma_m_s) + ", \"attitude_sigma_rad\": " + json_number(n.attitude_sigma_rad) +
+         ",\n               \"period_steps\": " + std::to_string(n.period_steps) + ", \"latency_periods\": " +
+         std::to_string(n.latency_periods) + ", \"dropout\": " + json_number(n.dropout) + ", \"gyro_sigma_rad_s\": " +
+         json_number(s.gyro.sigma_rad_s) + ", \"gyro_bias_sigma_rad_s\": " + json_number(s.gyro.bias_sigma_rad_s) + "},\n";
+  }
   if (s.dynamics == Dynamics::quadrotor && !s.agents.empty()) {
     // The file's quadrotor: block, the same for every agent.
     const QuadrotorParams& q = s.agents.front().airframe.quadrotor;

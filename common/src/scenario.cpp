@@ -243,6 +243,53 @@ void read_gains(const Reader& rd, const YAML::Node& root, Scenario& s) {
   }
 }
 
+/// The sensors (`sensor:`, after the rates): every model off unless given.
+void read_sensor(const Reader& rd, const YAML::Node& root, Scenario& s) {
+  if (!root["sensor"]) return;
+  const YAML::Node n = root["sensor"];
+  rd.keys(n, "sensor", {"bearing_sigma_deg", "field_of_view_deg", "range_sigma", "velocity_sigma", "attitude_sigma_deg",
+                        "rate_hz", "latency_periods", "dropout", "gyro"});
+  const auto non_negative = [&](const char* key) {
+    const double v = rd.number(n[key], std::string("sensor.") + key);
+    if (v < 0.0) rd.fail(std::string("sensor.") + key, "must not be negative");
+    return v;
+  };
+  SensorParams& p = s.sensor;
+  if (n["bearing_sigma_deg"]) p.bearing_sigma_rad = non_negative("bearing_sigma_deg") * kPi / 180.0;
+  if (n["field_of_view_deg"]) {
+    const double d = rd.number(n["field_of_view_deg"], "sensor.field_of_view_deg");
+    if (!(d > 0.0 && d <= 360.0)) rd.fail("sensor.field_of_view_deg", "must be within (0, 360]");
+    p.field_of_view_rad = d * kPi / 180.0;
+  }
+  if (n["range_sigma"]) p.range_sigma_m = non_negative("range_sigma");
+  if (n["velocity_sigma"]) p.velocity_sigma_m_s = non_negative("velocity_sigma");
+  if (n["attitude_sigma_deg"]) p.attitude_sigma_rad = non_negative("attitude_sigma_deg") * kPi / 180.0;
+  if (n["rate_hz"]) {
+    const double hz = rd.positive(n["rate_hz"], "sensor.rate_hz");
+    const double k = s.rates.control_hz / hz;
+    if (k < 1.0 - 1e-12 || std::abs(k - std::round(k)) > 1e-9) rd.fail("sensor.rate_hz", "control_hz must be an integer multiple of it");
+    p.period_steps = static_cast<int>(std::lround(k));
+  }
+  if (n["latency_periods"]) {
+    p.latency_periods = rd.integer(n["latency_periods"], "sensor.latency_periods");
+    if (p.latency_periods < 0) rd.fail("sensor.latency_periods", "must not be negative");
+  }
+  if (n["dropout"]) {
+    p.dropout = rd.number(n["dropout"], "sensor.dropout");
+    if (!(p.dropout >= 0.0 && p.dropout < 1.0)) rd.fail("sensor.dropout", "must be in [0, 1)");
+  }
+  if (n["gyro"]) {
+    rd.keys(n["gyro"], "sensor.gyro", {"sigma_deg_s", "bias_sigma_deg_s"});
+    const auto dps = [&](const char* key) {
+      const double v = rd.number(n["gyro"][key], std::string("sensor.gyro.") + key);
+      if (v < 0.0) rd.fail(std::string("sensor.gyro.") + key, "must not be negative");
+      return v * kPi / 180.0;
+    };
+    if (n["gyro"]["sigma_deg_s"]) s.gyro.sigma_rad_s = dps("sigma_deg_s");
+    if (n["gyro"]["bias_sigma_deg_s"]) s.gyro.bias_sigma_rad_s = dps("bias_sigma_deg_s");
+  }
+}
+
 /// The quadrotor's limits and attitude loop (`quadrotor:`, with `dynamics: quadrotor` only), for
 /// every agent.
 void read_quadrotor(const Reader& rd, const YAML::Node& root, const Scenario& s, QuadrotorParams* q) {
@@ -612,7 +659,7 @@ Scenario read_scenario(const std::string& text, const std::string& file) {
     rd.fail("(document)", std::string("invalid YAML: ") + e.what());
   }
   if (!root || !root.IsMap()) rd.fail("(document)", "expected a mapping at the top level");
-  rd.keys(root, "", {"format_version", "name", "description", "seed", "duration", "dynamics", "quadrotor", "link", "rates", "gains",
+  rd.keys(root, "", {"format_version", "name", "description", "seed", "duration", "dynamics", "quadrotor", "sensor", "link", "rates", "gains",
                      "defaults", "agents", "adjacency", "bearings", "schedule", "thresholds"});
   Scenario s;
   s.source_text = text;
@@ -620,6 +667,7 @@ Scenario read_scenario(const std::string& text, const std::string& file) {
   read_header(rd, root, s);
   read_link(rd, root, s);
   read_rates(rd, root, s);
+  read_sensor(rd, root, s);
   read_gains(rd, root, s);
   read_agents(rd, root, s);
   read_adjacency(rd, root, s);

@@ -43,7 +43,7 @@ inline double tick_time(std::int64_t k, double control_hz) { return static_cast<
 
 class AgentRuntime {
  public:
-  /// The airframe is the scenario's `dynamics:`, the sensor exact, the links the scenario's.
+  /// The airframe is the scenario's `dynamics:`, the sensors and the links the scenario's.
   AgentRuntime(const Scenario& s, int index, const RigidBodyState& initial);
 
   Role role() const { return params_.role; }
@@ -53,7 +53,9 @@ class AgentRuntime {
   Link& link(size_t n) { return links_[n]; }
 
   const RigidBodyState& truth() const { return x_; }
-  NeighborBroadcast broadcast() const { return {x_.omega_B, x_.q_WB.conjugate() * airframe_->achieved_accel_W()}; }
+  /// Its body rate as its gyro read it at t_k, and the acceleration its airframe achieved over the
+  /// previous period (in B).
+  NeighborBroadcast broadcast() const { return {omega_read_, x_.q_WB.conjugate() * airframe_->achieved_accel_W()}; }
   const ControllerOutput& last_output() const { return out_; }
   /// The measurements and messages the last step used, in neighbour order.
   const std::vector<NeighborInput>& last_inputs() const { return inputs_; }
@@ -76,7 +78,9 @@ class AgentRuntime {
   Dynamics dynamics_;
   AirframeParams airframe_params_;
   std::unique_ptr<Airframe> airframe_;
-  Sensor sensor_;
+  std::vector<Sensor> sensors_;  // one per neighbour, as the links
+  Gyro gyro_;
+  Vec3 omega_read_;              // the gyro's reading at the current tick
   std::vector<Link> links_;
   double h_;  // control period [s]
   double dt_integration_;

@@ -17,6 +17,7 @@
 #include "bsw/airframe.hpp"
 #include "bsw/link.hpp"
 #include "bsw/reference.hpp"
+#include "bsw/sensor.hpp"
 
 namespace bsw {
 
@@ -60,6 +61,8 @@ struct Scenario {
   Dynamics dynamics = Dynamics::double_integrator;  ///< every agent's airframe model
   LinkParams link;                 ///< every neighbour link: the stale limit and the faults
   std::vector<EdgeLinkFaults> link_edges;  ///< links with faults of their own, each directed pair at most once
+  SensorParams sensor;             ///< every agent's sensor of each neighbour (exact by default)
+  GyroParams gyro;                 ///< every agent's gyro (exact by default)
   Rates rates;
   FormationGains formation;        ///< followers, law (22)
   FormationGains leader_position;  ///< leaders, reference tracking
