@@ -607,6 +607,29 @@ def link_faults(link):
     return "; ".join(parts) if parts else "none (a perfect link)"
 
 
+def sensors(n):
+    """The resolved sensor: 'exact', or its models."""
+    parts = []
+    if n["bearing_sigma_rad"] > 0:
+        parts.append(f"bearing σ {math.degrees(n['bearing_sigma_rad']):.3g}°")
+    if n["field_of_view_rad"] < 2 * math.pi - 1e-12:
+        parts.append(f"field of view {math.degrees(n['field_of_view_rad']):.3g}°")
+    for key, label, unit in (("range_sigma", "range σ", " m"), ("velocity_sigma", "velocity σ", " m/s")):
+        if n[key] > 0:
+            parts.append(f"{label} {n[key]:g}{unit}")
+    if n["attitude_sigma_rad"] > 0:
+        parts.append(f"relative attitude σ {math.degrees(n['attitude_sigma_rad']):.3g}°")
+    if n["period_steps"] > 1:
+        parts.append(f"a capture every {n['period_steps']} control steps")
+    if n["latency_periods"] > 0:
+        parts.append(f"latency {n['latency_periods']} control steps")
+    if n["dropout"] > 0:
+        parts.append(f"{100 * n['dropout']:g} % of captures lost")
+    if n["gyro_sigma_rad_s"] > 0 or n["gyro_bias_sigma_rad_s"] > 0:
+        parts.append(f"gyro σ {math.degrees(n['gyro_sigma_rad_s']):.3g}°/s, bias σ {math.degrees(n['gyro_bias_sigma_rad_s']):.3g}°/s")
+    return "; ".join(parts) if parts else "exact (the paper's)"
+
+
 def section_scenario(run):
     """The scenario as it was resolved and flown: summary.json's resolved_scenario, defaults
     applied (scenario.yaml is never parsed; the appendix shows it as text)."""
@@ -615,6 +638,7 @@ def section_scenario(run):
     rows = [["description", inline(sc["description"]) or "—"], ["seed", sc["seed"]],
             ["duration [s]", num(sc["duration"])], ["dynamics", sc["dynamics"]],
             *([["quadrotor limits and attitude loop", inline(sc["quadrotor"])]] if sc["quadrotor"] else []),
+            ["sensors", sensors(sc["sensor"])],
             ["rates [Hz]", f"control {num(rates['control_hz'])}, integration {num(rates['integration_hz'])}, "
                            f"log {num(rates['log_hz'])}"],
             ["link: max_age_periods", sc["link"]["max_age_periods"]],

@@ -20,6 +20,7 @@ import bsw_runfolder  # noqa: E402  (the shared reader of the run-folder format)
 PYTHON = "/usr/bin/python3"                          # Debian's: matplotlib, numpy
 SQUARE = SOURCE_DIR / "scenarios" / "square.yaml"
 QUADROTOR = SOURCE_DIR / "scenarios" / "square_quadrotor.yaml"
+SENSORS = SOURCE_DIR / "scenarios" / "square_sensors.yaml"
 RUN_SQUARE = SOURCE_DIR / "scripts" / "run_square.sh"
 
 

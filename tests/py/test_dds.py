@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from harness import (QUADROTOR, RUN_SQUARE, SQUARE, NetworkNamespace, assert_no_leftovers, discovery_port, first_difference, flown,
+from harness import (QUADROTOR, RUN_SQUARE, SENSORS, SQUARE, NetworkNamespace, assert_no_leftovers, discovery_port, first_difference, flown,
                      processes_on_domain, read_run, read_summary, remove_shared_memory, run_square, shared_memory_files,
                      square_200hz, stop_and_check_shared_memory, text_of, udp_port_bound, wait_until)
 
@@ -75,10 +75,11 @@ class TestLockstepEqualsInprocess:
 # ------------------------------------------------------------------------------------------
 
 class TestQuadrotorLockstep:
-    """The thrust-coupled quadrotor (square_quadrotor.yaml, model (6) and its cascade) as agent
-    processes under the simulated clock equals its in-process run bit for bit. The agents start
-    tilted and with differing headings (up to 30 degrees about random axes), so that the tilt loop
-    and the heading form of (34) both act from the first step."""
+    """The thrust-coupled quadrotor (square_quadrotor.yaml, model (6) and its cascade) with the
+    noisy, slow, late and lossy sensors and biased gyros of square_sensors.yaml, as agent processes
+    under the simulated clock, equals its in-process run bit for bit. The agents start tilted and
+    with differing headings (up to 30 degrees about random axes), so that the tilt loop and the
+    heading form of (34) both act from the first step."""
 
     DURATION = 15
 
@@ -90,7 +91,11 @@ class TestQuadrotorLockstep:
         text = QUADROTOR.read_text()
         spread = "  initial: {position_spread: 2.0}\n"
         assert spread in text
-        scenario.write_text(text.replace(spread, "  initial: {position_spread: 2.0, attitude_spread_deg: 30.0}\n"))
+        # With sensors as square_sensors.yaml has them: the noise is the seed's, in both runs.
+        sensors = SENSORS.read_text()
+        block = sensors[sensors.index("sensor:"):sensors.index("gains:")]
+        text = text.replace(spread, "  initial: {position_spread: 2.0, attitude_spread_deg: 30.0}\n")
+        scenario.write_text(text.replace("gains:", block + "gains:", 1))
         dds = run_square(launcher, "quadrotor_dds", build_dir, domain, "--scenario", scenario, "--clock", "sim",
                          "--duration", self.DURATION, "--out", d / "dds", "--no-report")
         rc = dds.wait(timeout=600)
@@ -117,6 +122,7 @@ class TestQuadrotorLockstep:
         assert dds == inproc
         assert dds["resolved_scenario"]["dynamics"] == "quadrotor"
         assert dds["resolved_scenario"]["quadrotor"]["thrust_max"] == 16.0
+        assert dds["resolved_scenario"]["sensor"]["period_steps"] == 20
 
     def test_the_agents_really_tilted_and_turned(self, runs):
         a = read_run(runs["dir"] / "dds").agents.values

@@ -146,6 +146,9 @@ def test_the_resolved_rates_seed_and_duration_are_the_files_not_the_runs(resolve
     assert resolved["link"] == {"max_age_periods": 5, "drop": 0, "burst_length": 0, "delay_periods": 0, "edges": []}
     assert resolved["dynamics"] == "double_integrator"
     assert resolved["quadrotor"] is None
+    assert resolved["sensor"] == {"bearing_sigma_rad": 0, "field_of_view_rad": pytest.approx(2 * math.pi, rel=1e-15),
+                                  "range_sigma": 0, "velocity_sigma": 0, "attitude_sigma_rad": 0, "period_steps": 1,
+                                  "latency_periods": 0, "dropout": 0, "gyro_sigma_rad_s": 0, "gyro_bias_sigma_rad_s": 0}
 
 
 def test_the_resolved_schedule_is_square_yamls(resolved):
