@@ -577,3 +577,68 @@ TEST_CASE("A leader with missing neighbours says degraded, and still tracks its 
     CHECK((out.accel_torque().accel_F - Vec3(0.5, 0, 0)).norm() < 1e-15);
   }
 }
+
+TEST_CASE("Rotating-frame terms: a rigidly turning formation gets exactly its own acceleration, (22) does not", "[control][rotating]") {
+  // A follower and three neighbours on a formation turning about the world z axis through the
+  // origin at Omega = 0.3 rad/s, speeding up at 0.05 rad/s^2; level agents, heading 0 (F = W).
+  const Vec3 omega(0, 0, 0.3), omega_dot(0, 0, 0.05);
+  const Vec3 p_i(1.0, 0.5, 0.2);
+  const std::vector<Vec3> p_j = {Vec3(2.0, 0.3, 0.0), Vec3(0.5, 1.5, 0.8), Vec3(1.2, -0.7, 1.1)};
+  const auto vel = [&](const Vec3& p) { return Vec3(omega.cross(p)); };
+  const auto acc = [&](const Vec3& p) { return Vec3(omega.cross(omega.cross(p)) + omega_dot.cross(p)); };
+  std::vector<Vec3> g;
+  std::vector<NeighborInput> nbrs;
+  for (const Vec3& p : p_j) {
+    g.push_back((p - p_i).normalized());
+    NeighborInput nb;
+    nb.meas.bearing_B = g.back();  // at its desired bearing
+    nb.meas.range_m = (p - p_i).norm();
+    nb.meas.rel_velocity_B = vel(p) - vel(p_i);
+    nb.msg.accel_B = acc(p);
+    nbrs.push_back(nb);
+  }
+  FormationGains gains;
+  gains.rotating_frame = true;
+  const ControllerParams params = make_params(Role::follower, Mat3::Identity(), gains, {}, {}, g, {1.0, 1.0, 1.0});
+  OwnState own;
+  own.heading_rate = omega.z();
+  own.heading_accel = omega_dot.z();
+  StepStatus status;
+  const Vec3 u = follower_accel_F(params, own, nbrs, HoldMode::coast, &status);
+  CHECK(status == StepStatus::ok);
+  CHECK((u - acc(p_i)).norm() < 1e-12);
+  // Law (22) as the paper writes it damps the turning relative velocity towards zero instead.
+  FormationGains paper;
+  const ControllerParams p22 = make_params(Role::follower, Mat3::Identity(), paper, {}, {}, g, {1.0, 1.0, 1.0});
+  const Vec3 u22 = follower_accel_F(p22, own, nbrs, HoldMode::coast, &status);
+  CHECK((u22 - acc(p_i)).norm() > 0.1);
+  // With Omega = 0 the extension is (22), bit for bit.
+  own.heading_rate = own.heading_accel = 0.0;
+  CHECK(follower_accel_F(params, own, nbrs, HoldMode::coast, &status) == follower_accel_F(p22, own, nbrs, HoldMode::coast, &status));
+}
+
+TEST_CASE("Rotating-frame terms: the square's 90 degree turn keeps its bearings within about 1e-2, against 0.37 under (22)", "[simulation][rotating]") {
+  Scenario s = load_scenario(std::string(BSW_SOURCE_DIR) + "/scenarios/square.yaml");
+  const auto worst_in_turn = [](const Scenario& sc) {
+    Simulation sim(sc);
+    double worst = 0.0;
+    while (sim.time() < 180.0 - 1e-9) {
+      sim.step();
+      if (sim.time() >= 150.0 && sim.tick() % 10 == 0) {
+        for (const EdgeError& e : sim.errors()) worst = std::max(worst, e.bearing);
+      }
+    }
+    return worst;
+  };
+  const double paper = worst_in_turn(s);
+  s.formation.rotating_frame = true;
+  const double rotating = worst_in_turn(s);
+  INFO("largest bearing error in the turn: (22) " << paper << ", with the rotating-frame terms " << rotating);
+  CHECK(paper > 0.3);
+  // Measured 1.06e-2, on the edge between the two followers at t = 163 s: what is left is the
+  // followers' headings lagging the leaders' ((34) has no feed-forward of the turn).
+  CHECK(rotating < 1.2e-2);
+  const RunSummary r = simulate(s, {});
+  CHECK(r.pass());
+  CHECK(r.phases[4].max_bearing_error_end < 2e-3);
+}

@@ -51,6 +51,10 @@ void AgentRuntime::step(std::int64_t k, const LeaderReference* reference) {
   }
   ControllerInputs ci;
   ci.own = {x_.q_WB, omega_read_, x_.v_W};
+  if (params_.formation.rotating_frame) {
+    ci.own.heading_rate = heading_rate(x_.q_WB, omega_read_);
+    ci.own.heading_accel = (x_.q_WB * out_.angular_accel_B).z();  // what its last command asked
+  }
   ci.neighbors = &inputs_;
   LeaderNavigation nav{x_.p_W, x_.v_W};
   if (params_.role == Role::leader) {

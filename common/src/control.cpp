@@ -62,7 +62,16 @@ Vec3 follower_accel_F(const ControllerParams& p, const OwnState& own, const std:
     const Vec3 a_j_B = m.q_ij.conjugate() * nb.msg.accel_B;  // R(Q_ij) a_j: B_j -> B_i
     const Vec3 w_B = -(g.kp * m.range_m) * m.bearing_B - g.kv * m.rel_velocity_B -
                      g.accel_feedforward * a_j_B;
-    sum += p.p_star_F[k] * (R_FB * w_B);
+    if (!g.rotating_frame) {
+      sum += p.p_star_F[k] * (R_FB * w_B);
+      continue;
+    }
+    // The rotating-frame terms (control.hpp), in F_i: Omega = psi_dot e3.
+    const Vec3 r_F = R_FB * (-m.range_m * m.bearing_B);  // p_i - p_j
+    const Vec3 v_F = R_FB * (-m.rel_velocity_B);         // v_i - v_j
+    const Vec3 omega_F(0.0, 0.0, own.heading_rate), omega_dot_F(0.0, 0.0, own.heading_accel);
+    const Vec3 w_F = R_FB * w_B - g.kv * omega_F.cross(r_F) - omega_F.cross(v_F) - omega_dot_F.cross(r_F);
+    sum += p.p_star_F[k] * w_F;
   }
   if (all_valid) {
     *status = StepStatus::ok;

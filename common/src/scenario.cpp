@@ -142,8 +142,14 @@ void parse_airframe(const Reader& rd, const YAML::Node& n, const std::string& pa
 }
 
 void parse_formation_gains(const Reader& rd, const YAML::Node& n, const std::string& path, FormationGains* g, bool allow_ff) {
-  if (allow_ff) rd.keys(n, path, {"kp", "kv", "accel_feedforward"});
+  if (allow_ff) rd.keys(n, path, {"kp", "kv", "accel_feedforward", "rotating_frame"});
   else rd.keys(n, path, {"kp", "kv"});
+  if (allow_ff && n["rotating_frame"]) {
+    if (!n["rotating_frame"].IsScalar() || (n["rotating_frame"].Scalar() != "true" && n["rotating_frame"].Scalar() != "false")) {
+      rd.fail(path + ".rotating_frame", "expected true or false");
+    }
+    g->rotating_frame = n["rotating_frame"].Scalar() == "true";
+  }
   if (n["kp"]) g->kp = rd.positive(n["kp"], path + ".kp");
   if (n["kv"]) g->kv = rd.positive(n["kv"], path + ".kv");
   if (allow_ff && n["accel_feedforward"]) {
@@ -234,6 +240,7 @@ void read_gains(const Reader& rd, const YAML::Node& root, Scenario& s) {
     if (g["attitude"]) parse_attitude_gains(rd, g["attitude"], "gains.attitude", &s.sync);
     s.leader_position = s.formation;
     s.leader_position.accel_feedforward = 1.0;
+    s.leader_position.rotating_frame = false;  // leaders track their reference, which turns itself
     s.leader_attitude = s.sync;
     if (g["leader_position"]) parse_formation_gains(rd, g["leader_position"], "gains.leader_position", &s.leader_position, false);
     if (g["leader_attitude"]) parse_attitude_gains(rd, g["leader_attitude"], "gains.leader_attitude", &s.leader_attitude);

@@ -22,6 +22,10 @@ struct FormationGains {
   /// Below 1 it shortens the lag of the feed-forward loop at the cost of a tracking error while
   /// the leaders accelerate.
   double accel_feedforward = 1.0;
+  /// The rotating-frame terms (followers, this project's extension of (22), off in the paper's
+  /// reproduction): relative velocity and acceleration taken in the formation frame that turns
+  /// with the agent's own heading rate (follower_accel_F).
+  bool rotating_frame = false;
 };
 
 /// Gains of the attitude laws (34) and of leader tracking.
@@ -37,6 +41,11 @@ struct OwnState {
   /// Its own velocity, world frame [m/s], from its odometry (in simulation the airframe's). The
   /// paper's laws never use it: only the safe hold of a follower that hears no neighbour does.
   Vec3 v_W = Vec3::Zero();
+  /// Its heading rate psi_dot [rad/s] (quadrotor.hpp heading_rate of its gyro's reading) and the
+  /// heading acceleration its last command asked for [rad/s^2]: the formation frame's rotation,
+  /// as the agent knows it. Used only by the rotating-frame terms.
+  double heading_rate = 0.0;
+  double heading_accel = 0.0;
 };
 
 /// Agent i's local measurement of neighbour j, all in i's body frame B_i.
@@ -153,6 +162,13 @@ struct ControllerOutput {
 
 /// Law (22) in i's formation frame F_i:
 /// u_i = -xi_i^-1 sum_j P_{g*ij} [k_p (p_i - p_j) + k_v (v_i - v_j) - v_dot_j].
+/// With FormationGains::rotating_frame (the project's extension), the formation frame turning at
+/// Omega = psi_dot e3 (the agent's own heading rate), a formation that rotates rigidly has
+/// d/dt (p_i - p_j) = Omega x (p_i - p_j) and v_dot_i = v_dot_j + Omega x (v_i - v_j) +
+/// Omega_dot x (p_i - p_j), and the law becomes
+/// u_i = -xi_i^-1 sum_j P_{g*ij} [k_p r + k_v (v_ij - Omega x r) - v_dot_j - Omega x v_ij - Omega_dot x r],
+/// r = p_i - p_j, v_ij = v_i - v_j: it damps the velocity relative to the turning frame instead
+/// of towards zero, and feeds the rotation's acceleration forward. With Omega = 0 it is (22).
 /// p_i - p_j = -range * bearing and v_i - v_j = -rel_velocity, rotated from B_i into F_i with
 /// R_FB (the tilt); v_dot_j is rotated from B_j into B_i with R(Q_ij).
 ///
