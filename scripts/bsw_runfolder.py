@@ -57,7 +57,7 @@ RESOLVED_LAYOUT = {   # the scenario as loaded, defaults applied; angles in radi
     "gains": {"formation": FORMATION_GAINS, "attitude": ATTITUDE_GAINS,
               "leader_position": FORMATION_GAINS, "leader_attitude": ATTITUDE_GAINS},
     "thresholds": {"final": {"max_bearing_error": NUMBER, "max_attitude_error": NUMBER}},
-    "schedule": {"base_velocity": VECTOR, "origin": VECTOR, "initial_scale": NUMBER, "initial_heading_rad": NUMBER,
+    "schedule": {"base_velocity": VECTOR, "base_velocity_frame": None, "origin": VECTOR, "initial_scale": NUMBER, "initial_heading_rad": NUMBER,
                  "phases": [{"name": None, "t_start": NUMBER, "t_end": NUMBER, "max_bearing_error": NUMBER,
                              "max_attitude_error": NUMBER,
                              "manoeuvres": [{"kind": None, "t_start": NUMBER, "duration": NUMBER}]}]},

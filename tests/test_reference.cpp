@@ -10,6 +10,8 @@
 
 #include "bsw/reference.hpp"
 #include "bsw/rng.hpp"
+#include "bsw/scenario.hpp"
+#include "bsw/simulator.hpp"
 
 using namespace bsw;
 
@@ -222,4 +224,46 @@ TEST_CASE("decelerated: the last reference brought to hover, continuous, its der
   CHECK(end.v_W.norm() < 1e-15);
   CHECK((end.p_W - (last.p_W + tau * last.v_W)).norm() < 1e-12);
   CHECK(end.q_WD.angularDistance(Quat(Eigen::AngleAxisd(0.4 + 0.1 * tau, Vec3::UnitZ()))) < 1e-12);
+}
+
+TEST_CASE("A base velocity in the formation frame turns with the heading, and the origin integrates it", "[reference][turn]") {
+  Scenario s = load_scenario(std::string(BSW_SOURCE_DIR) + "/scenarios/square.yaml");
+  s.schedule.velocity_turns_with_heading = true;
+  // Derivatives consistent by central differences, across the turn (150-180 s) and outside it.
+  for (const double t : {10.0, 149.9, 150.2, 160.0, 165.0, 179.9, 185.0, 205.0}) {
+    const double h = 1e-4;
+    const FormationState f = evaluate(s.schedule, t), a = evaluate(s.schedule, t - h), b = evaluate(s.schedule, t + h);
+    INFO("t = " << t);
+    CHECK(((b.origin - a.origin) / (2 * h) - f.origin_dot).norm() < 1e-7);
+    CHECK(((b.origin_dot - a.origin_dot) / (2 * h) - f.origin_ddot).norm() < 1e-6);
+  }
+  // Before the turn it flies along +x, after it along +y (the 90 degree heading).
+  CHECK((evaluate(s.schedule, 100.0).origin_dot.head<2>() - Eigen::Vector2d(0.5, 0.0)).norm() < 1e-12);
+  CHECK((evaluate(s.schedule, 200.0).origin_dot.head<2>() - Eigen::Vector2d(0.0, 0.5)).norm() < 1e-12);
+  // The origin at 200 s: 150 s along x, the turn's arc, 20 s along y. The arc of a smoothstep
+  // heading from 0 to 90 degrees over 30 s, integrated here by a 20000-step midpoint rule.
+  double cx = 0.0, cy = 0.0;
+  const int n = 20000;
+  for (int k = 0; k < n; ++k) {
+    const double tau = 150.0 + 30.0 * (k + 0.5) / n;
+    const double psi = evaluate(s.schedule, tau).heading;
+    cx += std::cos(psi) * 30.0 / n;
+    cy += std::sin(psi) * 30.0 / n;
+  }
+  const Vec3 expect = s.schedule.origin_W + 0.5 * Vec3(150.0 + cx, cy + 20.0, 0.0) + Vec3(0, 0, 2.0);  // +2 m: the descent
+  CHECK((evaluate(s.schedule, 200.0).origin - expect).norm() < 1e-8);
+  // The world-frame default keeps flying along +x.
+  s.schedule.velocity_turns_with_heading = false;
+  CHECK((evaluate(s.schedule, 200.0).origin_dot.head<2>() - Eigen::Vector2d(0.5, 0.0)).norm() < 1e-15);
+}
+
+TEST_CASE("square.yaml with base_velocity_frame: formation passes every phase and ends flying along +y", "[simulation][turn]") {
+  Scenario s = load_scenario(std::string(BSW_SOURCE_DIR) + "/scenarios/square.yaml");
+  s.schedule.velocity_turns_with_heading = true;
+  const RunSummary r = simulate(s, {});
+  for (const auto& ph : r.phases) INFO(ph.name << ": bearing " << ph.max_bearing_error_end);
+  CHECK(r.pass());
+  Simulation sim(s);
+  while (sim.time() < 210.0 - 1e-9) sim.step();
+  for (const RigidBodyState& x : sim.states()) CHECK((x.v_W - Vec3(0.0, 0.5, 0.0)).norm() < 1e-2);
 }

@@ -8,6 +8,7 @@
 #include <sstream>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 namespace bsw {
 
@@ -39,6 +40,53 @@ void apply(double t, double t0, double from, double to, double duration, double*
 }
 }  // namespace
 
+namespace {
+/// The heading, its rate and acceleration at t (the heading manoeuvres of the schedule alone).
+void heading_at(const Schedule& schedule, double t, double* psi, double* dpsi, double* ddpsi) {
+  *psi = schedule.initial_heading, *dpsi = 0.0, *ddpsi = 0.0;
+  for (const Phase& ph : schedule.phases) {
+    if (ph.t_start > t) break;
+    if (ph.heading) apply(t, ph.t_start, *psi, *psi + ph.heading->value, ph.heading->duration, psi, dpsi, ddpsi);
+  }
+}
+
+/// The integral over [0, t] of R(psi(tau)) e_xy, as the 2-vector (integral of cos psi, of sin psi):
+/// exact where the heading is constant, Gauss-Legendre (16 points) over each part of a turn.
+Eigen::Vector2d heading_integral(const Schedule& schedule, double t) {
+  static const double x[8] = {0.0950125098376374, 0.2816035507792589, 0.4580167776572274, 0.6178762444026438,
+                              0.7554044083550030, 0.8656312023878318, 0.9445750230732326, 0.9894009349916499};
+  static const double w[8] = {0.1894506104550685, 0.1826034150449236, 0.1691565193950025, 0.1495959888165767,
+                              0.1246289712555339, 0.0951585116824928, 0.0622535239024733, 0.0271524594117541};
+  // The boundaries: where a turn starts and ends.
+  std::vector<double> cuts = {0.0, t};
+  for (const Phase& ph : schedule.phases) {
+    if (!ph.heading) continue;
+    for (const double c : {ph.t_start, ph.t_start + ph.heading->duration}) {
+      if (c > 0.0 && c < t) cuts.push_back(c);
+    }
+  }
+  std::sort(cuts.begin(), cuts.end());
+  Eigen::Vector2d sum = Eigen::Vector2d::Zero();
+  double psi, dpsi, ddpsi;
+  for (size_t k = 0; k + 1 < cuts.size(); ++k) {
+    const double a = cuts[k], b = cuts[k + 1], half = 0.5 * (b - a), mid = 0.5 * (a + b);
+    if (half <= 0.0) continue;
+    heading_at(schedule, mid, &psi, &dpsi, &ddpsi);
+    if (dpsi == 0.0) {  // constant heading over the piece
+      sum += (b - a) * Eigen::Vector2d(std::cos(psi), std::sin(psi));
+      continue;
+    }
+    for (int i = 0; i < 8; ++i) {
+      for (const double s : {-x[i], x[i]}) {
+        heading_at(schedule, mid + half * s, &psi, &dpsi, &ddpsi);
+        sum += (half * w[i]) * Eigen::Vector2d(std::cos(psi), std::sin(psi));
+      }
+    }
+  }
+  return sum;
+}
+}  // namespace
+
 FormationState evaluate(const Schedule& schedule, double t) {
   FormationState f;
   f.scale = schedule.initial_scale;
@@ -50,9 +98,20 @@ FormationState evaluate(const Schedule& schedule, double t) {
     if (ph.altitude) apply(t, ph.t_start, dz, dz + ph.altitude->value, ph.altitude->duration, &dz, &dz_dot, &dz_ddot);
     if (ph.heading) apply(t, ph.t_start, f.heading, f.heading + ph.heading->value, ph.heading->duration, &f.heading, &f.heading_dot, &f.heading_ddot);
   }
-  f.origin = schedule.origin_W + t * schedule.base_velocity_W + dz * Vec3::UnitZ();
-  f.origin_dot = schedule.base_velocity_W + dz_dot * Vec3::UnitZ();
-  f.origin_ddot = dz_ddot * Vec3::UnitZ();
+  const Vec3& v = schedule.base_velocity_W;
+  if (!schedule.velocity_turns_with_heading) {
+    f.origin = schedule.origin_W + t * v + dz * Vec3::UnitZ();
+    f.origin_dot = v + dz_dot * Vec3::UnitZ();
+    f.origin_ddot = dz_ddot * Vec3::UnitZ();
+    return f;
+  }
+  // v in the formation frame: o_dot = R(psi) v, o_ddot = psi_dot e3 x R(psi) v.
+  const Eigen::Vector2d c = heading_integral(schedule, t);  // integral of (cos psi, sin psi)
+  const Vec3 travelled(c.x() * v.x() - c.y() * v.y(), c.y() * v.x() + c.x() * v.y(), t * v.z());
+  const Vec3 v_W = yaw_quat(f.heading) * v;
+  f.origin = schedule.origin_W + travelled + dz * Vec3::UnitZ();
+  f.origin_dot = v_W + dz_dot * Vec3::UnitZ();
+  f.origin_ddot = f.heading_dot * Vec3::UnitZ().cross(v_W) + dz_ddot * Vec3::UnitZ();
   return f;
 }
 

@@ -139,7 +139,8 @@ std::string json_resolved_scenario(const Scenario& s) {
   j += "    \"thresholds\": {\"final\": {\"max_bearing_error\": " + json_number(s.final_max_bearing_error) +
        ", \"max_attitude_error\": " + json_number(s.final_max_attitude_error) + "}},\n";
   const Schedule& sch = s.schedule;
-  j += "    \"schedule\": {\"base_velocity\": " + json_vec3(sch.base_velocity_W) + ", \"origin\": " + json_vec3(sch.origin_W) +
+  j += "    \"schedule\": {\"base_velocity\": " + json_vec3(sch.base_velocity_W) + ", \"base_velocity_frame\": " +
+       (sch.velocity_turns_with_heading ? "\"formation\"" : "\"world\"") + ", \"origin\": " + json_vec3(sch.origin_W) +
        ", \"initial_scale\": " + json_number(sch.initial_scale) + ", \"initial_heading_rad\": " +
        json_number(sch.initial_heading) + ",\n      \"phases\": [";
   for (size_t k = 0; k < sch.phases.size(); ++k) {

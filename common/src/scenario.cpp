@@ -592,7 +592,12 @@ PhaseDefaults read_thresholds(const Reader& rd, const YAML::Node& root, Scenario
 void read_schedule(const Reader& rd, const YAML::Node& root, Scenario& s) {
   const YAML::Node sch = root["schedule"];
   if (!sch) rd.fail("schedule", "missing");
-  rd.keys(sch, "schedule", {"base_velocity", "initial_scale", "initial_heading_deg", "phases"});
+  rd.keys(sch, "schedule", {"base_velocity", "base_velocity_frame", "initial_scale", "initial_heading_deg", "phases"});
+  if (sch["base_velocity_frame"]) {
+    const std::string frame = rd.string(sch["base_velocity_frame"], "schedule.base_velocity_frame");
+    if (frame != "world" && frame != "formation") rd.fail("schedule.base_velocity_frame", "expected world or formation, got '" + frame + "'");
+    s.schedule.velocity_turns_with_heading = frame == "formation";
+  }
   if (sch["base_velocity"]) s.schedule.base_velocity_W = rd.vec3(sch["base_velocity"], "schedule.base_velocity");
   if (sch["initial_scale"]) s.schedule.initial_scale = rd.positive(sch["initial_scale"], "schedule.initial_scale");
   if (sch["initial_heading_deg"]) s.schedule.initial_heading = rd.number(sch["initial_heading_deg"], "schedule.initial_heading_deg") * kPi / 180.0;

@@ -29,6 +29,12 @@ struct Phase {
 
 struct Schedule {
   Vec3 base_velocity_W = Vec3::Zero();  ///< translation throughout [m/s]
+  /// false (the default, the project's square so far): the base velocity stays fixed in W while
+  /// the formation turns. true (`base_velocity_frame: formation`, Case 4 as the paper describes
+  /// it): the base velocity is given in the formation frame and turns with R_d(t), so that after a
+  /// turn the formation flies along its new heading; the origin is then the integral of
+  /// R_d(t) v_b, exact between turns and by 16-point Gauss-Legendre quadrature over each turn.
+  bool velocity_turns_with_heading = false;
   Vec3 origin_W = Vec3::Zero();         ///< the anchor leader's target at t = 0 [m]
   double initial_scale = 1.0;
   double initial_heading = 0.0;  ///< [rad]
