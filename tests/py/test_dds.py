@@ -1073,7 +1073,9 @@ class TestAgentKilled:
             delay = (log_time(line) - of_day) % 86400
             print(f"{clock}: agent {j} found agent {run['killed']} lost {delay:.3f} s after the kill: {line}")
             assert len(lost) == 1
-            assert 2.0 - 0.05 <= delay <= 2.0 + 1.5
+            # The liveness timeout is 2 s. Measured 2.00-2.01 s alone; once 3.68 s in a full-suite
+            # run on a slow host, the lockstep swarm sharing 2 cores with this test's real-time one.
+            assert 2.0 - 0.05 <= delay <= 2.0 + 2.5
 
     def test_a_replacement_started_while_the_original_lives_refuses(self, runs, clock):
         run = runs[clock]
@@ -1151,7 +1153,12 @@ class TestAgentKilled:
             text = text_of(runs["sim"]["out"] / "logs" / f"agent_{j}.log")
             assert re.search(r"^steps on a decelerated reference 0$", text, re.M), text[-2000:]
         assert re.search(r"^steps on a decelerated reference 0$", runs["sim"]["rejoin"], re.M)
-        assert "the leader process is lost" not in text_of(runs["sim"]["out"] / "logs" / "monitor.log")
+        # The leader process waits with the stalled lockstep; a stall longer than the 2 s liveness
+        # timeout (once on a slow host, above) lets the monitor judge it lost for a moment: then it
+        # must have heard references again.
+        monitor = text_of(runs["sim"]["out"] / "logs" / "monitor.log")
+        if "the leader process is lost" in monitor:
+            assert monitor.index("references again") > monitor.index("the leader process is lost"), monitor[-2000:]
 
 
 # ------------------------------------------------------------------------------------------
