@@ -42,6 +42,10 @@ constexpr std::int64_t kRejoinBehind = 64;
 /// Lockstep: how long a process that was stopped (SIGSTOP) or starved listens for its neighbours
 /// before it rejoins ahead of them (their statuses come every kStatusPeriod_s).
 constexpr double kStalledListen_s = 3.0;
+/// ... silently for this long first: a neighbour that flew on says its step within one status
+/// period (and one whose status was sent before the stall says it at once). Until then this
+/// process sends nothing of a step its neighbours may have left behind their step window.
+constexpr double kStalledQuiet_s = 1.5 * kStatusPeriod_s;
 /// Lockstep, --rejoin: how far ahead of the newest step heard a replacement joins (at most 3/4 of
 /// the neighbours' step window): its readers take no history, so the newest step heard is live
 /// (the neighbours' truth and state), and its first data reaches them within milliseconds, while
@@ -564,10 +568,20 @@ class AgentNode {
         newest = std::max(newest, slot.newest);
         status = status || slot.status_heard;
       }
-      if (status && !first) first = Clock::now();
+      const auto now = Clock::now();
+      if (status && !first) first = now;
       // Once one is heard, a little longer: the others' statuses are on their way too.
-      if (first && Clock::now() - *first > std::chrono::milliseconds(300)) break;
+      if (first && now - *first > std::chrono::milliseconds(300)) break;
+      // Nothing heard for kStalledQuiet_s: the neighbours stalled with this process (the whole
+      // host stopped) and listen too. It says it is alive, as a waiting lockstep does, so that
+      // they hear it, and nobody (neighbours, leader process, monitor) finds the others silent.
+      if (now - t0 > std::chrono::duration<double>(kStalledQuiet_s)) {
+        lock.unlock();
+        maybe_status();
+        lock.lock();
+      }
       inbox_.cv.wait_for(lock, std::chrono::milliseconds(20));
+      watch_neighbours();  // time passes for the neighbours' silence while it listens
     }
     open_window_.store(false, std::memory_order_relaxed);
     if (newest <= k_ + kRejoinBehind) {

@@ -1163,6 +1163,81 @@ class TestAgentKilled:
 
 # ------------------------------------------------------------------------------------------
 
+class TestHostStalled:
+    """Under the simulated clock, follower 3 is killed with SIGKILL and, half a second later,
+    every other process of the swarm (agents, leader process, monitor) is stopped with SIGSTOP for
+    3 s and continued: the whole host stalled (a loaded CI host starving the lockstep swarm did
+    this once, and the swarm went silent for good). Each agent finds that it did not run for the
+    liveness timeout, listens for its neighbours, and, hearing nobody ahead, flies on; its status
+    keeps saying it is alive while it listens, so nobody takes a stalled neighbour for lost. Only
+    agent 3 is lost, found so by every neighbour and by the monitor; the three others (two leaders
+    and follower 4, whose bearings to them determine it) fly the run to its end in formation.
+    (A leader killed without a replacement would leave one leader: no scale, Section 3.)"""
+
+    SECONDS = 30
+    KILLED = 3
+    NEIGHBOURS = (1, 2, 4)
+
+    @pytest.fixture(scope="class")
+    def run(self, launcher, build_dir, domain, workdir):
+        out = workdir / "stalled"
+        p = run_square(launcher, "host_stalled", build_dir, domain, "--clock", "sim", "--duration", self.SECONDS,
+                       "--out", out, "--no-report")
+        wait_until(lambda: flown(out, 3.0), timeout=120, what="the square to fly 3 s", process=p, interval=0.05)
+        on_domain = processes_on_domain(domain)
+        [victim] = [pid for pid, cmd in on_domain if "bsw_agent" in cmd and f" --id {self.KILLED} " in f"{cmd} "]
+        rest = [pid for pid, cmd in on_domain if pid != victim and re.search(r"bsw_(agent|leader|monitor) ", f"{cmd} ")]
+        assert len(rest) == 5, on_domain
+        os.kill(victim, signal.SIGKILL)
+        time.sleep(0.5)
+        for pid in rest:
+            os.kill(pid, signal.SIGSTOP)
+        try:
+            time.sleep(3.0)
+        finally:
+            for pid in rest:
+                os.kill(pid, signal.SIGCONT)
+        found = dict(rc=p.wait(timeout=600), out=out, log=p.output())
+        found["leftovers"] = stop_and_check_shared_memory(launcher, domain)
+        return found
+
+    def test_every_neighbour_found_itself_stalled_then_flew_on(self, run):
+        for j in self.NEIGHBOURS:
+            text = text_of(run["out"] / "logs" / f"agent_{j}.log")
+            stalled = re.findall(r"this process did not run for ([\d.]+) s at step \d+; its neighbours are not ahead", text)
+            print(f"agent {j}: did not run for {stalled} s")
+            assert len(stalled) == 1 and 2.0 <= float(stalled[0]) <= 3.0
+            assert "left behind at step" not in text
+            assert re.search(r"^left behind 0$", text, re.M)
+
+    def test_only_agent_3_was_lost_by_its_neighbours_and_the_monitor_nobody_else(self, run):
+        for j in self.NEIGHBOURS:
+            text = text_of(run["out"] / "logs" / f"agent_{j}.log")
+            assert re.search(rf"^neighbours lost {self.KILLED} lost at step \d+$", text, re.M), \
+                re.findall(r"^neighbours lost .*$", text, re.M)
+            assert "the leader process is lost" not in text
+        assert "lost at step" not in text_of(run["out"] / "logs" / "leader.log")
+        summary = read_summary(run["out"])
+        assert run["rc"] == 4, run["log"]
+        assert summary["outcome"] == "lost"
+        assert [(l["agent"], l["reason"], l["step_back"]) for l in summary["losses"]] == [(self.KILLED, "silent", None)]
+
+    def test_the_three_others_flew_the_run_to_its_end_in_formation(self, run):
+        summary = read_summary(run["out"])
+        final = summary["final"]
+        print(f"final: {final}")
+        assert final["t_end"] == self.SECONDS
+        assert final["max_bearing_error_end"] is not None and final["max_bearing_error_end"] < 1e-2
+        rows = (run["out"] / "agents.csv").read_text().splitlines()[1:]
+        at_end = sorted(int(r.split(",")[1]) for r in rows if float(r.split(",")[0]) == self.SECONDS)
+        assert at_end == list(self.NEIGHBOURS)
+
+    def test_no_process_killed_no_shared_memory_left(self, run):
+        assert_no_leftovers(run["leftovers"])
+
+
+# ------------------------------------------------------------------------------------------
+
 class TestLeaderProcessKilled:
     """The leader process is killed with SIGKILL in mid-flight, in real time. The leader agents
     find it lost (their references go stale after 5 periods already; lost after 2 s) and fly their
