@@ -783,16 +783,23 @@ class AgentNode {
         }
         if (!inbox_.ref.empty()) {
           last_ref_ = inbox_.ref.rbegin()->second;
+          last_ref_step_ = static_cast<std::int64_t>(inbox_.ref.rbegin()->first);
           have_ref = true;
           inbox_.ref.erase(inbox_.ref.begin(), std::prev(inbox_.ref.end()));
         }
         if (have_ref) {
-          // A reference older than the link's stale limit is the leader process late or lost:
-          // its last one, decelerated to hover by its age (reference.hpp).
-          // (Counted from the loop's start at the earliest: step 0's reference comes ahead of it.)
-          const double age = std::chrono::duration<double>(Clock::now() - std::max(inbox_.ref_rx, loop_start)).count();
+          // The newest reference, decelerated to hover by its age (reference.hpp): a reference
+          // that is late by a few periods is carried forward (to second order: the leaders do
+          // not feel it, and do not break the formation's shape by feeling it at different
+          // steps); one older than the link's stale limit is the leader process late or lost,
+          // and the agent says it holds. Under a common start its age is exact, in steps of the
+          // one grid; otherwise counted from its arrival (and from the loop's start at the
+          // earliest: step 0's reference comes ahead of it).
+          const double age = common_start
+              ? static_cast<double>(std::max<std::int64_t>(0, k_ - last_ref_step_)) / hz
+              : std::chrono::duration<double>(Clock::now() - std::max(inbox_.ref_rx, loop_start)).count();
           ref_held_ = age * hz > s_.link.max_age_periods;
-          ref = ref_held_ ? decelerated(last_ref_, age) : last_ref_;
+          ref = age > 0.0 ? decelerated(last_ref_, age) : last_ref_;
           // Said once it is the run policy's loss (kLivenessTimeout_s), not for every late one.
           if (const bool lost = age > kLivenessTimeout_s; lost != ref_hold_said_) {
             ref_hold_said_ = lost;
@@ -878,7 +885,7 @@ class AgentNode {
   std::int64_t status_k0_ = 0;
   v1::LoopHealth last_health_ = v1::HEALTH_OK;
   bool land_seen_ = false;
-  LeaderReference last_ref_;          // leaders: the newest reference used, of step last_ref_step_ (lockstep)
+  LeaderReference last_ref_;          // leaders: the newest reference used, of step last_ref_step_
   std::int64_t last_ref_step_ = 0;
   bool ref_held_ = false;             // this step flies the last reference, decelerated
   bool ref_hold_said_ = false;        // real time: the leader process's loss was logged

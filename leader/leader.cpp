@@ -225,7 +225,7 @@ class LeaderNode {
     const ScheduleRecord& r = *opt_.restart;
     spdlog::info("leader process: restarting at step {} (the leader agents' newest step {}) from the schedule record of step {}: "
                  "schedule step {}{}, {} until an operator resumes",
-                 k, newest, r.step, r.schedule_step, r.held ? " (held)" : fmt::format(" + {:.0f} s of deceleration", kReferenceDecay_s),
+                 k, newest, r.step, r.schedule_step, r.held ? " (held)" : fmt::format(" + {:.0f} s of deceleration", kReferenceRest_s),
                  r.landed ? "landed" : "holding");
     return k;
   }

@@ -151,7 +151,7 @@ TEST_CASE("restart_schedule_step: the held tick is where the decelerated referen
   const LeaderReference hold = again.next(0).leader(r_F);
   INFO("rest " << rest.p_W.transpose() << ", hold " << hold.p_W.transpose());
   CHECK((rest.p_W - hold.p_W).norm() < 1e-9);
-  CHECK((last.p_W - hold.p_W).norm() == Approx(0.5 * kReferenceDecay_s));
+  CHECK((last.p_W - hold.p_W).norm() == Approx(0.5 * kReferenceRest_s));
   CHECK(hold.v_W.norm() == 0.0);
   // A record that was held (or landed) had stopped already: the same tick.
   CHECK(restart_schedule_step({10000, 7000, true, false}, hz) == 7000);

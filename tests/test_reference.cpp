@@ -203,13 +203,26 @@ TEST_CASE("decelerated: the last reference brought to hover, continuous, its der
   last.a_W = Vec3(0.3, 0.0, 0.0);
   last.q_WD = Quat(Eigen::AngleAxisd(0.4, Vec3::UnitZ()));
   last.omega_D = Vec3(0.0, 0.0, 0.1);
+  last.domega_D = Vec3(0.0, 0.0, -0.02);
   const double tau = kReferenceDecay_s;
-  // At once: the same pose and velocity (only the acceleration and omega_d's rate change).
+  // At once: the last reference itself, its acceleration and omega_d's rate included.
   const LeaderReference r0 = decelerated(last, 0.0);
   CHECK(r0.p_W == last.p_W);
   CHECK(r0.v_W == last.v_W);
+  CHECK((r0.a_W - last.a_W).norm() < 1e-15);
   CHECK(r0.q_WD.angularDistance(last.q_WD) < 1e-15);
-  CHECK((r0.a_W + last.v_W / tau).norm() < 1e-15);
+  CHECK(r0.omega_D.z() == last.omega_D.z());
+  CHECK(std::abs(r0.domega_D.z() - last.domega_D.z()) < 1e-15);
+  // A reference merely late (a few control periods) is the last one carried forward, to second
+  // order: the error is the jerk's, below (v0/tau^2 + 2 a0/tau) t^3 / 6.
+  for (const double t : {0.005, 0.025}) {
+    const LeaderReference r = decelerated(last, t);
+    const Vec3 carried = last.p_W + t * last.v_W + 0.5 * t * t * last.a_W;
+    const double bound = (last.v_W.norm() / (tau * tau) + 2.0 * last.a_W.norm() / tau) * t * t * t / 6.0;
+    INFO("t " << t << ": " << (r.p_W - carried).norm() << " against " << bound);
+    CHECK((r.p_W - carried).norm() < 1.01 * bound);
+    CHECK((r.v_W - (last.v_W + t * last.a_W)).norm() < 1.01 * 3.0 * bound / t);
+  }
   // Each quantity the derivative of the one before, at several times (central differences).
   const double h = 1e-5;
   for (const double t : {0.1, 0.7, 2.0, 5.0}) {
@@ -219,11 +232,12 @@ TEST_CASE("decelerated: the last reference brought to hover, continuous, its der
     const double dpsi = 2.0 * std::atan2((a.q_WD.conjugate() * c.q_WD).z(), (a.q_WD.conjugate() * c.q_WD).w());
     CHECK(dpsi / (2 * h) == Approx(b.omega_D.z()).epsilon(1e-6));
   }
-  // Then at rest, v0 tau and omega0 tau further on.
+  // Then at rest, 2 v0 tau + a0 tau^2 and 2 omega0 tau + domega0 tau^2 further on.
   const LeaderReference end = decelerated(last, 40.0);
   CHECK(end.v_W.norm() < 1e-15);
-  CHECK((end.p_W - (last.p_W + tau * last.v_W)).norm() < 1e-12);
-  CHECK(end.q_WD.angularDistance(Quat(Eigen::AngleAxisd(0.4 + 0.1 * tau, Vec3::UnitZ()))) < 1e-12);
+  CHECK(end.a_W.norm() < 1e-15);
+  CHECK((end.p_W - (last.p_W + 2.0 * tau * last.v_W + tau * tau * last.a_W)).norm() < 1e-12);
+  CHECK(end.q_WD.angularDistance(Quat(Eigen::AngleAxisd(0.4 + 0.1 * 2.0 * tau - 0.02 * tau * tau, Vec3::UnitZ()))) < 1e-12);
 }
 
 TEST_CASE("A base velocity in the formation frame turns with the heading, and the origin integrates it", "[reference][turn]") {

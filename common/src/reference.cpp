@@ -139,18 +139,34 @@ LeaderReference frozen(LeaderReference r) {
   return r;
 }
 
+namespace {
+
+/// x(t) = (x0 + (dx0 + x0 / tau) t) e^(-t/tau), critically damped from x0 with slope dx0: its
+/// integral over [0, t], its value and its derivative at t.
+struct Decay {
+  double integral, value, rate;
+};
+Decay critically_damped(double x0, double dx0, double t, double tau) {
+  const double c = dx0 + x0 / tau, e = std::exp(-t / tau);
+  return {x0 * tau * (1.0 - e) + c * tau * (tau - (tau + t) * e), (x0 + c * t) * e, (dx0 - c * t / tau) * e};
+}
+
+}  // namespace
+
 LeaderReference decelerated(const LeaderReference& last, double dt_s) {
-  const double tau = kReferenceDecay_s;
-  const double decay = std::exp(-std::max(0.0, dt_s) / tau);
-  const double travelled = tau * (1.0 - decay);  // integral of the decay over [0, dt]
+  const double tau = kReferenceDecay_s, t = std::max(0.0, dt_s);
   LeaderReference r = last;
-  r.p_W = last.p_W + travelled * last.v_W;
-  r.v_W = decay * last.v_W;
-  r.a_W = -r.v_W / tau;
+  for (int k = 0; k < 3; ++k) {
+    const Decay d = critically_damped(last.v_W[k], last.a_W[k], t, tau);
+    r.p_W[k] = last.p_W[k] + d.integral;
+    r.v_W[k] = d.value;
+    r.a_W[k] = d.rate;
+  }
   // omega_d is about the desired frame's z, which is world z: the heading turns by its integral.
-  r.q_WD = (last.q_WD * Quat(Eigen::AngleAxisd(travelled * last.omega_D.z(), Vec3::UnitZ()))).normalized();
-  r.omega_D = decay * last.omega_D;
-  r.domega_D = -r.omega_D / tau;
+  const Decay w = critically_damped(last.omega_D.z(), last.domega_D.z(), t, tau);
+  r.q_WD = (last.q_WD * Quat(Eigen::AngleAxisd(w.integral, Vec3::UnitZ()))).normalized();
+  r.omega_D = Vec3(0.0, 0.0, w.value);
+  r.domega_D = Vec3(0.0, 0.0, w.rate);
   return r;
 }
 
@@ -238,7 +254,7 @@ std::string format_schedule_record(const ScheduleRecord& r) {
 }
 
 std::int64_t restart_schedule_step(const ScheduleRecord& r, double control_hz) {
-  return r.schedule_step + (r.held || r.landed ? 0 : std::llround(kReferenceDecay_s * control_hz));
+  return r.schedule_step + (r.held || r.landed ? 0 : std::llround(kReferenceRest_s * control_hz));
 }
 
 std::optional<ScheduleRecord> parse_schedule_record(const std::string& line, std::string* error) {

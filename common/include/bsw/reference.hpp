@@ -59,14 +59,20 @@ LeaderReference leader_reference(const FormationState& f, const Vec3& r_F);
 /// A held reference (operator HOLD or LAND): the same pose, at rest.
 LeaderReference frozen(LeaderReference r);
 
-/// A leader agent whose references have stopped coming (the leader process is lost, or late by
-/// more than the link's max_age_periods) flies the last one it received, decelerated to hover:
-/// dt_s after it, the velocity and the heading rate are the last ones times exp(-dt_s / tau),
-/// the position and the heading their integrals (so the pose is continuous and comes to rest
-/// v0 tau and w0 tau further on), the acceleration -v / tau, with tau = kReferenceDecay_s. Every
-/// leader agent decelerates the same way from the same step, so the formation keeps its shape.
-/// The project's rule; the paper assumes the reference is always there (Assumption 2).
-constexpr double kReferenceDecay_s = 1.0;
+/// A leader agent whose references have stopped coming (the leader process is lost, or late)
+/// flies the last one it received, decelerated to hover: dt_s after it, each component of the
+/// velocity is critically damped, v(t) = (v0 + (a0 + v0/tau) t) e^(-t/tau), tau = kReferenceDecay_s,
+/// and so is the heading rate (from w0 and its rate); the position and the heading are their
+/// integrals. Position, velocity and acceleration are continuous at dt = 0 (to second order it is
+/// the last reference carried forward, p0 + v0 t + a0 t^2/2: a reference that is merely late
+/// costs nothing visible), and the reference comes to rest 2 v0 tau + a0 tau^2 further on (the
+/// heading 2 w0 tau + dw0 tau^2). Every leader agent decelerates the same way, so the formation
+/// keeps its shape. The project's rule; the paper assumes the reference is always there
+/// (Assumption 2).
+constexpr double kReferenceDecay_s = 0.5;
+/// ... on a leg of constant velocity the decelerated reference comes to rest where the schedule
+/// is kReferenceRest_s = 2 tau later (v0 2 tau further on).
+constexpr double kReferenceRest_s = 2.0 * kReferenceDecay_s;
 LeaderReference decelerated(const LeaderReference& last, double dt_s);
 
 /// The index of the phase active at t (the last with t_start <= t).
@@ -150,9 +156,9 @@ struct ScheduleRecord {
   std::uint32_t command_seq = 0;
 };
 constexpr double kScheduleRecordPeriod_s = 0.1;
-/// The schedule tick a restarted leader process holds at (bsw_leader --restart): kReferenceDecay_s
-/// after the record's, where the leader agents' decelerated references came to rest (v0 tau
-/// further on: exactly the schedule's pose tau later on a leg of constant velocity); the record's
+/// The schedule tick a restarted leader process holds at (bsw_leader --restart): kReferenceRest_s
+/// after the record's, where the leader agents' decelerated references came to rest (v0 2 tau
+/// further on: exactly the schedule's pose 2 tau later on a leg of constant velocity); the record's
 /// own tick when it was held or landed (its references were at rest already).
 std::int64_t restart_schedule_step(const ScheduleRecord& r, double control_hz);
 std::string format_schedule_record(const ScheduleRecord& r);
