@@ -26,7 +26,7 @@ import os
 
 import numpy as np
 
-FORMAT_VERSION = 7              # summary.json's format_version this reader reads
+FORMAT_VERSION = 8              # summary.json's format_version this reader reads
 FILES = ("agents.csv", "edges.csv", "summary.json", "scenario.yaml")   # what a run folder holds
 
 AGENT_COLUMNS = ("t", "agent", "role", "px", "py", "pz", "vx", "vy", "vz", "qw", "qx", "qy", "qz",
@@ -58,7 +58,7 @@ RESOLVED_LAYOUT = {   # the scenario as loaded, defaults applied; angles in radi
               "leader_position": FORMATION_GAINS, "leader_attitude": ATTITUDE_GAINS},
     "thresholds": {"final": {"max_bearing_error": NUMBER, "max_attitude_error": NUMBER}},
     "schedule": {"base_velocity": VECTOR, "base_velocity_frame": None, "origin": VECTOR, "initial_scale": NUMBER, "initial_heading_rad": NUMBER,
-                 "phases": [{"name": None, "t_start": NUMBER, "t_end": NUMBER, "max_bearing_error": NUMBER,
+                 "path": None, "phases": [{"name": None, "t_start": NUMBER, "t_end": NUMBER, "max_bearing_error": NUMBER,
                              "max_attitude_error": NUMBER,
                              "manoeuvres": [{"kind": None, "t_start": NUMBER, "duration": NUMBER}]}]},
     "agents": [{"id": None, "role": None, "mass": NUMBER, "inertia": [VECTOR], "target": None, "target_given": None,

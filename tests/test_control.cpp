@@ -642,3 +642,45 @@ TEST_CASE("Rotating-frame terms: the square's 90 degree turn keeps its bearings 
   CHECK(r.pass());
   CHECK(r.phases[4].max_bearing_error_end < 2e-3);
 }
+
+TEST_CASE("Rotating-frame terms on curved paths: the circle and the figure eight keep their bearings, (22) lags by 0.2-0.4", "[simulation][rotating][path]") {
+  // The largest bearing error from `from` s on (every 10th tick), and the run's summary.
+  const auto fly = [](const Scenario& sc, double from) {
+    Simulation sim(sc);
+    double worst = 0.0;
+    while (sim.time() < sc.duration_s - 1e-9) {
+      sim.step();
+      if (sim.time() >= from && sim.tick() % 10 == 0) {
+        for (const EdgeError& e : sim.errors()) worst = std::max(worst, e.bearing);
+      }
+    }
+    return std::pair{worst, sim.states()};
+  };
+  Scenario c = load_scenario(std::string(BSW_SOURCE_DIR) + "/scenarios/circle.yaml");
+  const RunSummary rc = simulate(c, {});
+  CHECK(rc.pass());
+  // Circling for good (a full turn every 126 s, the heading past 2 pi by 200 s), the formation
+  // holds its shape once the scaling at 120-125 s has settled: measured 1.2e-5 from 150 s on and
+  // 2.5e-6 at 200 s; (22) alone lags by 0.198 all along the circle.
+  CHECK(rc.final.max_bearing_error_end < 1e-5);
+  const auto [c_worst, c_end] = fly(c, 150.0);
+  CHECK(c_worst < 2e-5);
+  const Vec3 centre = c.schedule.origin_W + 10.0 * Vec3::UnitY();
+  CHECK((c_end[0].p_W - centre).norm() == Approx(10.0).epsilon(1e-4));  // leader 1 on its circle
+  CHECK(std::abs(std::remainder(yaw_of(c_end[0].q_WB) - evaluate(c.schedule, 200.0).heading, 2.0 * kPi)) < 1e-4);
+  c.formation.rotating_frame = false;
+  const auto [c22, _c] = fly(c, 150.0);
+  INFO("circle from 150 s: rotating-frame terms " << c_worst << ", (22) " << c22);
+  CHECK(c22 > 0.15);
+  Scenario e = load_scenario(std::string(BSW_SOURCE_DIR) + "/scenarios/figure_eight.yaml");
+  const RunSummary re = simulate(e, {});
+  CHECK(re.pass());
+  // Its heading rate swings between +-0.11 rad/s: the headings' lag behind the leaders' is what
+  // is left (measured 1.27e-2 at worst in flight after 60 s, 6.4e-3 at the loops' ends).
+  const auto [e_worst, _e] = fly(e, 60.0);
+  CHECK(e_worst < 2e-2);
+  e.formation.rotating_frame = false;
+  const auto [e22, _e22] = fly(e, 60.0);
+  INFO("figure eight from 60 s: rotating-frame terms " << e_worst << ", (22) " << e22);
+  CHECK(e22 > 10.0 * e_worst);
+}

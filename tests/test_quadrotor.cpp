@@ -17,6 +17,7 @@
 #include "bsw/rng.hpp"
 #include "bsw/scenario.hpp"
 #include "bsw/simulator.hpp"
+#include "scenario_edit.hpp"
 
 using namespace bsw;
 
@@ -24,7 +25,6 @@ namespace {
 
 const std::string kDir = std::string(BSW_SOURCE_DIR) + "/scenarios/";
 constexpr double kMass = 0.8;
-constexpr double kPi = 3.14159265358979323846;
 
 Mat3 table1_inertia() {
   Mat3 j;
@@ -309,18 +309,7 @@ TEST_CASE("Quadrotor: under tight limits the airframe stays within them, the dem
 TEST_CASE("Quadrotor: the loader refuses limits that cannot fly", "[quadrotor][scenario]") {
   std::ifstream in(kDir + "square_quadrotor.yaml");
   const std::string base((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  const auto refused = [&](const std::string& a, const std::string& b) {
-    std::string text = base;
-    const size_t at = text.find(a);
-    REQUIRE(at != std::string::npos);
-    text.replace(at, a.size(), b);
-    try {
-      parse_scenario(text, "q.yaml");
-    } catch (const ScenarioError& e) {
-      return std::string(e.what());
-    }
-    return std::string("accepted");
-  };
+  const auto refused = [&](const std::string& a, const std::string& b) { return test::loader_answer(base, a, b, "q.yaml"); };
   CHECK_THAT(refused("thrust: {min: 0.0, max: 16.0}", "thrust: {min: 0.0, max: 7.0}"),
              Catch::Contains("agents[0].mass: its hover thrust m g = 7.845") && Catch::Contains("outside quadrotor.thrust"));
   CHECK_THAT(refused("thrust: {min: 0.0, max: 16.0}", "thrust: {min: 9.0, max: 8.0}"), Catch::Contains("quadrotor.thrust: min must be below max"));

@@ -6,12 +6,15 @@
 
 #include <algorithm>
 #include <cmath>
+#include <fstream>
+#include <iterator>
 #include <vector>
 
 #include "bsw/reference.hpp"
 #include "bsw/rng.hpp"
 #include "bsw/scenario.hpp"
 #include "bsw/simulator.hpp"
+#include "scenario_edit.hpp"
 
 using namespace bsw;
 
@@ -280,4 +283,121 @@ TEST_CASE("square.yaml with base_velocity_frame: formation passes every phase an
   Simulation sim(s);
   while (sim.time() < 210.0 - 1e-9) sim.step();
   for (const RigidBodyState& x : sim.states()) CHECK((x.v_W - Vec3(0.0, 0.5, 0.0)).norm() < 1e-2);
+}
+
+namespace {
+/// a - b wrapped to (-pi, pi].
+double angle_between(double a, double b) { return std::remainder(a - b, 2.0 * kPi); }
+
+Schedule path_schedule(Path::Shape shape, bool left = false) {
+  Schedule s;
+  s.origin_W = Vec3(1.0, -2.0, -3.0);
+  s.initial_heading = 0.3;
+  s.path.shape = shape;
+  s.path.left = left;
+  s.path.radius_m = 10.0, s.path.speed_m_s = 0.5;
+  s.path.size_m = 10.0, s.path.period_s = 120.0;
+  s.path.ramp_s = 20.0;
+  s.phases.push_back(Phase{"all", 0.0, 400.0, {}, {}, {}});
+  return s;
+}
+}  // namespace
+
+TEST_CASE("A path: the circle and the figure eight start from rest, their derivatives are consistent, the heading is the tangent's", "[reference][path]") {
+  for (const auto& [shape, left] : {std::pair{Path::Shape::circle, false}, std::pair{Path::Shape::circle, true},
+                                    std::pair{Path::Shape::figure_eight, false}}) {
+    const Schedule s = path_schedule(shape, left);
+    INFO(to_string(shape) << (left ? " left" : ""));
+    // At rest where the anchor starts, heading the initial heading, no acceleration.
+    const FormationState f0 = evaluate(s, 0.0);
+    CHECK((f0.origin - s.origin_W).norm() == 0.0);
+    CHECK(f0.origin_dot.norm() == 0.0);
+    CHECK(f0.origin_ddot.norm() == 0.0);
+    CHECK(f0.heading == s.initial_heading);
+    CHECK(f0.heading_dot == 0.0);
+    // Each quantity the derivative of the one before (central differences), in the ramp, across
+    // its end and long after; level flight throughout.
+    const double h = 1e-4;
+    for (const double t : {0.5, 7.0, 19.99, 20.0, 20.01, 45.0, 131.3, 377.7}) {
+      const FormationState a = evaluate(s, t - h), b = evaluate(s, t), c = evaluate(s, t + h);
+      INFO("t " << t);
+      CHECK(((c.origin - a.origin) / (2 * h) - b.origin_dot).norm() < 1e-6);
+      CHECK(((c.origin_dot - a.origin_dot) / (2 * h) - b.origin_ddot).norm() < 1e-6);
+      CHECK(std::abs(angle_between(c.heading, a.heading) / (2 * h) - b.heading_dot) < 1e-7);
+      CHECK(std::abs((c.heading_dot - a.heading_dot) / (2 * h) - b.heading_ddot) < 1e-7);
+      CHECK(b.origin.z() == s.origin_W.z());
+      // The formation heads along its path.
+      CHECK(std::abs(angle_between(std::atan2(b.origin_dot.y(), b.origin_dot.x()), b.heading)) < 1e-9);
+    }
+    // Continuous: no step in the acceleration or the heading's, anywhere in 400 s at 10 ms.
+    double worst_jump = 0.0, worst_turn = 0.0;
+    FormationState prev = f0;
+    for (int k = 1; k <= 40000; ++k) {
+      const FormationState f = evaluate(s, 0.01 * k);
+      worst_jump = std::max(worst_jump, (f.origin_ddot - prev.origin_ddot).norm());
+      worst_turn = std::max(worst_turn, std::abs(f.heading - prev.heading));
+      prev = f;
+    }
+    CHECK(worst_jump < 1e-3);   // the largest acceleration is 0.05 m/s^2 (circle) or 0.07 (figure eight)
+    // 0.01 s at 0.05 rad/s (circle) or 0.166 rad/s (the figure eight's sharpest, at phi = 3 pi / 4)
+    // at most: the heading never wraps.
+    CHECK(worst_turn < (shape == Path::Shape::circle ? 5.1e-4 : 1.7e-3));
+  }
+  // The circle: at its speed on its radius after the ramp, about the centre on its right
+  // (seen along the initial heading), a full turn every 2 pi r / v; the heading grows without
+  // wrapping (the reference's quaternion stays continuous through 2 pi).
+  {
+    const Schedule s = path_schedule(Path::Shape::circle);
+    const Vec3 centre = s.origin_W + 10.0 * Vec3(-std::sin(0.3), std::cos(0.3), 0.0);
+    for (const double t : {20.0, 60.0, 300.0}) {
+      const FormationState f = evaluate(s, t);
+      CHECK(f.origin_dot.norm() == Approx(0.5).epsilon(1e-12));
+      CHECK((f.origin - centre).norm() == Approx(10.0).epsilon(1e-12));
+      CHECK(f.heading_dot == Approx(0.05).epsilon(1e-12));
+    }
+    const double turn = 2.0 * kPi * 10.0 / 0.5;
+    CHECK((evaluate(s, 100.0 + turn).origin - evaluate(s, 100.0).origin).norm() < 1e-9);
+    CHECK(evaluate(s, 100.0 + turn).heading - evaluate(s, 100.0).heading == Approx(2.0 * kPi).epsilon(1e-12));
+    const Schedule l = path_schedule(Path::Shape::circle, true);
+    CHECK(evaluate(l, 60.0).heading_dot == Approx(-0.05).epsilon(1e-12));
+  }
+  // The figure eight: back where it was, with the same heading, after every loop (no net turn).
+  {
+    const Schedule s = path_schedule(Path::Shape::figure_eight);
+    for (const double t : {25.0, 90.0}) {
+      const FormationState a = evaluate(s, t), b = evaluate(s, t + 120.0);
+      CHECK((a.origin - b.origin).norm() < 1e-9);
+      CHECK(std::abs(a.heading - b.heading) < 1e-9);
+    }
+    // |c|^2 = A^2 sin^2 phi (1 + cos^2 phi): A away at most, at the ends of the loops.
+    double far = 0.0;
+    for (int k = 0; k <= 1200; ++k) far = std::max(far, (evaluate(s, 20.0 + 0.1 * k).origin - s.origin_W).norm());
+    CHECK(far == Approx(10.0).epsilon(1e-4));
+  }
+}
+
+TEST_CASE("A path: the loader reads schedule.path and refuses what cannot go with it", "[reference][path][scenario]") {
+  const Scenario s = load_scenario(std::string(BSW_SOURCE_DIR) + "/scenarios/circle.yaml");
+  CHECK(s.schedule.path.shape == Path::Shape::circle);
+  CHECK(s.schedule.path.rate() == Approx(0.05));
+  CHECK(s.schedule.base_velocity_W.norm() == 0.0);
+  const Scenario e = load_scenario(std::string(BSW_SOURCE_DIR) + "/scenarios/figure_eight.yaml");
+  CHECK(e.schedule.path.shape == Path::Shape::figure_eight);
+  CHECK(e.schedule.path.rate() == Approx(2.0 * kPi / 180.0));
+  CHECK(load_scenario(std::string(BSW_SOURCE_DIR) + "/scenarios/square.yaml").schedule.path.shape == Path::Shape::none);
+  std::ifstream in(std::string(BSW_SOURCE_DIR) + "/scenarios/circle.yaml");
+  const std::string base((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const auto answer = [&](const std::string& a, const std::string& b) { return test::loader_answer(base, a, b, "c.yaml"); };
+  CHECK_THAT(answer("shape: circle", "shape: spiral"), Catch::Contains("schedule.path.shape: expected circle or figure_eight, got 'spiral'"));
+  CHECK_THAT(answer("radius: 10.0", "radius: -1"), Catch::Contains("schedule.path.radius: must be positive"));
+  CHECK_THAT(answer("speed: 0.5", "speed: 0"), Catch::Contains("schedule.path.speed: must be positive"));
+  CHECK_THAT(answer("turn: right", "turn: up"), Catch::Contains("schedule.path.turn: expected right or left, got 'up'"));
+  CHECK_THAT(answer("ramp_s: 20.0}", "ramp_s: -1.0}"), Catch::Contains("schedule.path.ramp_s: must not be negative"));
+  CHECK_THAT(answer("radius: 10.0", "size: 10.0"), Catch::Contains("schedule.path.size: unknown key"));
+  CHECK_THAT(answer("schedule:\n", "schedule:\n  base_velocity: [0.5, 0.0, 0.0]\n"),
+             Catch::Contains("schedule.base_velocity: not with schedule.path"));
+  CHECK_THAT(answer("scale: {to: 0.5, duration: 5.0}}", "heading: {delta_deg: 90.0, duration: 5.0}}"),
+             Catch::Contains("schedule.phases[1].heading: not with schedule.path: the formation's heading follows the path's tangent"));
+  CHECK(answer("turn: right", "turn: left") == "accepted");
+  CHECK(answer("shape: circle, radius: 10.0, speed: 0.5, turn: right", "shape: figure_eight, size: 10.0, period_s: 60") == "accepted");
 }

@@ -10,12 +10,12 @@
 #include "bsw/scenario.hpp"
 #include "bsw/sensor.hpp"
 #include "bsw/simulator.hpp"
+#include "scenario_edit.hpp"
 
 using namespace bsw;
 
 namespace {
 const std::string kDir = std::string(BSW_SOURCE_DIR) + "/scenarios/";
-constexpr double kPi = 3.14159265358979323846;
 
 RigidBodyState at(const Vec3& p, const Vec3& v = Vec3::Zero()) {
   RigidBodyState x;
@@ -179,18 +179,7 @@ TEST_CASE("Sensor: the loader reads sensor: and refuses what cannot be", "[senso
   CHECK(s.gyro.bias_sigma_rad_s == Approx(0.05 * kPi / 180));
   CHECK(load_scenario(kDir + "square.yaml").sensor.exact());
   const std::string base = text_of("square_sensors.yaml");
-  const auto refused = [&](const std::string& a, const std::string& b) {
-    std::string text = base;
-    const size_t at = text.find(a);
-    REQUIRE(at != std::string::npos);
-    text.replace(at, a.size(), b);
-    try {
-      parse_scenario(text, "s.yaml");
-    } catch (const ScenarioError& e) {
-      return std::string(e.what());
-    }
-    return std::string("accepted");
-  };
+  const auto refused = [&](const std::string& a, const std::string& b) { return test::loader_answer(base, a, b, "s.yaml"); };
   CHECK_THAT(refused("rate_hz: 50", "rate_hz: 300"), Catch::Contains("sensor.rate_hz: control_hz must be an integer multiple of it"));
   CHECK_THAT(refused("dropout: 0.05", "dropout: 1.0"), Catch::Contains("sensor.dropout: must be in [0, 1)"));
   CHECK_THAT(refused("range_sigma: 0.05", "range_sigma: -1"), Catch::Contains("sensor.range_sigma: must not be negative"));

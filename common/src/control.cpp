@@ -161,24 +161,30 @@ double heading_tracking_accel(const AttitudeGains& g, const OwnState& own, const
 }
 
 namespace {
+
+/// The translational law of either role, in the agent's heading frame F (q_WF): (22) for a
+/// follower; for a leader the tracking of its reference, whatever its neighbours do (a missing one
+/// only leaves the attitude law over the rest, and the status says so).
+Vec3 translational_accel_F(const ControllerParams& p, const ControllerInputs& in, const std::vector<NeighborInput>& nbrs,
+                           const Quat& q_WF, StepStatus* status) {
+  if (p.role == Role::follower) return follower_accel_F(p, in.own, nbrs, in.hold, status);
+  if (in.reference == nullptr || in.navigation == nullptr) {
+    throw std::invalid_argument("step: a leader needs its reference and navigation");
+  }
+  for (const NeighborInput& nb : nbrs) {
+    if (!nb.valid) *status = StepStatus::degraded;
+  }
+  return q_WF.conjugate() * leader_accel_W(p.formation, *in.navigation, *in.reference);
+}
+
 // The quadrotor's step: the same translational laws, the heading form of (34), the cascade.
 ControllerOutput quadrotor_step(const ControllerParams& p, const ControllerInputs& in,
                                 const std::vector<NeighborInput>& nbrs) {
   ControllerOutput out;
-  double psi_ddot = heading_sync_accel(p, in.own, nbrs);
   const Quat q_WF = heading_of(in.own.q_WB);
-  if (p.role == Role::follower) {
-    out.accel_demand_F = follower_accel_F(p, in.own, nbrs, in.hold, &out.status);
-  } else {
-    if (in.reference == nullptr || in.navigation == nullptr) {
-      throw std::invalid_argument("step: a leader needs its reference and navigation");
-    }
-    for (const NeighborInput& nb : nbrs) {
-      if (!nb.valid) out.status = StepStatus::degraded;
-    }
-    out.accel_demand_F = q_WF.conjugate() * leader_accel_W(p.formation, *in.navigation, *in.reference);
-    psi_ddot += heading_tracking_accel(p.tracking, in.own, *in.reference);
-  }
+  out.accel_demand_F = translational_accel_F(p, in, nbrs, q_WF, &out.status);
+  double psi_ddot = heading_sync_accel(p, in.own, nbrs);
+  if (p.role == Role::leader) psi_ddot += heading_tracking_accel(p.tracking, in.own, *in.reference);
   const QuadrotorParams& q = *p.quadrotor;
   const Vec3 f_F = limited_thrust_vector_F(q, p.mass_kg, out.accel_demand_F);
   out.accel_limited_F = f_F / p.mass_kg + kGravity * Vec3::UnitZ();
@@ -186,30 +192,19 @@ ControllerOutput quadrotor_step(const ControllerParams& p, const ControllerInput
                         &out.angular_accel_B);
   return out;
 }
+
 }  // namespace
 
 ControllerOutput step(const ControllerParams& p, const ControllerInputs& in) {
   static const std::vector<NeighborInput> kNone;
   const std::vector<NeighborInput>& nbrs = in.neighbors ? *in.neighbors : kNone;
   if (p.quadrotor) return quadrotor_step(p, in, nbrs);
+  // The double integrator: (22) or tracking, and (34) in full.
   ControllerOutput out;
   AccelerationTorque cmd;
+  cmd.accel_F = translational_accel_F(p, in, nbrs, heading_of(in.own.q_WB), &out.status);
   Vec3 omega_dot = sync_angular_accel(p, in.own, nbrs);
-  if (p.role == Role::follower) {
-    cmd.accel_F = follower_accel_F(p, in.own, nbrs, in.hold, &out.status);
-  } else {
-    if (in.reference == nullptr || in.navigation == nullptr) {
-      throw std::invalid_argument("step: a leader needs its reference and navigation");
-    }
-    // A leader tracks its reference whatever its neighbours do; a missing one only leaves (34)
-    // over the rest, and the status says so.
-    for (const NeighborInput& nb : nbrs) {
-      if (!nb.valid) out.status = StepStatus::degraded;
-    }
-    const Vec3 u_W = leader_accel_W(p.formation, *in.navigation, *in.reference);
-    cmd.accel_F = heading_of(in.own.q_WB).conjugate() * u_W;
-    omega_dot += tracking_angular_accel(p.tracking, in.own, *in.reference);
-  }
+  if (p.role == Role::leader) omega_dot += tracking_angular_accel(p.tracking, in.own, *in.reference);
   out.angular_accel_B = omega_dot;
   out.accel_demand_F = out.accel_limited_F = cmd.accel_F;
   cmd.torque_B = torque_for(p.inertia, in.own.omega_B, omega_dot);

@@ -6,7 +6,6 @@
 namespace bsw {
 
 namespace {
-constexpr double kPi = 3.14159265358979323846;
 // The smallest upward thrust the cascade asks for, as a fraction of the hover thrust m g: a
 // demand to fall faster than gravity keeps the thrust axis defined (pointing up) instead.
 constexpr double kMinUpFraction = 1e-2;

@@ -87,6 +87,76 @@ Eigen::Vector2d heading_integral(const Schedule& schedule, double t) {
 }
 }  // namespace
 
+double Path::rate() const {
+  switch (shape) {
+    case Shape::circle: return speed_m_s / radius_m;
+    case Shape::figure_eight: return 2.0 * kPi / period_s;
+    case Shape::none: break;
+  }
+  return 0.0;
+}
+
+const char* to_string(Path::Shape s) {
+  switch (s) {
+    case Path::Shape::circle: return "circle";
+    case Path::Shape::figure_eight: return "figure_eight";
+    case Path::Shape::none: break;
+  }
+  return "none";
+}
+
+namespace {
+/// The path's parameter at t, its rate and acceleration: the rate rises by the quintic
+/// smoothstep over ramp_s (phi is its integral, w T (u^6 - 3u^5 + 5/2 u^4) with u = t / T), then
+/// stays at the full rate w.
+void path_parameter(const Path& p, double t, double* phi, double* dphi, double* ddphi) {
+  const double w = p.rate(), T = std::max(0.0, p.ramp_s);
+  if (t >= T) {
+    *phi = w * (t - 0.5 * T), *dphi = w, *ddphi = 0.0;
+    return;
+  }
+  const double u = std::max(0.0, t / T), u4 = u * u * u * u;
+  double s, ds, dds;
+  smoothstep(u, &s, &ds, &dds);
+  *phi = w * T * u4 * (u * u - 3.0 * u + 2.5);
+  *dphi = w * s;
+  *ddphi = w * ds / T;
+}
+
+/// The path's curve at phi, in its own plane: the point, dc/dphi and d2c/dphi2; its tangent's
+/// angle theta, continuous in phi, and d theta/d phi, d2 theta/d phi2.
+struct PlaneCurve {
+  Eigen::Vector2d c, d1, d2;
+  double theta = 0.0, dtheta = 0.0, ddtheta = 0.0;
+};
+PlaneCurve curve_at(const Path& p, double phi) {
+  PlaneCurve k;
+  const double sn = std::sin(phi), cs = std::cos(phi);
+  if (p.shape == Path::Shape::circle) {
+    const double r = p.radius_m, turn = p.left ? -1.0 : 1.0;  // right: towards +y, the heading increasing (z down)
+    k.c = {r * sn, turn * r * (1.0 - cs)};
+    k.d1 = {r * cs, turn * r * sn};
+    k.d2 = {-r * sn, turn * r * cs};
+    k.theta = turn * phi, k.dtheta = turn;
+    return k;
+  }
+  // The lemniscate of Gerono, x = A sin phi, y = A/2 sin 2 phi: its tangent (cos phi, cos 2 phi)
+  // turns through [-225, 45] degrees over a loop, so (-y', x') stays within (-135, 135) degrees,
+  // clear of atan2's cut.
+  const double a = p.size_m, s2 = std::sin(2.0 * phi), c2 = std::cos(2.0 * phi);
+  k.c = {a * sn, 0.5 * a * s2};
+  k.d1 = {a * cs, a * c2};
+  k.d2 = {-a * sn, -2.0 * a * s2};
+  const Eigen::Vector2d d3(-a * cs, -4.0 * a * c2);
+  k.theta = std::atan2(k.d1.x(), -k.d1.y()) - 0.5 * kPi;
+  const double n = k.d1.x() * k.d2.y() - k.d1.y() * k.d2.x(), d = k.d1.squaredNorm();
+  const double dn = k.d1.x() * d3.y() - k.d1.y() * d3.x(), dd = 2.0 * k.d1.dot(k.d2);
+  k.dtheta = n / d;
+  k.ddtheta = (dn * d - n * dd) / (d * d);
+  return k;
+}
+}  // namespace
+
 FormationState evaluate(const Schedule& schedule, double t) {
   FormationState f;
   f.scale = schedule.initial_scale;
@@ -97,6 +167,22 @@ FormationState evaluate(const Schedule& schedule, double t) {
     if (ph.scale) apply(t, ph.t_start, f.scale, ph.scale->value, ph.scale->duration, &f.scale, &f.scale_dot, &f.scale_ddot);
     if (ph.altitude) apply(t, ph.t_start, dz, dz + ph.altitude->value, ph.altitude->duration, &dz, &dz_dot, &dz_ddot);
     if (ph.heading) apply(t, ph.t_start, f.heading, f.heading + ph.heading->value, ph.heading->duration, &f.heading, &f.heading_dot, &f.heading_ddot);
+  }
+  if (schedule.path.shape != Path::Shape::none) {
+    // The curve turned so that its tangent at the start is along the initial heading; the
+    // heading follows the tangent.
+    double phi, dphi, ddphi;
+    path_parameter(schedule.path, t, &phi, &dphi, &ddphi);
+    const PlaneCurve k = curve_at(schedule.path, phi), k0 = curve_at(schedule.path, 0.0);
+    const Eigen::Rotation2Dd turn(schedule.initial_heading - k0.theta);
+    const Eigen::Vector2d p = turn * (k.c - k0.c), v = turn * (k.d1 * dphi), a = turn * (k.d2 * (dphi * dphi) + k.d1 * ddphi);
+    f.origin = schedule.origin_W + Vec3(p.x(), p.y(), dz);
+    f.origin_dot = Vec3(v.x(), v.y(), dz_dot);
+    f.origin_ddot = Vec3(a.x(), a.y(), dz_ddot);
+    f.heading = schedule.initial_heading + (k.theta - k0.theta);
+    f.heading_dot = k.dtheta * dphi;
+    f.heading_ddot = k.ddtheta * dphi * dphi + k.dtheta * ddphi;
+    return f;
   }
   const Vec3& v = schedule.base_velocity_W;
   if (!schedule.velocity_turns_with_heading) {

@@ -94,6 +94,20 @@ std::string json_maneuver(const char* kind, double t_start, const Maneuver& m, c
          ", \"duration\": " + json_number(m.duration) + ", \"" + value_key + "\": " + json_number(m.value) + "}";
 }
 
+/// schedule.path: null, or its shape and numbers (SI units; the circle's turn as "left"/"right").
+std::string json_path(const Path& p) {
+  switch (p.shape) {
+    case Path::Shape::none: return "null";
+    case Path::Shape::circle:
+      return "{\"shape\": \"circle\", \"radius\": " + json_number(p.radius_m) + ", \"speed\": " + json_number(p.speed_m_s) +
+             ", \"turn\": " + (p.left ? "\"left\"" : "\"right\"") + ", \"ramp_s\": " + json_number(p.ramp_s) + "}";
+    case Path::Shape::figure_eight:
+      return "{\"shape\": \"figure_eight\", \"size\": " + json_number(p.size_m) + ", \"period_s\": " + json_number(p.period_s) +
+             ", \"ramp_s\": " + json_number(p.ramp_s) + "}";
+  }
+  return "null";
+}
+
 /// The scenario as loaded: every number the run used, defaults applied, as the Scenario holds
 /// them (angles in radians), so that no reader of a run folder needs to parse scenario.yaml.
 std::string json_resolved_scenario(const Scenario& s) {
@@ -142,7 +156,7 @@ std::string json_resolved_scenario(const Scenario& s) {
   j += "    \"schedule\": {\"base_velocity\": " + json_vec3(sch.base_velocity_W) + ", \"base_velocity_frame\": " +
        (sch.velocity_turns_with_heading ? "\"formation\"" : "\"world\"") + ", \"origin\": " + json_vec3(sch.origin_W) +
        ", \"initial_scale\": " + json_number(sch.initial_scale) + ", \"initial_heading_rad\": " +
-       json_number(sch.initial_heading) + ",\n      \"phases\": [";
+       json_number(sch.initial_heading) + ",\n      \"path\": " + json_path(sch.path) + ",\n      \"phases\": [";
   for (size_t k = 0; k < sch.phases.size(); ++k) {
     const Phase& ph = sch.phases[k];
     j += (k == 0 ? "\n        " : ",\n        ");

@@ -16,7 +16,6 @@ namespace bsw {
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 constexpr double kUnitTolerance = 1e-6;     // |g| = 1 and g_ji = -g_ij, as written in a file
 
 /// Strict reading of YAML with errors that name the file, the field and the reason.
@@ -586,13 +585,51 @@ PhaseDefaults read_thresholds(const Reader& rd, const YAML::Node& root, Scenario
   return d;
 }
 
+/// schedule.path: a circle {radius, speed, turn: right|left} or a figure eight {size, period_s},
+/// each with ramp_s (default 0).
+Path read_path(const Reader& rd, const YAML::Node& n) {
+  const std::string f = "schedule.path";
+  if (!n.IsMap()) rd.fail(f, "expected a mapping");
+  const std::string shape = rd.string(n["shape"], f + ".shape");
+  Path p;
+  if (shape == "circle") {
+    rd.keys(n, f, {"shape", "radius", "speed", "turn", "ramp_s"});
+    p.shape = Path::Shape::circle;
+    p.radius_m = rd.positive(n["radius"], f + ".radius");
+    p.speed_m_s = rd.positive(n["speed"], f + ".speed");
+    if (n["turn"]) {
+      const std::string turn = rd.string(n["turn"], f + ".turn");
+      if (turn != "right" && turn != "left") rd.fail(f + ".turn", "expected right or left, got '" + turn + "'");
+      p.left = turn == "left";
+    }
+  } else if (shape == "figure_eight") {
+    rd.keys(n, f, {"shape", "size", "period_s", "ramp_s"});
+    p.shape = Path::Shape::figure_eight;
+    p.size_m = rd.positive(n["size"], f + ".size");
+    p.period_s = rd.positive(n["period_s"], f + ".period_s");
+  } else {
+    rd.fail(f + ".shape", "expected circle or figure_eight, got '" + shape + "'");
+  }
+  if (n["ramp_s"]) {
+    p.ramp_s = rd.number(n["ramp_s"], f + ".ramp_s");
+    if (p.ramp_s < 0.0) rd.fail(f + ".ramp_s", "must not be negative");
+  }
+  return p;
+}
+
 /// The schedule: its motion, then its phases in order, each ending where the next starts (the
 /// last at the run's duration), every manoeuvre within its phase. Thresholds are read between
 /// the two, where the phases need their defaults.
 void read_schedule(const Reader& rd, const YAML::Node& root, Scenario& s) {
   const YAML::Node sch = root["schedule"];
   if (!sch) rd.fail("schedule", "missing");
-  rd.keys(sch, "schedule", {"base_velocity", "base_velocity_frame", "initial_scale", "initial_heading_deg", "phases"});
+  rd.keys(sch, "schedule", {"base_velocity", "base_velocity_frame", "path", "initial_scale", "initial_heading_deg", "phases"});
+  if (sch["path"]) {
+    s.schedule.path = read_path(rd, sch["path"]);
+    for (const char* k : {"base_velocity", "base_velocity_frame"}) {
+      if (sch[k]) rd.fail(std::string("schedule.") + k, "not with schedule.path: the path is the formation's motion");
+    }
+  }
   if (sch["base_velocity_frame"]) {
     const std::string frame = rd.string(sch["base_velocity_frame"], "schedule.base_velocity_frame");
     if (frame != "world" && frame != "formation") rd.fail("schedule.base_velocity_frame", "expected world or formation, got '" + frame + "'");
@@ -621,6 +658,9 @@ void read_schedule(const Reader& rd, const YAML::Node& root, Scenario& s) {
     if (ph.scale && !(ph.scale->value > 0.0)) rd.fail(f + ".scale.to", "must be positive");
     ph.altitude = parse_maneuver(rd, p["altitude"], f + ".altitude", "delta", 1.0);
     ph.heading = parse_maneuver(rd, p["heading"], f + ".heading", "delta_deg", kPi / 180.0);
+    if (ph.heading && s.schedule.path.shape != Path::Shape::none) {
+      rd.fail(f + ".heading", "not with schedule.path: the formation's heading follows the path's tangent");
+    }
     ph.max_bearing_error = p["max_bearing_error"] ? rd.positive(p["max_bearing_error"], f + ".max_bearing_error") : def.max_bearing_error;
     ph.max_attitude_error = p["max_attitude_error"] ? rd.positive(p["max_attitude_error"], f + ".max_attitude_error") : def.max_attitude_error;
     s.schedule.phases.push_back(ph);

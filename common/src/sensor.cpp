@@ -66,7 +66,7 @@ std::optional<RelativeMeasurement> Sensor::model(std::int64_t k, const RelativeM
   // Held until the next capture is due; a lost one, or one its link did not bring, leaves a gap.
   if (c.lost || due - c.k >= period) return std::nullopt;
   // The field of view: the angle between body +x and the bearing.
-  if (p_.field_of_view_rad < 2.0 * 3.14159265358979323846 &&
+  if (p_.field_of_view_rad < 2.0 * kPi &&
       std::acos(std::clamp(c.m.bearing_B.x(), -1.0, 1.0)) > 0.5 * p_.field_of_view_rad) {
     return std::nullopt;
   }

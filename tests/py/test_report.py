@@ -184,9 +184,9 @@ BREAKERS = {  # name: (the message after FOLDER/, a regular expression; how the 
                   lambda d: (d / "agents.csv").write_bytes((d / "agents.csv").read_bytes()[:-25])),
     "short_row": (r"agents\.csv: line 40: truncated: [0-9]+ of 17 fields", lambda d: shorten_line(d / "agents.csv", 40, 30)),
     "empty_summary": (r"summary\.json: empty file", lambda d: (d / "summary.json").write_bytes(b"")),
-    "old_summary": (r"summary\.json: format_version 6: this tool reads format_version 7 .*",
+    "old_summary": (r"summary\.json: format_version 7: this tool reads format_version 8 .*",
                     lambda d: (d / "summary.json").write_text(
-                        (d / "summary.json").read_text().replace('"format_version": 7', '"format_version": 6'))),
+                        (d / "summary.json").read_text().replace('"format_version": 8', '"format_version": 7'))),
     "no_resolved_gains": (r"summary\.json: missing key 'resolved_scenario\.gains\.leader_attitude'",
                           lambda d: edit_summary(d, lambda s: s["resolved_scenario"]["gains"].pop("leader_attitude"))),
     "bad_manoeuvre": (r"summary\.json: resolved_scenario\.schedule\.phases\[4\]\.manoeuvres\[0\]\.kind: "

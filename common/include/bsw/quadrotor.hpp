@@ -43,7 +43,7 @@ constexpr double kGravity = 9.80665;
 struct QuadrotorParams {
   double thrust_min_N = 0.0;       ///< collective thrust range [N]
   double thrust_max_N = 20.0;
-  double tilt_max_rad = 35.0 * 3.14159265358979323846 / 180.0;  ///< largest angle between b3 and the world z axis [rad]
+  double tilt_max_rad = 35.0 * kPi / 180.0;  ///< largest angle between b3 and the world z axis [rad]
   double body_rate_max_rad_s = 3.0;  ///< limit of the tilt loop's rate set-point and of the yaw rate [rad/s]
   Vec3 torque_max_Nm = Vec3::Constant(10.0);  ///< per body axis, |tau_k| <= torque_max_k [N m]
   double motor_time_constant_s = 0.0;  ///< first-order lag of thrust and torque [s]; 0: none

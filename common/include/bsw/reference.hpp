@@ -27,8 +27,30 @@ struct Phase {
   double max_attitude_error = 1e-2;  ///< pass threshold at t_end
 };
 
+/// A curve the formation's origin flies instead of a base velocity (`schedule.path`), level, from
+/// the anchor leader's start, its tangent there along the initial heading. The formation's heading
+/// follows the tangent (the path sets it: no heading manoeuvre goes with a path); scale and
+/// altitude manoeuvres add to it as they do to a straight leg. The curve's parameter phi runs at
+/// a rate that rises from 0 to its full value over ramp_s by the quintic smoothstep, so the
+/// leaders' acceleration and angular acceleration are continuous from rest on; the leaders' feed-
+/// forward is the path's exact acceleration. The project's addition: the paper flies straight legs.
+struct Path {
+  enum class Shape { none, circle, figure_eight };
+  Shape shape = Shape::none;
+  double radius_m = 0.0;   ///< circle
+  double speed_m_s = 0.0;  ///< circle: the speed along it at the full rate
+  bool left = false;       ///< circle: turns left (heading decreasing, z down), else right
+  double size_m = 0.0;     ///< figure eight: A of the lemniscate of Gerono x = A sin phi, y = A/2 sin 2 phi
+  double period_s = 0.0;   ///< figure eight: one loop at the full rate
+  double ramp_s = 0.0;     ///< from rest to the full rate
+  /// The full rate of phi [rad/s]: speed / radius, or 2 pi / period.
+  double rate() const;
+};
+const char* to_string(Path::Shape s);
+
 struct Schedule {
-  Vec3 base_velocity_W = Vec3::Zero();  ///< translation throughout [m/s]
+  Vec3 base_velocity_W = Vec3::Zero();  ///< translation throughout [m/s] (zero with a path)
+  Path path;                            ///< or a curve (shape none: none)
   /// false (the default, the project's square so far): the base velocity stays fixed in W while
   /// the formation turns. true (`base_velocity_frame: formation`, Case 4 as the paper describes
   /// it): the base velocity is given in the formation frame and turns with R_d(t), so that after a

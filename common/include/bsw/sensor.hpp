@@ -48,7 +48,7 @@ RigidBodyState extrapolate(const RigidBodyState& x, double dt_s);
 /// A neighbour sensor's model. Every default is the exact sensor.
 struct SensorParams {
   double bearing_sigma_rad = 0.0;      ///< angular noise of the bearing, per perpendicular axis [rad]
-  double field_of_view_rad = 2.0 * 3.14159265358979323846;  ///< full cone angle about body +x [rad]
+  double field_of_view_rad = 2.0 * kPi;  ///< full cone angle about body +x [rad]
   double range_sigma_m = 0.0;          ///< [m]
   double velocity_sigma_m_s = 0.0;     ///< per component [m/s]
   double attitude_sigma_rad = 0.0;     ///< rotation noise of Q_ij, per axis [rad]
@@ -56,7 +56,7 @@ struct SensorParams {
   int latency_periods = 0;             ///< control steps from capture to use
   double dropout = 0.0;                ///< probability that a capture is lost, in [0, 1)
   bool exact() const {
-    return bearing_sigma_rad == 0.0 && field_of_view_rad >= 2.0 * 3.14159265358979323846 && range_sigma_m == 0.0 &&
+    return bearing_sigma_rad == 0.0 && field_of_view_rad >= 2.0 * kPi && range_sigma_m == 0.0 &&
            velocity_sigma_m_s == 0.0 && attitude_sigma_rad == 0.0 && period_steps == 1 && latency_periods == 0 &&
            dropout == 0.0;
   }
