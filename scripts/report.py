@@ -84,6 +84,14 @@ ACTUATOR_FIGURE = ("actuators.png", "The quadrotor's actuators per agent (actuat
                    "torque applied, and the torque demanded, each limit dashed")
 
 
+COMPARE_FIGURE = "compare_bearing_error.png"
+
+
+def compare_caption(labels):
+    return (f"The largest bearing error over the edges, {labels[0]} (left) beside {labels[1]} (right), "
+            "on one log scale, phases shaded, each phase's threshold dashed")
+
+
 def figures_of(run):
     """The figures a run gets: FIGURES, and the actuators' for a folder with actuators.csv."""
     return FIGURES + ((ACTUATOR_FIGURE,) if run.actuators is not None else ())
@@ -388,6 +396,61 @@ def plot_all(run, out):
     if run.actuators is not None:
         banded.update(plot_actuators(run, out))
     return banded
+
+
+def largest_per_sample(grid):
+    """The largest value of each row, NaN where the row has none."""
+    present = ~np.all(np.isnan(grid), axis=1)
+    out = np.full(grid.shape[0], np.nan)
+    out[present] = np.nanmax(grid[present], axis=1)
+    return out
+
+
+def plot_compare(runs, labels, path):
+    """Fig. 6a's largest bearing error of two runs side by side, on one scale (--compare)."""
+    fig, axes = plt.subplots(1, 2, figsize=FIG_SIZE_IN, dpi=FIG_DPI, sharey=True, squeeze=False, layout="constrained")
+    fig.suptitle(f"Largest bearing error over the edges: {labels[0]} | {labels[1]}")
+    for ax, run, label in zip(axes[0], runs, labels):
+        t, (grid,) = decimate(run.edges.times, [run.edges.values["bearing_error"]])
+        t_range = (float(t[0]), float(t[-1]) if t[-1] > t[0] else float(t[0]) + 1.0)
+        shade_phases(ax, run.summary["phases"], t_range, names=True)
+        ax.set_yscale("log")
+        ax.plot(t, np.maximum(largest_per_sample(grid), LOG_FLOOR), color=LEADER, lw=0.9, label="max over the edges")
+        threshold_marks(run.summary["phases"], "bearing_error")(ax)
+        ax.set_title(label, fontsize=9, pad=14)   # above the phases' names
+        ax.set_xlabel("t [s]")
+        ax.grid(True, which="major", lw=0.3, alpha=0.5)
+    axes[0][0].set_ylabel(f"bearing error [-] (log, zeros at {LOG_FLOOR:g})")
+    axes[0][0].legend(loc="lower left", fontsize=7)
+    save(fig, path)
+
+
+def section_compare(runs, labels):
+    """--compare: each phase's result in both runs, and the largest error of each in flight."""
+    if runs is None:
+        return []
+    def phase_row(name, phases):
+        found = [p for p in phases if p.get("name", "final") == name]
+        return found[0] if found else None
+    rows = []
+    names = [p["name"] for p in runs[0].summary["phases"]]
+    names += [p["name"] for p in runs[1].summary["phases"] if p["name"] not in names]
+    for name in names + ["final"]:
+        cells = []
+        for run in runs:
+            p = run.summary["final"] if name == "final" else phase_row(name, run.summary["phases"])
+            cells.append("—" if p is None else f"{num(p['max_bearing_error_end'])} ({result_of(p)})")
+        rows.append([name] + cells)
+    worst = []
+    for run in runs:
+        after = run.edges.times >= run.summary["phases"][0]["t_end"]
+        w = largest_per_sample(run.edges.values["bearing_error"][after])
+        worst.append(num(float(np.nanmax(w))) if np.isfinite(w).any() else "—")
+    rows.append(["largest logged after the first phase"] + worst)
+    return (["", f"## Compared: {labels[0]} and {labels[1]}", "",
+             f"The max bearing error at each phase's end, and the largest logged once the first phase is over, "
+             f"of this run ({labels[0]}) and of `{runs[1].folder}` ({labels[1]}).", ""]
+            + table(["phase", labels[0], labels[1]], rows))
 
 
 def plot_actuators(run, out):
@@ -776,11 +839,12 @@ def section_yaml(run):
     return ["", "## Appendix: scenario.yaml", "", "```yaml"] + text[:MAX_YAML_LINES] + ["```"] + note
 
 
-def write_report(run, banded, report_path, figures_dir, animation=None):
+def write_report(run, banded, report_path, figures_dir, animation=None, compared=None):
     report_dir = os.path.dirname(os.path.abspath(report_path))
+    figures = figures_of(run) + (((COMPARE_FIGURE, compare_caption(compared[1])),) if compared else ())
     lines = (section_result(run) + section_run(run) + section_scenario(run) + section_graph(run)
-             + section_gaps(run) + section_actuators(run)
-             + section_figures(banded, report_dir, figures_dir, figures_of(run), animation) + section_yaml(run))
+             + section_gaps(run) + section_actuators(run) + section_compare(*(compared or (None, None)))
+             + section_figures(banded, report_dir, figures_dir, figures, animation) + section_yaml(run))
     with open(report_path, "w", encoding="utf-8") as f:
         f.write("\n".join(lines) + "\n")
 
@@ -794,6 +858,11 @@ def main(argv=None):
     parser.add_argument("run_dir", metavar="RUN_DIR",
                         help="run folder (agents.csv, edges.csv, summary.json, scenario.yaml)")
     parser.add_argument("--out", metavar="DIR", help="write report.md and figures/ here (default: RUN_DIR)")
+    parser.add_argument("--compare", metavar="OTHER_RUN",
+                        help=f"also draw figures/{COMPARE_FIGURE}, this run's bearing error beside OTHER_RUN's, and "
+                        "add a table of both runs' phases to the report")
+    parser.add_argument("--labels", nargs=2, metavar=("THIS", "OTHER"),
+                        help="the two runs' names in the comparison (default: their folders' names)")
     parser.add_argument("-q", "--quiet", action="store_true", help="only the last line, report: PATH")
     parser.add_argument("--animate", action="store_true",
                         help=f"also write figures/animation.gif ({ANIMATION_FRAMES} frames) and show it in the report")
@@ -804,6 +873,11 @@ def main(argv=None):
         if not os.path.isdir(args.run_dir):
             raise RunError(args.run_dir, "no such folder")
         run = Run(args.run_dir)
+        other = None
+        if args.compare:
+            if not os.path.isdir(args.compare):
+                raise RunError(args.compare, "no such folder")
+            other = Run(args.compare)
     except RunError as e:
         print(f"report: error: {e}", file=sys.stderr)
         return 2
@@ -813,14 +887,19 @@ def main(argv=None):
     figures_dir = os.path.join(out, "figures")
     os.makedirs(figures_dir, exist_ok=True)
     banded = plot_all(run, figures_dir)
-    say(f"wrote {len(figures_of(run))} figures into {figures_dir} ({time.monotonic() - start:.2f} s)")
+    compared = None
+    if other is not None:
+        labels = args.labels or [os.path.basename(os.path.normpath(d)) for d in (args.run_dir, args.compare)]
+        plot_compare((run, other), labels, os.path.join(figures_dir, COMPARE_FIGURE))
+        compared = ((run, other), labels)
+    say(f"wrote {len(figures_of(run)) + (other is not None)} figures into {figures_dir} ({time.monotonic() - start:.2f} s)")
     animation = None
     if args.animate:
         animation = os.path.join(figures_dir, "animation.gif")
         frames = animate(run, animation)
         say(f"wrote {animation}, {frames} frames ({time.monotonic() - start:.2f} s)")
     report_path = os.path.join(out, "report.md")
-    write_report(run, banded, report_path, figures_dir, animation)
+    write_report(run, banded, report_path, figures_dir, animation, compared)
     print(f"report: {report_path}")
     return 0
 

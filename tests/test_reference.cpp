@@ -361,6 +361,22 @@ TEST_CASE("A path: the circle and the figure eight start from rest, their deriva
     const Schedule l = path_schedule(Path::Shape::circle, true);
     CHECK(evaluate(l, 60.0).heading_dot == Approx(-0.05).epsilon(1e-12));
   }
+  // start_s: at rest until then, and from there the same path, delayed.
+  {
+    const Schedule s = path_schedule(Path::Shape::circle);
+    Schedule late = s;
+    late.path.start_s = 30.0;
+    for (const double t : {0.0, 12.0, 30.0}) {
+      const FormationState f = evaluate(late, t);
+      CHECK(f.origin == s.origin_W);
+      CHECK(f.origin_dot.norm() + f.origin_ddot.norm() + std::abs(f.heading_dot) == 0.0);
+      CHECK(f.heading == s.initial_heading);
+    }
+    for (const double t : {30.5, 47.0, 200.0}) {
+      CHECK((evaluate(late, t).origin - evaluate(s, t - 30.0).origin).norm() < 1e-12);
+      CHECK(evaluate(late, t).heading == Approx(evaluate(s, t - 30.0).heading).epsilon(1e-14));
+    }
+  }
   // The figure eight: back where it was, with the same heading, after every loop (no net turn).
   {
     const Schedule s = path_schedule(Path::Shape::figure_eight);

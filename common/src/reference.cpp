@@ -106,11 +106,15 @@ const char* to_string(Path::Shape s) {
 }
 
 namespace {
-/// The path's parameter at t, its rate and acceleration: the rate rises by the quintic
-/// smoothstep over ramp_s (phi is its integral, w T (u^6 - 3u^5 + 5/2 u^4) with u = t / T), then
+/// The path's parameter at t, its rate and acceleration: 0 until start_s, then the rate rises by
+/// the quintic smoothstep over ramp_s (phi is its integral, w T (u^6 - 3u^5 + 5/2 u^4) with u = t / T), then
 /// stays at the full rate w.
-void path_parameter(const Path& p, double t, double* phi, double* dphi, double* ddphi) {
-  const double w = p.rate(), T = std::max(0.0, p.ramp_s);
+void path_parameter(const Path& p, double t_run, double* phi, double* dphi, double* ddphi) {
+  const double w = p.rate(), T = std::max(0.0, p.ramp_s), t = t_run - p.start_s;
+  if (t <= 0.0) {
+    *phi = 0.0, *dphi = 0.0, *ddphi = 0.0;
+    return;
+  }
   if (t >= T) {
     *phi = w * (t - 0.5 * T), *dphi = w, *ddphi = 0.0;
     return;

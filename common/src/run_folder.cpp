@@ -100,10 +100,11 @@ std::string json_path(const Path& p) {
     case Path::Shape::none: return "null";
     case Path::Shape::circle:
       return "{\"shape\": \"circle\", \"radius\": " + json_number(p.radius_m) + ", \"speed\": " + json_number(p.speed_m_s) +
-             ", \"turn\": " + (p.left ? "\"left\"" : "\"right\"") + ", \"ramp_s\": " + json_number(p.ramp_s) + "}";
+             ", \"turn\": " + (p.left ? "\"left\"" : "\"right\"") + ", \"start_s\": " + json_number(p.start_s) +
+             ", \"ramp_s\": " + json_number(p.ramp_s) + "}";
     case Path::Shape::figure_eight:
       return "{\"shape\": \"figure_eight\", \"size\": " + json_number(p.size_m) + ", \"period_s\": " + json_number(p.period_s) +
-             ", \"ramp_s\": " + json_number(p.ramp_s) + "}";
+             ", \"start_s\": " + json_number(p.start_s) + ", \"ramp_s\": " + json_number(p.ramp_s) + "}";
   }
   return "null";
 }

@@ -586,14 +586,14 @@ PhaseDefaults read_thresholds(const Reader& rd, const YAML::Node& root, Scenario
 }
 
 /// schedule.path: a circle {radius, speed, turn: right|left} or a figure eight {size, period_s},
-/// each with ramp_s (default 0).
+/// each with start_s and ramp_s (default 0).
 Path read_path(const Reader& rd, const YAML::Node& n) {
   const std::string f = "schedule.path";
   if (!n.IsMap()) rd.fail(f, "expected a mapping");
   const std::string shape = rd.string(n["shape"], f + ".shape");
   Path p;
   if (shape == "circle") {
-    rd.keys(n, f, {"shape", "radius", "speed", "turn", "ramp_s"});
+    rd.keys(n, f, {"shape", "radius", "speed", "turn", "start_s", "ramp_s"});
     p.shape = Path::Shape::circle;
     p.radius_m = rd.positive(n["radius"], f + ".radius");
     p.speed_m_s = rd.positive(n["speed"], f + ".speed");
@@ -603,16 +603,17 @@ Path read_path(const Reader& rd, const YAML::Node& n) {
       p.left = turn == "left";
     }
   } else if (shape == "figure_eight") {
-    rd.keys(n, f, {"shape", "size", "period_s", "ramp_s"});
+    rd.keys(n, f, {"shape", "size", "period_s", "start_s", "ramp_s"});
     p.shape = Path::Shape::figure_eight;
     p.size_m = rd.positive(n["size"], f + ".size");
     p.period_s = rd.positive(n["period_s"], f + ".period_s");
   } else {
     rd.fail(f + ".shape", "expected circle or figure_eight, got '" + shape + "'");
   }
-  if (n["ramp_s"]) {
-    p.ramp_s = rd.number(n["ramp_s"], f + ".ramp_s");
-    if (p.ramp_s < 0.0) rd.fail(f + ".ramp_s", "must not be negative");
+  for (const auto& [key, value] : {std::pair{"start_s", &p.start_s}, std::pair{"ramp_s", &p.ramp_s}}) {
+    if (!n[key]) continue;
+    *value = rd.number(n[key], f + "." + key);
+    if (*value < 0.0) rd.fail(f + "." + key, "must not be negative");
   }
   return p;
 }

@@ -517,3 +517,50 @@ def test_a_double_integrator_report_has_no_actuators(square):
     _, _, run = square
     text = (run / "report.md").read_text()
     assert "## Actuators" not in text and not (run / "figures" / "actuators.png").exists()
+
+
+# ------------------------------------------------- two runs side by side (--compare): the circle
+
+@pytest.fixture(scope="module")
+def compared(launcher, sim, source_dir, workdir):
+    """circle.yaml for 100 s with the rotating-frame terms and without (law (22) as the paper
+    writes it), and the first's report drawn beside the second."""
+    circle = source_dir / "scenarios" / "circle.yaml"
+    plain = workdir / "circle_22.yaml"
+    text = circle.read_text()
+    assert "rotating_frame: true" in text
+    plain.write_text(text.replace("rotating_frame: true", "rotating_frame: false"))
+    runs = {}
+    for name, scenario in (("rotating", circle), ("law22", plain)):
+        runs[name] = workdir / f"circle_{name}"
+        launcher.run(f"sim_{name}", [sim, scenario, "--out", runs[name], "--duration", 100, "--log-hz", 10, "-q"], timeout=120)
+    made = make_report(launcher, "compared", runs["rotating"], "--compare", runs["law22"],
+                       "--labels", "rotating-frame terms", "law (22)")
+    return made, runs
+
+
+def test_compare_draws_both_runs_side_by_side_and_tables_each_phase(compared):
+    made, runs = compared
+    assert made.returncode == 0, made.tail()
+    assert figure_problems(runs["rotating"]) == []
+    assert png_size(runs["rotating"] / "figures" / report.COMPARE_FIGURE) == report.FIG_PIXELS
+    md = (runs["rotating"] / "report.md").read_text()
+    assert f"(figures/{report.COMPARE_FIGURE})" in md
+    section = md[md.index("## Compared: rotating-frame terms and law (22)"):md.index("## Figures")]
+    rows = {r.split("|")[1].strip(): [c.strip() for c in r.split("|")[2:4]] for r in section.splitlines() if r.startswith("| ")}
+    ours, theirs = read_summary(runs["rotating"]), read_summary(runs["law22"])
+    for k, phase in enumerate(ours["phases"]):
+        for cell, summary in zip(rows[phase["name"]], (ours, theirs)):
+            p = summary["phases"][k]
+            assert cell == ("—" if p is None else f"{report.num(p['max_bearing_error_end'])} ({report.result_of(p)})")
+    # The circle's lag under (22) (0.198) against its settled error with the terms (2.3e-4 at 80 s).
+    assert theirs["phases"][0]["max_bearing_error_end"] > 0.15
+    assert ours["phases"][0]["max_bearing_error_end"] < 1e-3
+    largest = [float(c) for c in rows["largest logged after the first phase"]]
+    assert largest[1] > 10 * largest[0]
+
+
+def test_compare_refuses_a_missing_folder(square, launcher, workdir):
+    made = make_report(launcher, "compare_missing", square[2], "--compare", workdir / "nowhere", "--out", workdir / "cmp_missing")
+    assert made.returncode == 2
+    assert re.search(r"nowhere: no such folder", made.errors())

@@ -42,6 +42,7 @@ struct Path {
   bool left = false;       ///< circle: turns left (heading decreasing, z down), else right
   double size_m = 0.0;     ///< figure eight: A of the lemniscate of Gerono x = A sin phi, y = A/2 sin 2 phi
   double period_s = 0.0;   ///< figure eight: one loop at the full rate
+  double start_s = 0.0;    ///< the origin waits at rest until then
   double ramp_s = 0.0;     ///< from rest to the full rate
   /// The full rate of phi [rad/s]: speed / radius, or 2 pi / period.
   double rate() const;
