@@ -788,18 +788,19 @@ class AgentNode {
           inbox_.ref.erase(inbox_.ref.begin(), std::prev(inbox_.ref.end()));
         }
         if (have_ref) {
-          // The newest reference, decelerated to hover by its age (reference.hpp): a reference
-          // that is late by a few periods is carried forward (to second order: the leaders do
-          // not feel it, and do not break the formation's shape by feeling it at different
-          // steps); one older than the link's stale limit is the leader process late or lost,
-          // and the agent says it holds. Under a common start its age is exact, in steps of the
-          // one grid; otherwise counted from its arrival (and from the loop's start at the
-          // earliest: step 0's reference comes ahead of it).
+          // The newest reference as it is; one older than the link's stale limit is the leader
+          // process late or lost: decelerated to hover from the moment it went stale
+          // (reference.hpp), so that position, velocity and acceleration go on continuously from
+          // the reference flown the step before, and the agent says it holds. Under a common
+          // start its age is exact, in steps of the one grid; otherwise counted from its arrival
+          // (and from the loop's start at the earliest: step 0's reference comes ahead of it).
+          // (Carrying every late reference forward by its age was tried: the 32-agent 50 Hz case
+          // ended 3-4 times worse, for a reason not found.)
           const double age = common_start
               ? static_cast<double>(std::max<std::int64_t>(0, k_ - last_ref_step_)) / hz
               : std::chrono::duration<double>(Clock::now() - std::max(inbox_.ref_rx, loop_start)).count();
           ref_held_ = age * hz > s_.link.max_age_periods;
-          ref = age > 0.0 ? decelerated(last_ref_, age) : last_ref_;
+          ref = ref_held_ ? decelerated(last_ref_, age - s_.link.max_age_periods / hz) : last_ref_;
           // Said once it is the run policy's loss (kLivenessTimeout_s), not for every late one.
           if (const bool lost = age > kLivenessTimeout_s; lost != ref_hold_said_) {
             ref_hold_said_ = lost;
@@ -887,7 +888,7 @@ class AgentNode {
   bool land_seen_ = false;
   LeaderReference last_ref_;          // leaders: the newest reference used, of step last_ref_step_
   std::int64_t last_ref_step_ = 0;
-  bool ref_held_ = false;             // this step flies the last reference, decelerated
+  bool ref_held_ = false;             // this step flies a reference past the stale limit, decelerated (HEALTH_HOLD)
   bool ref_hold_said_ = false;        // real time: the leader process's loss was logged
   std::int64_t ref_held_steps_ = 0;
   bool record_failed_ = false;

@@ -87,8 +87,8 @@ LeaderReference frozen(LeaderReference r);
 /// velocity is critically damped, v(t) = (v0 + (a0 + v0/tau) t) e^(-t/tau), tau = kReferenceDecay_s,
 /// and so is the heading rate (from w0 and its rate); the position and the heading are their
 /// integrals. Position, velocity and acceleration are continuous at dt = 0 (to second order it is
-/// the last reference carried forward, p0 + v0 t + a0 t^2/2: a reference that is merely late
-/// costs nothing visible), and the reference comes to rest 2 v0 tau + a0 tau^2 further on (the
+/// the last reference carried forward, p0 + v0 t + a0 t^2/2, so a leader that starts to decelerate
+/// feels no step), and the reference comes to rest 2 v0 tau + a0 tau^2 further on (the
 /// heading 2 w0 tau + dw0 tau^2). Every leader agent decelerates the same way, so the formation
 /// keeps its shape. The project's rule; the paper assumes the reference is always there
 /// (Assumption 2).
