@@ -2,11 +2,20 @@
 #pragma once
 
 #include <catch2/catch.hpp>
+#include <fstream>
+#include <iterator>
 #include <string>
 
 #include "bsw/scenario.hpp"
 
 namespace bsw::test {
+
+/// The text of a shipped scenario, scenarios/`file` (which must be there).
+inline std::string shipped_scenario(const std::string& file) {
+  std::ifstream in(std::string(BSW_SOURCE_DIR) + "/scenarios/" + file);
+  REQUIRE(in.good());
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
 
 /// `base` with its first `from` replaced by `to` (which must be there), parsed as `name`: the
 /// loader's error message, or "accepted".

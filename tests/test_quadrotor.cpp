@@ -250,8 +250,7 @@ TEST_CASE("Quadrotor: the square flies every phase of the four cases below 1e-2"
 TEST_CASE("Quadrotor: under tight limits the airframe stays within them, the demands saturate, nothing winds up", "[quadrotor][simulation][runfolder]") {
   // square_quadrotor.yaml with a 4 degree tilt, 7.7 to 8.0 N of thrust (hover: 7.85 N) and
   // 5 N m of torque: the acquisition's demands saturate the tilt and the torque for a second.
-  std::ifstream in(kDir + "square_quadrotor.yaml");
-  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::string text = test::shipped_scenario("square_quadrotor.yaml");
   const auto replace = [&](const std::string& a, const std::string& b) {
     const size_t at = text.find(a);
     REQUIRE(at != std::string::npos);
@@ -307,8 +306,7 @@ TEST_CASE("Quadrotor: under tight limits the airframe stays within them, the dem
 }
 
 TEST_CASE("Quadrotor: the loader refuses limits that cannot fly", "[quadrotor][scenario]") {
-  std::ifstream in(kDir + "square_quadrotor.yaml");
-  const std::string base((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::string base = test::shipped_scenario("square_quadrotor.yaml");
   const auto refused = [&](const std::string& a, const std::string& b) { return test::loader_answer(base, a, b, "q.yaml"); };
   CHECK_THAT(refused("thrust: {min: 0.0, max: 16.0}", "thrust: {min: 0.0, max: 7.0}"),
              Catch::Contains("agents[0].mass: its hover thrust m g = 7.845") && Catch::Contains("outside quadrotor.thrust"));

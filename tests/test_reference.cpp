@@ -401,8 +401,7 @@ TEST_CASE("A path: the loader reads schedule.path and refuses what cannot go wit
   CHECK(e.schedule.path.shape == Path::Shape::figure_eight);
   CHECK(e.schedule.path.rate() == Approx(2.0 * kPi / 180.0));
   CHECK(load_scenario(std::string(BSW_SOURCE_DIR) + "/scenarios/square.yaml").schedule.path.shape == Path::Shape::none);
-  std::ifstream in(std::string(BSW_SOURCE_DIR) + "/scenarios/circle.yaml");
-  const std::string base((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::string base = test::shipped_scenario("circle.yaml");
   const auto answer = [&](const std::string& a, const std::string& b) { return test::loader_answer(base, a, b, "c.yaml"); };
   CHECK_THAT(answer("shape: circle", "shape: spiral"), Catch::Contains("schedule.path.shape: expected circle or figure_eight, got 'spiral'"));
   CHECK_THAT(answer("radius: 10.0", "radius: -1"), Catch::Contains("schedule.path.radius: must be positive"));

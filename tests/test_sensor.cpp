@@ -24,10 +24,6 @@ RigidBodyState at(const Vec3& p, const Vec3& v = Vec3::Zero()) {
   return x;
 }
 
-std::string text_of(const std::string& file) {
-  std::ifstream in(kDir + file);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
 }  // namespace
 
 TEST_CASE("Sensor: the default is exact, every step, and draws nothing", "[sensor]") {
@@ -156,7 +152,7 @@ TEST_CASE("square_sensors.yaml: every phase within the stated bound, the gyro bi
   // bias the attitude error falls tenfold; with the bias doubled it doubles. (The bearing error is
   // the sum of every noise, and no one of them dominates it.)
   const auto with_bias = [&](const std::string& bias) {
-    std::string text = text_of("square_sensors.yaml");
+    std::string text = test::shipped_scenario("square_sensors.yaml");
     const std::string from = "bias_sigma_deg_s: 0.05";
     const size_t at = text.find(from);
     REQUIRE(at != std::string::npos);
@@ -178,7 +174,7 @@ TEST_CASE("Sensor: the loader reads sensor: and refuses what cannot be", "[senso
   CHECK(s.sensor.bearing_sigma_rad == Approx(0.5 * kPi / 180));
   CHECK(s.gyro.bias_sigma_rad_s == Approx(0.05 * kPi / 180));
   CHECK(load_scenario(kDir + "square.yaml").sensor.exact());
-  const std::string base = text_of("square_sensors.yaml");
+  const std::string base = test::shipped_scenario("square_sensors.yaml");
   const auto refused = [&](const std::string& a, const std::string& b) { return test::loader_answer(base, a, b, "s.yaml"); };
   CHECK_THAT(refused("rate_hz: 50", "rate_hz: 300"), Catch::Contains("sensor.rate_hz: control_hz must be an integer multiple of it"));
   CHECK_THAT(refused("dropout: 0.05", "dropout: 1.0"), Catch::Contains("sensor.dropout: must be in [0, 1)"));

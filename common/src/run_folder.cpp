@@ -99,11 +99,11 @@ std::string json_path(const Path& p) {
   switch (p.shape) {
     case Path::Shape::none: return "null";
     case Path::Shape::circle:
-      return "{\"shape\": \"circle\", \"radius\": " + json_number(p.radius_m) + ", \"speed\": " + json_number(p.speed_m_s) +
+      return "{\"shape\": " + json_string(to_string(p.shape)) + ", \"radius\": " + json_number(p.radius_m) + ", \"speed\": " + json_number(p.speed_m_s) +
              ", \"turn\": " + (p.left ? "\"left\"" : "\"right\"") + ", \"start_s\": " + json_number(p.start_s) +
              ", \"ramp_s\": " + json_number(p.ramp_s) + "}";
     case Path::Shape::figure_eight:
-      return "{\"shape\": \"figure_eight\", \"size\": " + json_number(p.size_m) + ", \"period_s\": " + json_number(p.period_s) +
+      return "{\"shape\": " + json_string(to_string(p.shape)) + ", \"size\": " + json_number(p.size_m) + ", \"period_s\": " + json_number(p.period_s) +
              ", \"start_s\": " + json_number(p.start_s) + ", \"ramp_s\": " + json_number(p.ramp_s) + "}";
   }
   return "null";
