@@ -15,8 +15,10 @@ rates: {control_hz: 1000, integration_hz: 1000, log_hz: 100}   # chosen
 gains:
   formation: {kp: 0.5, kv: 2.0,      # Table 1, law (22); leaders track their reference with the same
               rotating_frame: true} # the project's rotating-frame terms (README): the formation turns all along
-  attitude: {kq: 1.0, kw: 10.0}      # Table 1, law (34); leaders track Q_d with the same (a choice:
+  attitude: {kq: 1.0, kw: 10.0,      # Table 1, law (34); leaders track Q_d with the same (a choice:
                                      # the paper gives no leader tracking law)
+             accel_feedforward: 1}   # the project's attitude feed-forward (README): followers turn
+                                     # as fast as their neighbours without lagging them
 defaults:
   mass: 0.80                         # kg, Table 1; parsed but unused by the double-integrator model
   inertia: [[1.0, 0.1, 0.1],         # kg m^2, Table 1 (see README on its principal moments)

@@ -26,7 +26,7 @@ import os
 
 import numpy as np
 
-FORMAT_VERSION = 8              # summary.json's format_version this reader reads
+FORMAT_VERSION = 9              # summary.json's format_version this reader reads
 FILES = ("agents.csv", "edges.csv", "summary.json", "scenario.yaml")   # what a run folder holds
 
 AGENT_COLUMNS = ("t", "agent", "role", "px", "py", "pz", "vx", "vy", "vz", "qw", "qx", "qy", "qz",
@@ -44,8 +44,8 @@ PHASE_LAYOUT = {"t_start": NUMBER, "t_end": NUMBER, "max_bearing_error_end": NUM
 VECTOR = [NUMBER]                   # x, y, z
 QUADROTOR_LAYOUT = {"thrust_min": NUMBER, "thrust_max": NUMBER, "tilt_max_rad": NUMBER, "body_rate_max_rad_s": NUMBER,
                     "torque_max": [NUMBER], "motor_time_constant": NUMBER, "k_att": NUMBER, "k_rate": NUMBER}
-FORMATION_GAINS = {"kp": NUMBER, "kv": NUMBER, "accel_feedforward": NUMBER}
-ATTITUDE_GAINS = {"kq": NUMBER, "kw": NUMBER}
+FORMATION_GAINS = {"kp": NUMBER, "kv": NUMBER, "accel_feedforward": NUMBER, "rotating_frame": None}
+ATTITUDE_GAINS = {"kq": NUMBER, "kw": NUMBER, "accel_feedforward": NUMBER}
 RESOLVED_LAYOUT = {   # the scenario as loaded, defaults applied; angles in radians
     "name": None, "description": None, "seed": None, "duration": NUMBER, "dynamics": None, "quadrotor": None,
     "sensor": {"bearing_sigma_rad": NUMBER, "field_of_view_rad": NUMBER, "range_sigma": NUMBER, "velocity_sigma": NUMBER,

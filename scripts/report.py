@@ -625,8 +625,8 @@ def degrees(rad):
 
 
 def named(values):
-    """{"kp": 0.5, "kv": 2} as 'kp 0.5, kv 2.0' (every number exactly)."""
-    return ", ".join(f"{k} {num(v)}" for k, v in values.items())
+    """{"kp": 0.5, "kv": 2, "on": true} as 'kp 0.5, kv 2.0, on true' (every number exactly)."""
+    return ", ".join(f"{k} {str(v).lower() if isinstance(v, bool) else num(v)}" for k, v in values.items())
 
 
 def describe_initial(x0):

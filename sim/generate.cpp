@@ -120,7 +120,7 @@ int main(int argc, char** argv) {
   app.add_option("--dynamics", c.dynamics, "Airframe model: double_integrator (Theorem 1's) or quadrotor (the paper's (6), with the loader's default limits)")
       ->check(CLI::IsMember({"double_integrator", "quadrotor"}));
   app.add_option("--path", c.path, "The formation's motion: straight (0.5 m/s along x, then a 30 degree turn) or circle (from 40 % of the run, a circle of "
-                 "radius 5 lattice extents at 0.5 m/s, turning right, its heading along the tangent, with the rotating-frame terms)")
+                 "radius 5 lattice extents at 0.5 m/s, turning right, its heading along the tangent, with the rotating-frame terms and the attitude feed-forward)")
       ->check(CLI::IsMember({"straight", "circle"}));
   app.add_option("--name", c.name, "Scenario name (default lattice_<n>)");
   app.add_option("--out", c.out, "Output file (default: standard output)");
@@ -197,7 +197,7 @@ int main(int argc, char** argv) {
     << "rates: {control_hz: " << num(c.control_hz) << ", integration_hz: " << num(c.control_hz) << ", log_hz: " << num(c.log_hz) << "}\n"
     << "dynamics: " << c.dynamics << "\n"
     << "gains:\n  formation: {kp: " << num(gains.kp) << ", kv: " << num(gains.kv) << (circle ? ", rotating_frame: true" : "")
-    << "}\n  attitude: {kq: " << num(att.kq) << ", kw: " << num(att.kw) << "}\n"
+    << "}\n  attitude: {kq: " << num(att.kq) << ", kw: " << num(att.kw) << (circle ? ", accel_feedforward: 1" : "") << "}\n"
     << "defaults:\n  mass: 0.80\n  inertia: [[0.0082, 0.0, 0.0], [0.0, 0.0082, 0.0], [0.0, 0.0, 0.0149]]\n"
     << "  initial: {position_spread: 0.3}\nagents:\n";
   for (int i = 0; i < c.n; ++i) {

@@ -617,6 +617,69 @@ TEST_CASE("Rotating-frame terms: a rigidly turning formation gets exactly its ow
   CHECK(follower_accel_F(params, own, nbrs, HoldMode::coast, &status) == follower_accel_F(p22, own, nbrs, HoldMode::coast, &status));
 }
 
+TEST_CASE("Attitude feed-forward: a follower among neighbours that turn ever faster takes their angular acceleration, with no synchronization error", "[control][rotating]") {
+  // Three neighbours at the follower's attitude and body rate, each accelerating at alpha: (34)
+  // alone asks nothing (no error), the feed-forward asks alpha itself; a neighbour whose attitude
+  // differs contributes its acceleration taken into B_i.
+  const Vec3 alpha(0.01, -0.02, 0.05);
+  const std::vector<Vec3> g = {Vec3::UnitX(), Vec3::UnitY(), Vec3(0.0, 0.6, 0.8)};
+  std::vector<NeighborInput> nbrs(3);
+  for (NeighborInput& nb : nbrs) {
+    nb.msg.omega_B = Vec3(0.0, 0.0, 0.3);
+    nb.omega_dot_B = alpha;
+    nb.has_omega_dot = true;
+  }
+  AttitudeGains paper, ff;
+  ff.accel_feedforward = 1.0;
+  const ControllerParams p34 = make_params(Role::follower, Mat3::Identity(), {}, paper, {}, g, {1.0, 2.0, 1.0});
+  const ControllerParams pff = make_params(Role::follower, Mat3::Identity(), {}, ff, {}, g, {1.0, 2.0, 1.0});
+  const ControllerParams leader = make_params(Role::leader, Mat3::Identity(), {}, ff, {}, g, {1.0, 2.0, 1.0});
+  const OwnState own{Quat::Identity(), Vec3(0.0, 0.0, 0.3)};
+  CHECK(sync_angular_accel(p34, own, nbrs).norm() == 0.0);
+  CHECK((sync_angular_accel(pff, own, nbrs) - alpha).norm() < 1e-15);
+  CHECK(sync_angular_accel(leader, own, nbrs).norm() == 0.0);  // a leader's tracking has the turn's own
+  // The heading form (quadrotor): the heading component of the same.
+  CHECK(heading_sync_accel(p34, own, nbrs) == 0.0);
+  CHECK(heading_sync_accel(pff, own, nbrs) == Approx(alpha.z()).epsilon(1e-14));
+  // Neighbour 2 (weight 2) rotated by 0.4 rad about x relative to i: its acceleration enters as
+  // R(Q_ij) alpha_j, weighted; the (34) part is unchanged by the feed-forward.
+  nbrs[1].meas.q_ij = Quat(Eigen::AngleAxisd(0.4, Vec3::UnitX()));
+  const Vec3 expected = (alpha + 2.0 * (nbrs[1].meas.q_ij.conjugate() * alpha) + alpha) / 4.0;
+  CHECK((sync_angular_accel(pff, own, nbrs) - sync_angular_accel(p34, own, nbrs) - expected).norm() < 1e-15);
+  // Neighbours without two broadcasts yet, or without data this step, are left out of the mean.
+  nbrs[1].has_omega_dot = false;
+  nbrs[2].valid = false;
+  CHECK((sync_angular_accel(pff, own, nbrs) - sync_angular_accel(p34, own, nbrs) - alpha).norm() < 1e-15);
+  nbrs[0].has_omega_dot = false;
+  CHECK(sync_angular_accel(pff, own, nbrs) == sync_angular_accel(p34, own, nbrs));
+}
+
+TEST_CASE("Attitude feed-forward: the runtime estimates a neighbour's angular acceleration from its broadcast body rates", "[simulation][rotating]") {
+  // square_attitude.yaml starts from random attitudes: every agent accelerates its rotation at
+  // once. The estimate at step k + 1 is the difference of a neighbour's broadcast rates at k and
+  // k + 1 over the period: its commanded omega_dot of step k, but for the gyroscopic term's change
+  // within the period (RK4 integrates J omega_dot = tau - omega x J omega).
+  Scenario s = load_scenario(std::string(BSW_SOURCE_DIR) + "/scenarios/square_attitude.yaml");
+  s.sync.accel_feedforward = 1.0;
+  Simulation sim(s);
+  sim.step();
+  const AgentRuntime& follower = sim.agent(2);
+  REQUIRE(follower.role() == Role::follower);
+  for (const NeighborInput& nb : follower.last_inputs()) CHECK_FALSE(nb.has_omega_dot);  // one broadcast so far
+  for (int k = 1; k < 50; ++k) {
+    std::vector<Vec3> commanded;
+    for (const int j : follower.neighbors()) commanded.push_back(sim.agent(static_cast<size_t>(j)).last_output().angular_accel_B);
+    sim.step();
+    const auto& in = follower.last_inputs();
+    for (size_t n = 0; n < in.size(); ++n) {
+      INFO("step " << k << ", neighbour " << n << ": " << in[n].omega_dot_B.transpose() << " against " << commanded[n].transpose());
+      REQUIRE(in[n].has_omega_dot);
+      CHECK(commanded[n].norm() > 1e-3);
+      CHECK((in[n].omega_dot_B - commanded[n]).norm() < 1e-2 * commanded[n].norm());
+    }
+  }
+}
+
 TEST_CASE("Rotating-frame terms: the square's 90 degree turn keeps its bearings within about 1e-2, against 0.37 under (22)", "[simulation][rotating]") {
   Scenario s = load_scenario(std::string(BSW_SOURCE_DIR) + "/scenarios/square.yaml");
   const auto worst_in_turn = [](const Scenario& sc) {
@@ -633,14 +696,52 @@ TEST_CASE("Rotating-frame terms: the square's 90 degree turn keeps its bearings 
   const double paper = worst_in_turn(s);
   s.formation.rotating_frame = true;
   const double rotating = worst_in_turn(s);
-  INFO("largest bearing error in the turn: (22) " << paper << ", with the rotating-frame terms " << rotating);
+  s.sync.accel_feedforward = 1.0;
+  const double both = worst_in_turn(s);
+  INFO("largest bearing error in the turn: (22) " << paper << ", with the rotating-frame terms " << rotating
+       << ", and the attitude feed-forward " << both);
   CHECK(paper > 0.3);
   // Measured 1.06e-2, on the edge between the two followers at t = 163 s: what is left is the
   // followers' headings lagging the leaders' ((34) has no feed-forward of the turn).
   CHECK(rotating < 1.2e-2);
+  CHECK(rotating > 5e-3);
+  // With the attitude feed-forward the followers turn with their neighbours: measured 4.8e-6.
+  CHECK(both < 2e-5);
   const RunSummary r = simulate(s, {});
   CHECK(r.pass());
-  CHECK(r.phases[4].max_bearing_error_end < 2e-3);
+  CHECK(r.phases[4].max_bearing_error_end < 2e-5);
+}
+
+TEST_CASE("Rotating-frame terms and the attitude feed-forward on the quadrotor: the square's turn within 1e-3", "[simulation][rotating][quadrotor]") {
+  // The terms take the formation frame's angular acceleration from the heading acceleration the
+  // cascade was asked (ControllerOutput::heading_accel), not from the whole omega_dot, whose tilt
+  // part would feed the acceleration demand back on itself (it did: 1.8 from the first second).
+  Scenario s = load_scenario(std::string(BSW_SOURCE_DIR) + "/scenarios/square_quadrotor.yaml");
+  REQUIRE(s.dynamics == Dynamics::quadrotor);
+  const auto worst_from = [](const Scenario& sc, double from) {
+    Simulation sim(sc);
+    double worst = 0.0;
+    while (sim.time() < sc.duration_s - 1e-9) {
+      sim.step();
+      if (sim.time() >= from && sim.tick() % 10 == 0) {
+        for (const EdgeError& e : sim.errors()) worst = max_keep_nan(worst, e.bearing);
+      }
+    }
+    return worst;
+  };
+  const double paper = worst_from(s, 150.0);
+  s.formation.rotating_frame = true;
+  const double rotating = worst_from(s, 150.0);
+  s.sync.accel_feedforward = 1.0;
+  const double both = worst_from(s, 150.0);
+  INFO("largest bearing error in the turn: (22) " << paper << ", rotating-frame terms " << rotating << ", and the feed-forward " << both);
+  // Measured 0.37, 1.0e-2 and 6.4e-4.
+  CHECK(paper > 0.3);
+  CHECK(rotating < 1.5e-2);
+  CHECK(both < 1e-3);
+  const RunSummary r = simulate(s, {});
+  CHECK(r.pass());
+  for (const PhaseResult& ph : r.phases) CHECK(ph.max_bearing_error_end < 1e-3);
 }
 
 TEST_CASE("Rotating-frame terms on curved paths: the circle and the figure eight keep their bearings, (22) lags by 0.2-0.4", "[simulation][rotating][path]") {
@@ -669,18 +770,24 @@ TEST_CASE("Rotating-frame terms on curved paths: the circle and the figure eight
   CHECK((c_end[0].p_W - centre).norm() == Approx(10.0).epsilon(1e-4));  // leader 1 on its circle
   CHECK(std::abs(std::remainder(yaw_of(c_end[0].q_WB) - evaluate(c.schedule, 200.0).heading, 2.0 * kPi)) < 1e-4);
   c.formation.rotating_frame = false;
+  c.sync.accel_feedforward = 0.0;
   const auto [c22, _c] = fly(c, 150.0);
   INFO("circle from 150 s: rotating-frame terms " << c_worst << ", (22) " << c22);
   CHECK(c22 > 0.15);
   Scenario e = load_scenario(std::string(BSW_SOURCE_DIR) + "/scenarios/figure_eight.yaml");
   const RunSummary re = simulate(e, {});
   CHECK(re.pass());
-  // Its heading rate swings between +-0.11 rad/s: the headings' lag behind the leaders' is what
-  // is left (measured 1.27e-2 at worst in flight after 60 s, 6.4e-3 at the loops' ends).
+  // Its heading rate swings between +-0.11 rad/s, its heading acceleration all the time: measured
+  // 8.8e-5 at worst in flight after 60 s (at the descent); without the attitude feed-forward the
+  // headings lag the leaders' and leave 1.27e-2.
   const auto [e_worst, _e] = fly(e, 60.0);
-  CHECK(e_worst < 2e-2);
+  CHECK(e_worst < 2e-4);
+  e.sync.accel_feedforward = 0.0;
+  const auto [e_lag, _el] = fly(e, 60.0);
+  CHECK(e_lag > 5e-3);
   e.formation.rotating_frame = false;
   const auto [e22, _e22] = fly(e, 60.0);
-  INFO("figure eight from 60 s: rotating-frame terms " << e_worst << ", (22) " << e22);
-  CHECK(e22 > 10.0 * e_worst);
+  INFO("figure eight from 60 s: rotating-frame terms and attitude feed-forward " << e_worst << ", without the feed-forward "
+       << e_lag << ", (22) " << e22);
+  CHECK(e22 > 0.3);
 }

@@ -415,4 +415,14 @@ TEST_CASE("A path: the loader reads schedule.path and refuses what cannot go wit
              Catch::Contains("schedule.phases[1].heading: not with schedule.path: the formation's heading follows the path's tangent"));
   CHECK(answer("turn: right", "turn: left") == "accepted");
   CHECK(answer("shape: circle, radius: 10.0, speed: 0.5, turn: right", "shape: figure_eight, size: 10.0, period_s: 60") == "accepted");
+  // The attitude feed-forward: followers' only, within [0, 1]; the leaders' tracking has none.
+  const Scenario c = load_scenario(std::string(BSW_SOURCE_DIR) + "/scenarios/circle.yaml");
+  CHECK(c.sync.accel_feedforward == 1.0);
+  CHECK(c.leader_attitude.accel_feedforward == 0.0);
+  CHECK(c.formation.rotating_frame);
+  CHECK_THAT(answer("accel_feedforward: 1}", "accel_feedforward: 1.5}"), Catch::Contains("gains.attitude.accel_feedforward: must be within [0, 1]"));
+  CHECK_THAT(answer("accel_feedforward: 1}", "accel_feedforward: -0.1}"), Catch::Contains("gains.attitude.accel_feedforward: must be within [0, 1]"));
+  CHECK_THAT(answer("accel_feedforward: 1}", "accel_feedforward: 1}\n  leader_attitude: {kq: 1.0, accel_feedforward: 1}"),
+             Catch::Contains("gains.leader_attitude.accel_feedforward: unknown key"));
+  CHECK(answer("accel_feedforward: 1}", "accel_feedforward: 0.5}") == "accepted");
 }

@@ -151,7 +151,7 @@ TEST_CASE("Run folder: columns, sample counts, full-precision numbers, summary",
   std::stringstream summary;
   summary << std::ifstream(dir / "summary.json").rdbuf();
   const std::string j = summary.str();
-  for (const char* key : {"\"format_version\": 8", "\"rejected\": {\"non_finite\": 0,", "\"scenario\": \"square\"", "\"phases\"", "\"max_bearing_error_end\"",
+  for (const char* key : {"\"format_version\": 9", "\"rejected\": {\"non_finite\": 0,", "\"scenario\": \"square\"", "\"phases\"", "\"max_bearing_error_end\"",
                           "\"max_attitude_error_end\"", "\"final\"", "\"infinitesimally_rigid\": true", "\"unique\": true",
                           "\"threshold_bearing_error\"", "\"pass\"",
                           "\"leaders\": [1, 2]", "\"duration\": 2,", "\"log_hz\": 50}", "{\"i\": 3, \"j\": 4, \"weight\": 1, \"g_F\": [1, 0, 0]}",
@@ -159,7 +159,7 @@ TEST_CASE("Run folder: columns, sample counts, full-precision numbers, summary",
                           // 90 degree turn in radians.
                           "\"resolved_scenario\": {", "\"seed\": 2022, \"duration\": 210,",
                           "\"rates\": {\"control_hz\": 1000, \"integration_hz\": 1000, \"log_hz\": 100}",
-                          "\"formation\": {\"kp\": 0.5, \"kv\": 2, \"accel_feedforward\": 1}, \"attitude\": {\"kq\": 1, \"kw\": 10}",
+                          "\"formation\": {\"kp\": 0.5, \"kv\": 2, \"accel_feedforward\": 1, \"rotating_frame\": false}, \"attitude\": {\"kq\": 1, \"kw\": 10, \"accel_feedforward\": 0}",
                           "{\"kind\": \"heading\", \"t_start\": 150, \"duration\": 30, \"delta_rad\": 1.5707963267948966}",
                           "\"path\": null,"}) {
     INFO(key);

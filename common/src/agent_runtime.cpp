@@ -28,6 +28,7 @@ AgentRuntime::AgentRuntime(const Scenario& s, int index, const RigidBodyState& i
     sensors_.emplace_back(s.sensor, sensor_seed(s.seed, own_id, sender));
   }
   inputs_.resize(neighbors_.size());
+  if (params_.sync.accel_feedforward != 0.0 && params_.role == Role::follower) rates_.resize(neighbors_.size());
   omega_read_ = gyro_.read(x_.omega_B);
 }
 
@@ -48,12 +49,13 @@ void AgentRuntime::step(std::int64_t k, const LeaderReference* reference) {
     if (!in.valid) continue;
     in.meas = *m;
     in.msg = *got->msg.value;
+    if (!rates_.empty()) rates_[n].update(got->msg.step, in.msg.omega_B, h_, &in);
   }
   ControllerInputs ci;
   ci.own = {x_.q_WB, omega_read_, x_.v_W};
   if (params_.formation.rotating_frame) {
     ci.own.heading_rate = heading_rate(x_.q_WB, omega_read_);
-    ci.own.heading_accel = (x_.q_WB * out_.angular_accel_B).z();  // what its last command asked
+    ci.own.heading_accel = out_.heading_accel;  // what its last command asked
   }
   ci.neighbors = &inputs_;
   LeaderNavigation nav{x_.p_W, x_.v_W};
@@ -91,6 +93,19 @@ std::optional<ActuatorSample> AgentRuntime::actuators() const {
   return a;
 }
 
+void AgentRuntime::NeighborRates::update(std::int64_t step, const Vec3& omega_B, double h, NeighborInput* in) {
+  if (step != step_) {
+    if (step_ >= 0 && step > step_) {
+      omega_dot_B_ = (omega_B - omega_B_) / (static_cast<double>(step - step_) * h);
+      has_ = true;
+    }
+    step_ = step;
+    omega_B_ = omega_B;
+  }
+  in->omega_dot_B = omega_dot_B_;
+  in->has_omega_dot = has_;
+}
+
 void AgentRuntime::take_off_again() {
   x_ = replacement_state(x_);
   airframe_ = make_airframe(dynamics_, airframe_params_);
@@ -98,6 +113,7 @@ void AgentRuntime::take_off_again() {
   omega_read_ = gyro_.read(x_.omega_B);
   out_ = ControllerOutput{};
   holding_ = 0;
+  for (NeighborRates& r : rates_) r = NeighborRates{};
 }
 
 }  // namespace bsw

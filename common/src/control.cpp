@@ -127,7 +127,17 @@ Vec3 sync_angular_accel(const ControllerParams& p, const OwnState& own,
     // difference V of Theorem 2 has V_dot = -k_omega/2 sum a_ij |omega_i - omega_j|^2 <= 0.
     sum += p.weight[k] * (p.sync.kq * nb.meas.q_ij.vec() + p.sync.kw * (own.omega_B - nb.msg.omega_B));
   }
-  return -sum;
+  if (p.sync.accel_feedforward == 0.0 || p.role == Role::leader) return -sum;
+  // The feed-forward: the weighted mean of the neighbours' angular accelerations, each in B_i.
+  Vec3 ff = Vec3::Zero();
+  double w = 0.0;
+  for (size_t k = 0; k < nbrs.size(); ++k) {
+    const NeighborInput& nb = nbrs[k];
+    if (!nb.valid || !nb.has_omega_dot) continue;
+    ff += p.weight[k] * (nb.meas.q_ij.conjugate() * nb.omega_dot_B);  // R(Q_ij): B_j -> B_i
+    w += p.weight[k];
+  }
+  return w > 0.0 ? Vec3(p.sync.accel_feedforward * ff / w - sum) : Vec3(-sum);
 }
 
 Vec3 tracking_angular_accel(const AttitudeGains& g, const OwnState& own, const LeaderReference& ref) {
@@ -151,7 +161,17 @@ double heading_sync_accel(const ControllerParams& p, const OwnState& own, const 
     const double rate_j = heading_rate(q_FBj, nb.msg.omega_B);
     sum += p.weight[k] * (p.sync.kq * err + p.sync.kw * (rate_i - rate_j));
   }
-  return -sum;
+  if (p.sync.accel_feedforward == 0.0 || p.role == Role::leader) return -sum;
+  // The feed-forward: the weighted mean of the neighbours' heading accelerations, each j's
+  // angular acceleration taken into F_i (its heading component; the tilt's rate is neglected).
+  double ff = 0.0, w = 0.0;
+  for (size_t k = 0; k < nbrs.size(); ++k) {
+    const NeighborInput& nb = nbrs[k];
+    if (!nb.valid || !nb.has_omega_dot) continue;
+    ff += p.weight[k] * (q_FB * nb.meas.q_ij.conjugate() * nb.omega_dot_B).z();
+    w += p.weight[k];
+  }
+  return w > 0.0 ? p.sync.accel_feedforward * ff / w - sum : -sum;
 }
 
 double heading_tracking_accel(const AttitudeGains& g, const OwnState& own, const LeaderReference& ref) {
@@ -190,6 +210,7 @@ ControllerOutput quadrotor_step(const ControllerParams& p, const ControllerInput
   out.accel_limited_F = f_F / p.mass_kg + kGravity * Vec3::UnitZ();
   out.command = cascade(q, p.inertia, q_WF.conjugate() * in.own.q_WB, in.own.omega_B, f_F, psi_ddot,
                         &out.angular_accel_B);
+  out.heading_accel = psi_ddot;
   return out;
 }
 
@@ -206,6 +227,7 @@ ControllerOutput step(const ControllerParams& p, const ControllerInputs& in) {
   Vec3 omega_dot = sync_angular_accel(p, in.own, nbrs);
   if (p.role == Role::leader) omega_dot += tracking_angular_accel(p.tracking, in.own, *in.reference);
   out.angular_accel_B = omega_dot;
+  out.heading_accel = (in.own.q_WB * omega_dot).z();
   out.accel_demand_F = out.accel_limited_F = cmd.accel_F;
   cmd.torque_B = torque_for(p.inertia, in.own.omega_B, omega_dot);
   out.command = cmd;

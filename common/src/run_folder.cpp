@@ -82,11 +82,13 @@ std::string json_vec3(const Vec3& v) {
 
 std::string json_formation_gains(const FormationGains& g) {
   return "{\"kp\": " + json_number(g.kp) + ", \"kv\": " + json_number(g.kv) +
-         ", \"accel_feedforward\": " + json_number(g.accel_feedforward) + "}";
+         ", \"accel_feedforward\": " + json_number(g.accel_feedforward) +
+         ", \"rotating_frame\": " + (g.rotating_frame ? "true" : "false") + "}";
 }
 
 std::string json_attitude_gains(const AttitudeGains& g) {
-  return "{\"kq\": " + json_number(g.kq) + ", \"kw\": " + json_number(g.kw) + "}";
+  return "{\"kq\": " + json_number(g.kq) + ", \"kw\": " + json_number(g.kw) +
+         ", \"accel_feedforward\": " + json_number(g.accel_feedforward) + "}";
 }
 
 std::string json_maneuver(const char* kind, double t_start, const Maneuver& m, const char* value_key) {

@@ -157,10 +157,15 @@ void parse_formation_gains(const Reader& rd, const YAML::Node& n, const std::str
   }
 }
 
-void parse_attitude_gains(const Reader& rd, const YAML::Node& n, const std::string& path, AttitudeGains* g) {
-  rd.keys(n, path, {"kq", "kw"});
+void parse_attitude_gains(const Reader& rd, const YAML::Node& n, const std::string& path, AttitudeGains* g, bool allow_ff) {
+  if (allow_ff) rd.keys(n, path, {"kq", "kw", "accel_feedforward"});
+  else rd.keys(n, path, {"kq", "kw"});
   if (n["kq"]) g->kq = rd.positive(n["kq"], path + ".kq");
   if (n["kw"]) g->kw = rd.positive(n["kw"], path + ".kw");
+  if (allow_ff && n["accel_feedforward"]) {
+    g->accel_feedforward = rd.number(n["accel_feedforward"], path + ".accel_feedforward");
+    if (g->accel_feedforward < 0.0 || g->accel_feedforward > 1.0) rd.fail(path + ".accel_feedforward", "must be within [0, 1]");
+  }
 }
 
 std::optional<Maneuver> parse_maneuver(const Reader& rd, const YAML::Node& n, const std::string& path,
@@ -236,13 +241,14 @@ void read_gains(const Reader& rd, const YAML::Node& root, Scenario& s) {
     const YAML::Node g = root["gains"];
     rd.keys(g, "gains", {"formation", "attitude", "leader_position", "leader_attitude"});
     if (g["formation"]) parse_formation_gains(rd, g["formation"], "gains.formation", &s.formation, true);
-    if (g["attitude"]) parse_attitude_gains(rd, g["attitude"], "gains.attitude", &s.sync);
+    if (g["attitude"]) parse_attitude_gains(rd, g["attitude"], "gains.attitude", &s.sync, true);
     s.leader_position = s.formation;
     s.leader_position.accel_feedforward = 1.0;
     s.leader_position.rotating_frame = false;  // leaders track their reference, which turns itself
     s.leader_attitude = s.sync;
+    s.leader_attitude.accel_feedforward = 0.0;  // a leader's tracking has its reference's
     if (g["leader_position"]) parse_formation_gains(rd, g["leader_position"], "gains.leader_position", &s.leader_position, false);
-    if (g["leader_attitude"]) parse_attitude_gains(rd, g["leader_attitude"], "gains.leader_attitude", &s.leader_attitude);
+    if (g["leader_attitude"]) parse_attitude_gains(rd, g["leader_attitude"], "gains.leader_attitude", &s.leader_attitude, false);
   } else {
     s.leader_position = s.formation;
     s.leader_attitude = s.sync;

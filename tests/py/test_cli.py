@@ -265,7 +265,8 @@ def largest_bearing_error_from(folder, t0):
 
 def test_a_generated_27_agent_lattice_flies_a_circle_with_the_rotating_frame_terms(launcher, gen, sim, workdir):
     # --path circle: at rest until 80 s, then a circle of 19 m at 0.5 m/s (0.026 rad/s), with the
-    # rotating-frame terms; the same without them (law (22)) lags for good.
+    # rotating-frame terms and the attitude feed-forward; without the feed-forward the turn's onset
+    # lags, and without both (laws (22) and (34)) the formation lags for good.
     path = workdir / "l27_circle.yaml"
     made = launcher.run("gen_l27c", [gen, "--n", 27, "--control-hz", 100, "--log-hz", 10, "--duration", 200, "--path", "circle",
                                      "--out", path], timeout=60)
@@ -273,21 +274,28 @@ def test_a_generated_27_agent_lattice_flies_a_circle_with_the_rotating_frame_ter
     text = path.read_text()
     assert "path: {shape: circle, radius: 19, speed: 0.5, turn: right, start_s: 80, ramp_s: 10}" in text
     assert "rotating_frame: true" in text and "base_velocity" not in text
+    assert text.count(", accel_feedforward: 1}") == 1
+    lagging = workdir / "l27_circle_lag.yaml"
+    lagging.write_text(text.replace(", accel_feedforward: 1}", "}"))
     plain = workdir / "l27_circle_22.yaml"
-    plain.write_text(text.replace("rotating_frame: true", "rotating_frame: false"))
+    plain.write_text(lagging.read_text().replace("rotating_frame: true", "rotating_frame: false"))
     runs = {}
-    for name, scenario in (("rotating", path), ("law22", plain)):
+    for name, scenario in (("rotating", path), ("lagging", lagging), ("law22", plain)):
         runs[name] = workdir / f"l27c_{name}"
         runs[name + "_rc"] = launcher.run(f"l27c_{name}", [sim, scenario, "-q", "--out", runs[name]], timeout=300).returncode
-    assert (runs["rotating_rc"], runs["law22_rc"]) == (0, 1)
+    assert (runs["rotating_rc"], runs["lagging_rc"], runs["law22_rc"]) == (0, 0, 1)
     circling = read_summary(runs["rotating"])["phases"][3]
     assert circling["name"] == "circling" and circling["pass"] is True
-    # Measured: 1.4e-4 at 200 s with the terms, 0.13 without; from 160 s on 1.5e-3 at worst
-    # against 0.13. (The turn's onset at 80-90 s peaks at 9.8e-2 with them, and decays with the
-    # slowest mode of attitude synchronization, about 17 s: (34) has no feed-forward of the turn.)
-    assert circling["max_bearing_error_end"] < 1e-3
+    # Measured, with both: 4.8e-3 at worst from the turn's onset at 80 s on, 1.1e-4 from 110 s.
+    # Without the feed-forward the followers' headings lag at the onset: the largest error, at
+    # 90 s, is 9.8e-2, decaying with the slowest mode of attitude synchronization (about 17 s) to
+    # 1.4e-4 at 200 s. Without both, 0.13 all along.
+    assert circling["max_bearing_error_end"] < 5e-4
+    assert largest_bearing_error_from(runs["rotating"], 80.0) < 1e-2
+    assert largest_bearing_error_from(runs["rotating"], 110.0) < 5e-4
+    assert largest_bearing_error_from(runs["lagging"], 80.0) > 5e-2
     assert read_summary(runs["law22"])["phases"][3]["max_bearing_error_end"] > 0.1
-    assert largest_bearing_error_from(runs["rotating"], 160.0) < 2e-3 < 0.1 < largest_bearing_error_from(runs["law22"], 160.0)
+    assert largest_bearing_error_from(runs["lagging"], 160.0) < 2e-3 < 0.1 < largest_bearing_error_from(runs["law22"], 160.0)
 
 
 # Ctrl-C and SIGTERM end a run cleanly: exit 130, complete CSV lines, a summary that says so.

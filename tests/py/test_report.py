@@ -184,9 +184,9 @@ BREAKERS = {  # name: (the message after FOLDER/, a regular expression; how the 
                   lambda d: (d / "agents.csv").write_bytes((d / "agents.csv").read_bytes()[:-25])),
     "short_row": (r"agents\.csv: line 40: truncated: [0-9]+ of 17 fields", lambda d: shorten_line(d / "agents.csv", 40, 30)),
     "empty_summary": (r"summary\.json: empty file", lambda d: (d / "summary.json").write_bytes(b"")),
-    "old_summary": (r"summary\.json: format_version 7: this tool reads format_version 8 .*",
+    "old_summary": (r"summary\.json: format_version 8: this tool reads format_version 9 .*",
                     lambda d: (d / "summary.json").write_text(
-                        (d / "summary.json").read_text().replace('"format_version": 8', '"format_version": 7'))),
+                        (d / "summary.json").read_text().replace('"format_version": 9', '"format_version": 8'))),
     "no_resolved_gains": (r"summary\.json: missing key 'resolved_scenario\.gains\.leader_attitude'",
                           lambda d: edit_summary(d, lambda s: s["resolved_scenario"]["gains"].pop("leader_attitude"))),
     "bad_manoeuvre": (r"summary\.json: resolved_scenario\.schedule\.phases\[4\]\.manoeuvres\[0\]\.kind: "
@@ -233,9 +233,10 @@ def scenario_rows(report_md):
 
 
 def gains_of(rows, name):
-    """{'kp': 0.5, ...} from a row such as 'kp 0.5, kv 2.0, accel_feedforward 1.0'."""
+    """{'kp': 0.5, ...} from a row such as 'kp 0.5, kv 2.0, accel_feedforward 1.0, rotating_frame false'."""
     value = next(v for k, v in rows.items() if k.startswith(f"gains: {name} "))
-    return {k: float(v) for k, v in (item.split(" ") for item in value.split(", "))}
+    return {k: {"true": True, "false": False}.get(v) if v in ("true", "false") else float(v)
+            for k, v in (item.split(" ") for item in value.split(", "))}
 
 
 def copy_run(square, workdir, name):
@@ -264,10 +265,10 @@ def test_a_folder_with_a_garbage_scenario_yaml_still_makes_its_report(garbage):
 def test_its_report_shows_square_yamls_gains(garbage):
     kp, kv, kq, kw = square_gains()
     rows = scenario_rows(garbage[1] / "report.md")
-    assert gains_of(rows, "formation") == {"kp": kp, "kv": kv, "accel_feedforward": 1.0}
-    assert gains_of(rows, "attitude") == {"kq": kq, "kw": kw}
-    assert gains_of(rows, "leader_position") == {"kp": kp, "kv": kv, "accel_feedforward": 1.0}
-    assert gains_of(rows, "leader_attitude") == {"kq": kq, "kw": kw}
+    assert gains_of(rows, "formation") == {"kp": kp, "kv": kv, "accel_feedforward": 1.0, "rotating_frame": False}
+    assert gains_of(rows, "attitude") == {"kq": kq, "kw": kw, "accel_feedforward": 0.0}
+    assert gains_of(rows, "leader_position") == {"kp": kp, "kv": kv, "accel_feedforward": 1.0, "rotating_frame": False}
+    assert gains_of(rows, "leader_attitude") == {"kq": kq, "kw": kw, "accel_feedforward": 0.0}
     assert (kp, kv, kq, kw) == (0.5, 2.0, 1.0, 10.0)      # Table 1
 
 
@@ -523,13 +524,14 @@ def test_a_double_integrator_report_has_no_actuators(square):
 
 @pytest.fixture(scope="module")
 def compared(launcher, sim, source_dir, workdir):
-    """circle.yaml for 100 s with the rotating-frame terms and without (law (22) as the paper
-    writes it), and the first's report drawn beside the second."""
+    """circle.yaml for 100 s with the rotating-frame terms and the attitude feed-forward, and
+    without (laws (22) and (34) as the paper writes them), and the first's report drawn beside
+    the second."""
     circle = source_dir / "scenarios" / "circle.yaml"
     plain = workdir / "circle_22.yaml"
     text = circle.read_text()
-    assert "rotating_frame: true" in text
-    plain.write_text(text.replace("rotating_frame: true", "rotating_frame: false"))
+    assert "rotating_frame: true" in text and "accel_feedforward: 1}" in text
+    plain.write_text(text.replace("rotating_frame: true", "rotating_frame: false").replace("accel_feedforward: 1}", "accel_feedforward: 0}"))
     runs = {}
     for name, scenario in (("rotating", circle), ("law22", plain)):
         runs[name] = workdir / f"circle_{name}"

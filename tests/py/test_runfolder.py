@@ -128,12 +128,14 @@ def test_the_resolved_gains_are_square_yamls(resolved):
     kq, kw = square(r"^  attitude: \{kq: (\S+), kw: (\S+)\}")
     g = resolved["gains"]
     print(g)
-    # accel_feedforward is not in the file: the default 1 (law (22) as written); the leaders' gains
-    # are not either: the followers' k_p, k_v with feed-forward 1, and the attitude gains.
-    assert g["formation"] == {"kp": kp, "kv": kv, "accel_feedforward": 1.0} == {"kp": 0.5, "kv": 2.0, "accel_feedforward": 1}
-    assert g["attitude"] == {"kq": kq, "kw": kw} == {"kq": 1.0, "kw": 10.0}
-    assert g["leader_position"] == {"kp": kp, "kv": kv, "accel_feedforward": 1.0}
-    assert g["leader_attitude"] == {"kq": kq, "kw": kw}
+    # accel_feedforward and rotating_frame are not in the file: the defaults, laws (22) and (34) as
+    # written (feed-forward 1 and 0, no rotating frame); the leaders' gains are not either: the
+    # followers' k_p, k_v with feed-forward 1, and the attitude gains.
+    paper22 = {"accel_feedforward": 1.0, "rotating_frame": False}
+    assert g["formation"] == {"kp": kp, "kv": kv, **paper22} == {"kp": 0.5, "kv": 2.0, **paper22}
+    assert g["attitude"] == {"kq": kq, "kw": kw, "accel_feedforward": 0.0} == {"kq": 1.0, "kw": 10.0, "accel_feedforward": 0}
+    assert g["leader_position"] == {"kp": kp, "kv": kv, **paper22}
+    assert g["leader_attitude"] == {"kq": kq, "kw": kw, "accel_feedforward": 0.0}
 
 
 def test_the_resolved_rates_seed_and_duration_are_the_files_not_the_runs(resolved, written):

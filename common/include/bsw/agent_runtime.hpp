@@ -89,6 +89,17 @@ class AgentRuntime {
   RigidBodyState x_;
   ControllerOutput out_;
   std::vector<NeighborInput> inputs_;  // reused every step
+  /// A neighbour's angular acceleration, from the difference of its last two broadcast body rates
+  /// (the attitude feed-forward, control.hpp AttitudeGains; a follower's only).
+  class NeighborRates {
+   public:
+    void update(std::int64_t step, const Vec3& omega_B, double h, NeighborInput* in);
+   private:
+    std::int64_t step_ = -1;
+    Vec3 omega_B_ = Vec3::Zero(), omega_dot_B_ = Vec3::Zero();
+    bool has_ = false;
+  };
+  std::vector<NeighborRates> rates_;
   std::int64_t coast_steps_;           // kCoastLimit_s in control steps
   std::int64_t holding_ = 0;           // consecutive steps in StepStatus::hold
 };

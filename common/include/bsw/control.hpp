@@ -32,6 +32,12 @@ struct FormationGains {
 struct AttitudeGains {
   double kq = 1.0;   ///< k_q [1/s^2]
   double kw = 10.0;  ///< k_omega [1/s]
+  /// Followers' gain on their neighbours' angular accelerations (this project's extension of
+  /// (34), which has none: 0, the paper's law). At 1 a follower adds the weighted mean of its
+  /// neighbours' angular accelerations, estimated from their broadcast body rates, so that a
+  /// formation whose leaders turn faster and faster needs no synchronization error to follow
+  /// (sync_angular_accel). Leaders never use it: their reference carries the turn's own.
+  double accel_feedforward = 0.0;
 };
 
 /// What an agent knows about itself from its own IMU and attitude estimate.
@@ -67,6 +73,10 @@ struct NeighborInput {
   RelativeMeasurement meas;
   NeighborBroadcast msg;
   bool valid = true;  ///< false when this step has no fresh data of j
+  /// j's angular acceleration in B_j [rad/s^2], the difference of its last two broadcast body
+  /// rates over the steps between them (AgentRuntime); used only by the attitude feed-forward.
+  Vec3 omega_dot_B = Vec3::Zero();
+  bool has_omega_dot = false;  ///< false until two of j's broadcasts have come
 };
 
 /// The time-varying reference that only leaders receive (Assumption 2).
@@ -148,6 +158,11 @@ using Command = std::variant<AccelerationTorque, ThrustTorque>;
 struct ControllerOutput {
   Command command;
   Vec3 angular_accel_B = Vec3::Zero();  ///< commanded omega_dot_i [rad/s^2]
+  /// The heading acceleration the command asks [rad/s^2]: the quadrotor's psi_ddot (the heading
+  /// form of (34), and tracking), the double integrator's world-z component of omega_dot_i. The
+  /// rotating-frame terms take it as the formation frame's angular acceleration the next step
+  /// (not the quadrotor's whole omega_dot, whose tilt part would feed the demand back on itself).
+  double heading_accel = 0.0;
   /// The translational law's acceleration u_i in the formation frame, before any limit [m/s^2]
   /// (for the double integrator the command's accel_F).
   Vec3 accel_demand_F = Vec3::Zero();

@@ -20,12 +20,13 @@
 
 namespace bsw {
 
-constexpr int kRunFolderFormatVersion = 8;  // 2: agents.csv gained position_error; 3: outcome, losses, edges_unjudged;
+constexpr int kRunFolderFormatVersion = 9;  // 2: agents.csv gained position_error; 3: outcome, losses, edges_unjudged;
                                             // 4: summary.json's resolved_scenario (no reader needs scenario.yaml);
                                             // 5: rejected (the samples the judge refused, by cause),
                                             //    losses[].edges; 6: resolved_scenario.link.edges (links with faults of their own);
                                             // 7: resolved_scenario.quadrotor and .sensor, actuators.csv (quadrotor scenarios);
-                                            // 8: resolved_scenario.schedule.path (null, or a circle or a figure eight)
+                                            // 8: resolved_scenario.schedule.path (null, or a circle or a figure eight);
+                                            // 9: gains.formation.rotating_frame, gains.attitude.accel_feedforward
 
 /// max(a, b) that keeps NaN: a diverged error must never read as zero.
 inline double max_keep_nan(double a, double b) { return (b > a || b != b) && a == a ? b : a; }

@@ -35,6 +35,8 @@ class Simulation {
   std::int64_t land_stop() const;
   /// Per-edge errors at the current tick, against R_d of the current time.
   const std::vector<EdgeError>& errors();
+  /// Agent i's runtime (its airframe, links, sensors and last step's inputs and output).
+  const AgentRuntime& agent(size_t i) const { return agents_[i]; }
   /// Every agent's actuator sample of the last step (quadrotor scenarios; empty otherwise).
   const std::vector<ActuatorSample>& actuators();
 
