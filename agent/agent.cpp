@@ -103,6 +103,7 @@ class AgentNode {
     truth_w_ = dds_.writer<Topic::truth>(opt.id);
     meas_w_ = dds_.writer<Topic::measurements>(opt.id);
     status_w_ = dds_.writer<Topic::status>(opt.id);
+    if (s.dynamics == Dynamics::quadrotor) actuators_w_ = dds_.writer<Topic::actuators>(opt.id);
     inbox_.slots.resize(rt_.neighbors().size());
     inbox_.peers = PeerWatch(rt_.neighbors().size(), lockstep_);
     // A leader agent that has had no reference yet (a replacement whose leader process is lost
@@ -221,7 +222,7 @@ class AgentNode {
     const double linger_s = lockstep_ ? 30.0 : 2.0;
     bool acked = false;
     for (const auto until = Clock::now() + std::chrono::duration<double>(linger_s); !acked && !shutdown_requested() && Clock::now() < until;) {
-      acked = truth_w_.flush(0.1) && state_w_.flush(0.1);
+      acked = truth_w_.flush(0.1) && state_w_.flush(0.1) && (s_.dynamics != Dynamics::quadrotor || actuators_w_.flush(0.1));
     }
     if (!acked) spdlog::warn("agent {}: a reliable reader had not acknowledged the last samples within {:.0f} s", opt_.id, linger_s);
     spdlog::info("agent {}: stopped at step {} ({} missed deadlines)", opt_.id, k_, missed_);
@@ -409,6 +410,14 @@ class AgentNode {
     if (!meas_w_.write(m)) ++write_failures_;
   }
 
+  /// A quadrotor's demands and what its airframe applied over step k_ (actuators.csv).
+  void publish_actuators() {
+    const std::optional<ActuatorSample> a = rt_.actuators();
+    if (!a) return;
+    fill_actuators(actuators_msg_, opt_.id, static_cast<std::uint64_t>(k_), lockstep_ ? tick_time(k_, s_.rates.control_hz) : unix_now_s(), *a);
+    if (!actuators_w_.write(actuators_msg_)) ++write_failures_;
+  }
+
   void publish_status(v1::LoopHealth health, double stamp) {
     const auto now = Clock::now();
     const double dt = std::chrono::duration<double>(now - status_t0_).count();
@@ -471,6 +480,7 @@ class AgentNode {
   void do_step(const LeaderReference* ref) {
     rt_.step(k_, ref);
     publish_measurements();
+    publish_actuators();
     const StepStatus st = rt_.last_output().status;
     if (st != StepStatus::ok) ++degraded_;
     if (st == StepStatus::hold) ++held_;
@@ -863,6 +873,7 @@ class AgentNode {
   Writer<v1::SimTruth> truth_w_;
   Writer<v1::Measurements> meas_w_;
   Writer<v1::AgentStatus> status_w_;
+  Writer<v1::ActuatorReport> actuators_w_;  // quadrotor scenarios only
   std::vector<Reader<v1::SimTruth>> truth_r_;
   std::vector<Reader<v1::AgentState>> state_r_;
   std::vector<Reader<v1::AgentStatus>> status_r_;
@@ -876,6 +887,7 @@ class AgentNode {
   v1::AgentState state_msg_;
   v1::Measurements meas_msg_;
   v1::AgentStatus status_msg_;
+  v1::ActuatorReport actuators_msg_;
   std::int64_t k_ = 0;
   std::int64_t missed_ = 0, degraded_ = 0, held_ = 0;
   std::int64_t missed_reported_ = 0;  // rate-limited warnings about missed deadlines

@@ -56,6 +56,8 @@ class MonitorNode {
         dds_(opt.participant("bsw_monitor")) {
     if (!opt.out.empty()) writer_.emplace(opt.out, s);
     recorder_.emplace(s, ticks_, "dds", writer_ ? &*writer_ : nullptr);
+    // A quadrotor's actuators.csv: a tick waits for every agent's sample up to 1 s of steps.
+    if (writer_ && s.dynamics == Dynamics::quadrotor) actuator_rows_.emplace(ticks_, n_, std::llround(s.rates.control_hz));
     for (size_t i = 0; i < n_; ++i) {
       const int id = s.agents[i].id;
       truth_r_.push_back(dds_.reader<Topic::truth>(id, [this, i, id](const Reader<v1::SimTruth>& r) {
@@ -81,6 +83,16 @@ class MonitorNode {
           if (st.health() == v1::HEALTH_STOPPED || st.health() == v1::HEALTH_LANDED) final_seen_[i] = true;
         });
       }));
+      if (!actuator_rows_) continue;
+      actuators_r_.push_back(dds_.reader<Topic::actuators>(id, [this, i, id](const Reader<v1::ActuatorReport>& r) {
+        std::lock_guard<std::mutex> lock(m_);
+        r.take_each([&](const v1::ActuatorReport& a) {
+          const ActuatorSample sample = from_actuators(a);
+          if (!gate_.accept(Topic::actuators, id, header(a.agent_id(), a.step(), a.stamp_s(), id, newest_actuators_[i]), check_value(sample))) return;
+          newest_actuators_[i] = std::max(newest_actuators_[i], static_cast<std::int64_t>(a.step()));
+          actuator_rows_->add(i, static_cast<std::int64_t>(a.step()), sample);
+        });
+      }, Endpoint::monitor));
     }
     const int anchor_id = s.agents[static_cast<size_t>(s.anchor)].id;
     ref_r_ = dds_.reader<Topic::reference>(anchor_id, [this, anchor_id](const Reader<v1::LeaderReference>& r) {
@@ -111,6 +123,13 @@ class MonitorNode {
     }
     const Outcome outcome = collect();
     if (outcome != Outcome::interrupted) await_final_status();
+    if (actuator_rows_ && recorder_->recorded()) {
+      {
+        std::lock_guard<std::mutex> lock(m_);
+        actuator_rows_->take_all(recorder_->last_tick(), &actuators_todo_);
+      }
+      log_actuators();
+    }
     RunSummary& summary = recorder_->finish(outcome, std::chrono::duration<double>(Clock::now() - wall0).count());
     {
       std::lock_guard<std::mutex> lock(m_);
@@ -185,6 +204,13 @@ class MonitorNode {
         last_progress = Clock::now();
       }
       todo.clear();
+      if (actuator_rows_ && taken >= 0) {
+        {
+          std::lock_guard<std::mutex> lock(m_);
+          actuator_rows_->take(taken, &actuators_todo_);
+        }
+        log_actuators();
+      }
       if (ended) return *ended;
       if (Clock::now() - last_progress > std::chrono::duration<double>(opt_.timeout)) {
         std::lock_guard<std::mutex> lock(m_);
@@ -210,10 +236,24 @@ class MonitorNode {
         std::lock_guard<std::mutex> lock(m_);
         bool all = true;
         for (size_t i = 0; i < n_; ++i) all = all && (final_seen_[i] || !tracker_.alive(i, steady_s()));
+        // ... and every agent's actuators of the ticks logged (quadrotor scenarios).
+        if (actuator_rows_ && recorder_->recorded()) all = all && actuator_rows_->complete_before(recorder_->last_tick());
         if (all) return;
       }
       std::this_thread::sleep_for(std::chrono::milliseconds(5));
     }
+  }
+
+  /// Writes the actuator rows taken (actuators_todo_) to actuators.csv, in tick order.
+  void log_actuators() {
+    for (const ActuatorRows::Row& row : actuators_todo_) {
+      actuator_ptrs_.assign(n_, nullptr);
+      for (size_t i = 0; i < n_; ++i) {
+        if (row.a[i]) actuator_ptrs_[i] = &*row.a[i];
+      }
+      writer_->log_actuators(ticks_.time(row.k), actuator_ptrs_);
+    }
+    actuators_todo_.clear();
   }
 
   /// Real time: the agents' missed control deadlines over the run, from their status, and a clear
@@ -299,6 +339,7 @@ class MonitorNode {
   SampleGate gate_{"monitor", opt_, s_};
   std::vector<std::int64_t> newest_truth_ = std::vector<std::int64_t>(n_, -1);  // newest accepted step per agent
   std::vector<std::int64_t> newest_status_ = std::vector<std::int64_t>(n_, -1);
+  std::vector<std::int64_t> newest_actuators_ = std::vector<std::int64_t>(n_, -1);
   std::int64_t newest_ref_ = -1;
   std::vector<std::int64_t> median_buf_;  // header()'s
   SwarmTracker tracker_;
@@ -310,10 +351,14 @@ class MonitorNode {
   bool reference_lost_ = false;  // collect()'s: the warning said
   std::optional<RunFolderWriter> writer_;
   std::optional<RunRecorder> recorder_;  // the monitor's thread only
+  std::optional<ActuatorRows> actuator_rows_;  // quadrotor scenarios with a run folder; under m_
+  std::vector<ActuatorRows::Row> actuators_todo_;  // the monitor's thread only
+  std::vector<const ActuatorSample*> actuator_ptrs_;
   std::uint64_t write_failures_ = 0;
   v1::MonitorSummary summary_msg_;
   std::vector<Reader<v1::SimTruth>> truth_r_;
   std::vector<Reader<v1::AgentStatus>> status_r_;
+  std::vector<Reader<v1::ActuatorReport>> actuators_r_;
   Reader<v1::LeaderReference> ref_r_;
   Writer<v1::MonitorSummary> summary_w_;
   // Last member: destroyed first, so that no DDS listener thread outlives the state it uses.

@@ -4,7 +4,7 @@ and the tests (tests/py/).
 A run folder is written by bsw_simulate and bsw_monitor (common/src/run_folder.cpp):
   agents.csv     header AGENT_COLUMNS, one row per agent per logged sample
   edges.csv      header EDGE_COLUMNS, one row per edge per logged sample
-  actuators.csv  quadrotor runs of bsw_simulate only: header ACTUATOR_COLUMNS, one row per agent
+  actuators.csv  quadrotor runs only: header ACTUATOR_COLUMNS, one row per agent
                  per logged sample but the last (the command computed then, and the tilt)
   summary.json   FORMAT_VERSION: the resolved scenario, phases, final, checks, graph, run
                  (SUMMARY_LAYOUT: what is read)

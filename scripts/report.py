@@ -789,8 +789,8 @@ def section_actuators(run):
     if c is None:
         if run.scenario["dynamics"] != "quadrotor":
             return []
-        return ["", "## Actuators", "", "Not logged: a DDS run's agents do not publish their actuators yet "
-                "(bsw_simulate writes actuators.csv)."]
+        return ["", "## Actuators", "", "Not logged: this run folder has no actuators.csv (a monitor started "
+                "without the agents' actuators topic, or a folder written before it had one)."]
     q = run.scenario["quadrotor"]
     dt = float(np.median(np.diff(c.times))) if len(c.times) > 1 else 0.0
     sat = np.where(c.present, c.values["saturated"], 0).astype(np.int64)

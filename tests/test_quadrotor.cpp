@@ -48,7 +48,6 @@ Quat random_quat(SplitMix64& r, double max_angle) {
   return Quat(Eigen::AngleAxisd(angle, Vec3(x, y, z).normalized()));
 }
 
-double tilt_of(const Quat& q_WB) { return std::acos(std::clamp((q_WB * Vec3::UnitZ()).z(), -1.0, 1.0)); }
 
 /// One quadrotor flying a constant desired acceleration u_F in its heading frame through the
 /// cascade at 1 kHz, for t_s seconds, its heading held at 0 by the leaders' heading law (Table 1's

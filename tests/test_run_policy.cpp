@@ -563,3 +563,48 @@ TEST_CASE("SwarmTracker: a lockstep flies on without a lost agent; it is back wh
   CHECK(l.k_back == 3500);
   CHECK(l.edges == std::vector<std::pair<int, int>>{{1, 2}, {2, 3}, {2, 4}});
 }
+
+TEST_CASE("ActuatorRows: logged ticks in order, each once every agent sent it or once the recorder is patience ticks past it", "[policy]") {
+  const Scenario s = load_scenario(kDir + "square.yaml");
+  const TickSchedule ticks(s, 1.0, 100.0);  // ticks every 10 steps, the last 1000
+  ActuatorRows rows(ticks, 4, 50);
+  std::vector<ActuatorRows::Row> out;
+  const auto sample = [](double tilt) {
+    ActuatorSample a;
+    a.tilt_rad = tilt;
+    return a;
+  };
+  // Tick 10 complete, from any order of agents; tick 20 with agent 3 (index 2) missing.
+  for (const size_t i : {3u, 0u, 2u, 1u}) rows.add(i, 10, sample(0.1 * static_cast<double>(i)));
+  for (const size_t i : {0u, 1u, 3u}) rows.add(i, 20, sample(0.2));
+  rows.add(0, 15, sample(1.0));    // not a logged tick: ignored
+  rows.add(0, 1000, sample(1.0));  // the run's last tick: no command follows it, ignored
+  rows.add(7, 30, sample(1.0));    // no such agent: ignored
+  rows.take(10, &out);
+  REQUIRE(out.size() == 1);
+  CHECK(out[0].k == 10);
+  for (size_t i = 0; i < 4; ++i) CHECK(out[0].a[i]->tilt_rad == 0.1 * static_cast<double>(i));
+  CHECK_FALSE(rows.complete_before(1000));
+  rows.take(69, &out);  // tick 20 waits for agent 3 until the recorder is at 70
+  CHECK(out.size() == 1);
+  rows.take(70, &out);
+  REQUIRE(out.size() == 2);
+  CHECK(out[1].k == 20);
+  CHECK_FALSE(out[1].a[2].has_value());
+  CHECK(out[1].a[3]->tilt_rad == 0.2);
+  rows.add(2, 20, sample(0.2));  // too late: tick 20 was handed out
+  rows.add(0, 40, sample(0.4));
+  CHECK(rows.complete_before(40));
+  CHECK_FALSE(rows.complete_before(41));
+  rows.take(71, &out);
+  CHECK(out.size() == 2);
+  // At the end everything before the last recorded tick is handed out, whole or not.
+  rows.add(1, 990, sample(0.9));
+  rows.take_all(990, &out);
+  REQUIRE(out.size() == 3);
+  CHECK(out[2].k == 40);
+  rows.take_all(1000, &out);
+  REQUIRE(out.size() == 4);
+  CHECK(out[3].k == 990);
+  CHECK(rows.complete_before(1000));
+}

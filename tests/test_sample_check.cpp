@@ -57,6 +57,33 @@ TEST_CASE("every field of a state, a broadcast and a reference is checked for Na
   REQUIRE_FALSE(check_value(NeighborBroadcast{}).has_value());
 }
 
+TEST_CASE("an actuator sample: finite numbers, a thrust not negative, a tilt from 0 to pi", "[sample_check]") {
+  ActuatorSample a;
+  a.applied.thrust_N = a.demand.thrust_N = 7.8;
+  a.tilt_rad = 0.3;
+  REQUIRE_FALSE(check_value(a).has_value());
+  for (double bad : {kNaN, kInf}) {
+    for (int field = 0; field < 7; ++field) {
+      ActuatorSample b = a;
+      double* v[] = {&b.accel_demand_F.x(), &b.accel_limited_F.y(), &b.demand.thrust_N, &b.applied.thrust_N,
+                     &b.demand.torque_B.z(), &b.applied.torque_B.x(), &b.tilt_rad};
+      *v[field] = bad;
+      CAPTURE(bad, field);
+      CHECK(check_value(b) == Reject::non_finite);
+    }
+  }
+  ActuatorSample b = a;
+  b.applied.thrust_N = -0.1;
+  CHECK(check_value(b) == Reject::invalid_value);
+  b = a;
+  b.tilt_rad = -1e-9;
+  CHECK(check_value(b) == Reject::invalid_value);
+  b.tilt_rad = 3.2;
+  CHECK(check_value(b) == Reject::invalid_value);
+  b.tilt_rad = kPi;
+  CHECK_FALSE(check_value(b).has_value());
+}
+
 TEST_CASE("a quaternion off unit norm by more than 1e-6 is rejected, one within it passes", "[sample_check]") {
   RigidBodyState x = honest_state();
   x.q_WB.coeffs() *= 1.0 + 0.9e-6;

@@ -1,5 +1,6 @@
 #include "bsw/agent_runtime.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include "bsw/airframe_record.hpp"
@@ -38,6 +39,7 @@ AgentRuntime::AgentRuntime(const Scenario& s, int index, const RigidBodyState& i
 __attribute__((flatten))
 #endif
 void AgentRuntime::step(std::int64_t k, const LeaderReference* reference) {
+  if (dynamics_ == Dynamics::quadrotor) tilt_ = tilt_of(x_.q_WB);
   for (size_t n = 0; n < neighbors_.size(); ++n) {
     NeighborInput& in = inputs_[n];
     const std::optional<Link::Use> got = links_[n].use(k);
@@ -83,6 +85,8 @@ void edge_errors(const Scenario& s, const std::vector<RigidBodyState>& x, const 
   }
 }
 
+double tilt_of(const Quat& q_WB) { return std::acos(std::clamp((q_WB * Vec3::UnitZ()).z(), -1.0, 1.0)); }
+
 std::optional<ActuatorSample> AgentRuntime::actuators() const {
   if (airframe_->kind() != Dynamics::quadrotor) return std::nullopt;
   ActuatorSample a;
@@ -90,6 +94,7 @@ std::optional<ActuatorSample> AgentRuntime::actuators() const {
   a.accel_limited_F = out_.accel_limited_F;
   if (const auto* c = std::get_if<ThrustTorque>(&out_.command)) a.demand = *c;
   a.applied = static_cast<const QuadrotorAirframe&>(*airframe_).applied();
+  a.tilt_rad = tilt_;
   return a;
 }
 

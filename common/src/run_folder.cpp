@@ -309,16 +309,16 @@ RunFolderWriter::~RunFolderWriter() {
   if (actuators_) std::fclose(actuators_);
 }
 
-void RunFolderWriter::log_actuators(double t, const std::vector<RigidBodyState>& x, const std::vector<ActuatorSample>& a) {
+void RunFolderWriter::log_actuators(double t, const std::vector<const ActuatorSample*>& a) {
   if (s_.dynamics != Dynamics::quadrotor) return;
   if (actuators_ == nullptr) {  // opened by the first sample: a run that logs none has no actuators.csv
     actuators_ = open_or_throw(fs::path(dir_) / "actuators.csv");
     cbuf_ = "t,agent,ux,uy,uz,ux_limited,uy_limited,uz_limited,thrust_demand,thrust,tau_demand_x,tau_demand_y,tau_demand_z,"
             "tau_x,tau_y,tau_z,tilt,saturated\n";
   }
-  for (size_t i = 0; i < a.size() && i < x.size(); ++i) {
-    const ActuatorSample& c = a[i];
-    const double tilt = std::acos(std::clamp((x[i].q_WB * Vec3::UnitZ()).z(), -1.0, 1.0));
+  for (size_t i = 0; i < a.size() && i < s_.agents.size(); ++i) {
+    if (a[i] == nullptr) continue;
+    const ActuatorSample& c = *a[i];
     // saturated: 1 the acceleration was cut (tilt limit or thrust range), 2 the thrust clipped,
     // 4 a torque component clipped.
     int saturated = 0;
@@ -331,7 +331,7 @@ void RunFolderWriter::log_actuators(double t, const std::vector<RigidBodyState>&
     for (const double v : {c.accel_demand_F.x(), c.accel_demand_F.y(), c.accel_demand_F.z(), c.accel_limited_F.x(),
                            c.accel_limited_F.y(), c.accel_limited_F.z(), c.demand.thrust_N, c.applied.thrust_N,
                            c.demand.torque_B.x(), c.demand.torque_B.y(), c.demand.torque_B.z(), c.applied.torque_B.x(),
-                           c.applied.torque_B.y(), c.applied.torque_B.z(), tilt}) {
+                           c.applied.torque_B.y(), c.applied.torque_B.z(), c.tilt_rad}) {
       cbuf_ += ',';
       append_number(cbuf_, v);
     }

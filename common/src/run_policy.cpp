@@ -160,6 +160,45 @@ RunSummary& RunRecorder::finish(Outcome outcome, double wall_time_s) {
 
 // ---------------------------------------------------------------------------------------------
 
+ActuatorRows::ActuatorRows(const TickSchedule& ticks, size_t agents, std::int64_t patience)
+    : ticks_(ticks), n_(agents), patience_(patience) {}
+
+void ActuatorRows::add(size_t agent, std::int64_t k, const ActuatorSample& a) {
+  if (agent >= n_ || k < next_ || k >= ticks_.end() || !ticks_.needed(k)) return;
+  Row& row = rows_[k];
+  if (row.a.empty()) row.k = k, row.a.resize(n_);
+  row.a[agent] = a;
+}
+
+void ActuatorRows::take(std::int64_t recorded, std::vector<Row>* out) {
+  while (!rows_.empty()) {
+    auto it = rows_.begin();
+    const bool full = std::all_of(it->second.a.begin(), it->second.a.end(), [](const auto& a) { return a.has_value(); });
+    if (!full && it->first + patience_ > recorded) return;
+    next_ = it->first + 1;
+    out->push_back(std::move(it->second));
+    rows_.erase(it);
+  }
+}
+
+void ActuatorRows::take_all(std::int64_t end, std::vector<Row>* out) {
+  for (auto it = rows_.begin(); it != rows_.end() && it->first < end;) {
+    next_ = it->first + 1;
+    out->push_back(std::move(it->second));
+    it = rows_.erase(it);
+  }
+}
+
+bool ActuatorRows::complete_before(std::int64_t end) const {
+  for (const auto& [k, row] : rows_) {
+    if (k >= end) break;
+    for (const auto& a : row.a) {
+      if (!a) return false;
+    }
+  }
+  return true;
+}
+
 SwarmTracker::SwarmTracker(const Scenario& s, const TickSchedule& ticks, bool lockstep)
     : s_(s), ticks_(ticks), lockstep_(lockstep), views_(s.agents.size()), live_(s.agents.size()),
       // Enough history to align agents whose steps are up to 10 s apart (real time, no common start).

@@ -71,6 +71,16 @@ std::optional<Reject> check_value(const NeighborBroadcast& b) {
   return std::nullopt;
 }
 
+std::optional<Reject> check_value(const ActuatorSample& a) {
+  if (!finite(a.accel_demand_F) || !finite(a.accel_limited_F) || !std::isfinite(a.demand.thrust_N) ||
+      !std::isfinite(a.applied.thrust_N) || !finite(a.demand.torque_B) || !finite(a.applied.torque_B) ||
+      !std::isfinite(a.tilt_rad)) {
+    return Reject::non_finite;
+  }
+  if (a.applied.thrust_N < 0.0 || a.tilt_rad < 0.0 || a.tilt_rad > kPi) return Reject::invalid_value;
+  return std::nullopt;
+}
+
 std::optional<Reject> check_value(const LeaderReference& r, double scale) {
   if (!finite(r.p_W) || !finite(r.v_W) || !finite(r.a_W) || !finite(r.q_WD) || !finite(r.omega_D) ||
       !finite(r.domega_D) || !std::isfinite(scale)) {

@@ -82,7 +82,7 @@ RunSummary simulate(const Scenario& s, const SimOptions& opt) {
   Simulation sim(s, opt.commands);
   Outcome outcome = Outcome::completed;
   const bool log_actuators = writer && s.dynamics == Dynamics::quadrotor;
-  std::vector<RigidBodyState> x_logged;
+  std::vector<const ActuatorSample*> rows;
   for (std::int64_t k = 0;; ++k) {
     // A LAND that took effect ends the run kLandSettle_s later, or at its end if that comes first.
     const std::int64_t land_stop = sim.land_stop();
@@ -95,11 +95,13 @@ RunSummary simulate(const Scenario& s, const SimOptions& opt) {
       outcome = stopping ? Outcome::interrupted : land_stop >= 0 ? Outcome::landed : Outcome::completed;
       break;
     }
-    const bool logged = log_actuators && ticks.needed(k);
-    if (logged) x_logged = sim.states();
     sim.step();
-    // The command computed at t_k and held over the next period, beside the attitude at t_k.
-    if (logged) writer->log_actuators(tick_time(k, s.rates.control_hz), x_logged, sim.actuators());
+    // The command computed at t_k and held over the next period, beside the tilt at t_k.
+    if (log_actuators && ticks.needed(k)) {
+      rows.clear();
+      for (const ActuatorSample& a : sim.actuators()) rows.push_back(&a);
+      writer->log_actuators(tick_time(k, s.rates.control_hz), rows);
+    }
   }
   RunSummary& summary = rec.finish(outcome, std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count());
   if (writer) writer->finish(summary);

@@ -28,6 +28,31 @@ void fill_truth(v1::SimTruth& t, int id, std::uint64_t step, double stamp, const
   fill(t.omega_B(), x.omega_B);
 }
 
+void fill_actuators(v1::ActuatorReport& o, int id, std::uint64_t step, double stamp, const ActuatorSample& a) {
+  o.agent_id(static_cast<std::uint32_t>(id));
+  o.step(step);
+  o.stamp_s(stamp);
+  fill(o.accel_demand_F(), a.accel_demand_F);
+  fill(o.accel_limited_F(), a.accel_limited_F);
+  o.thrust_demand_N(a.demand.thrust_N);
+  o.thrust_N(a.applied.thrust_N);
+  fill(o.torque_demand_B(), a.demand.torque_B);
+  fill(o.torque_B(), a.applied.torque_B);
+  o.tilt_rad(a.tilt_rad);
+}
+
+ActuatorSample from_actuators(const v1::ActuatorReport& r) {
+  ActuatorSample a;
+  a.accel_demand_F = from_idl(r.accel_demand_F());
+  a.accel_limited_F = from_idl(r.accel_limited_F());
+  a.demand.thrust_N = r.thrust_demand_N();
+  a.applied.thrust_N = r.thrust_N();
+  a.demand.torque_B = from_idl(r.torque_demand_B());
+  a.applied.torque_B = from_idl(r.torque_B());
+  a.tilt_rad = r.tilt_rad();
+  return a;
+}
+
 RigidBodyState from_truth(const v1::SimTruth& t) {
   RigidBodyState x;
   x.p_W = from_idl(t.position_W());

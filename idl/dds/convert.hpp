@@ -9,6 +9,7 @@
 #include <optional>
 
 #include "bearingswarm.h"
+#include "bsw/agent_runtime.hpp"
 #include "bsw/control.hpp"
 #include "bsw/reference.hpp"
 #include "bsw/airframe.hpp"
@@ -35,6 +36,9 @@ void fill_reference(v1::LeaderReference& o, int id, std::uint64_t step, double s
 LeaderReference from_reference(const v1::LeaderReference& r);
 
 void fill_measurement(v1::NeighborMeasurement& m, int neighbor_id, const NeighborInput& in);
+
+void fill_actuators(v1::ActuatorReport& o, int id, std::uint64_t step, double stamp, const ActuatorSample& a);
+ActuatorSample from_actuators(const v1::ActuatorReport& r);
 
 v1::LoopHealth to_health(StepStatus s);
 OperatorCommand from_idl(v1::CommandKind k);

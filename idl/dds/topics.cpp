@@ -18,7 +18,7 @@ constexpr std::array<std::array<const char*, 2>, 3> kCommand{{
 constexpr std::array<std::array<const char*, 2>, 3> kSummary{{
     {"bsw.summary", "bsw.summary"}, {"bsw.summary", "bsw.summary"}, {"bsw.summary", "bsw.summary"}}};
 
-const std::array<TopicSpec, 7> kTopics{{
+const std::array<TopicSpec, 8> kTopics{{
     {Topic::state, "bsw/v1/agent/{id}/state", "bearingswarm::v1::AgentState", kData},
     {Topic::measurements, "bsw/v1/agent/{id}/measurements", "bearingswarm::v1::Measurements", kData},
     {Topic::truth, "bsw/v1/sim/agent/{id}/truth", "bearingswarm::v1::SimTruth", kData},
@@ -26,11 +26,12 @@ const std::array<TopicSpec, 7> kTopics{{
     {Topic::reference, "bsw/v1/leader/{id}/reference", "bearingswarm::v1::LeaderReference", kReference},
     {Topic::command, "bsw/v1/swarm/command", "bearingswarm::v1::SwarmCommand", kCommand},
     {Topic::summary, "bsw/v1/monitor/summary", "bearingswarm::v1::MonitorSummary", kSummary},
+    {Topic::actuators, "bsw/v1/agent/{id}/actuators", "bearingswarm::v1::ActuatorReport", kData},
 }};
 
 }  // namespace
 
-const std::array<TopicSpec, 7>& topic_registry() { return kTopics; }
+const std::array<TopicSpec, 8>& topic_registry() { return kTopics; }
 
 const TopicSpec& spec(Topic t) { return kTopics[static_cast<std::size_t>(t)]; }
 

@@ -15,7 +15,7 @@ namespace bsw::dds {
 
 namespace v1 = bearingswarm::v1;
 
-enum class Topic { state, measurements, truth, status, reference, command, summary };
+enum class Topic { state, measurements, truth, status, reference, command, summary, actuators };
 
 /// The run's clock, which decides the data topics' QoS: lockstep must lose nothing, real time
 /// wants only the newest sample.
@@ -37,7 +37,7 @@ struct TopicSpec {
 };
 
 /// Every topic, in the order of enum Topic.
-const std::array<TopicSpec, 7>& topic_registry();
+const std::array<TopicSpec, 8>& topic_registry();
 const TopicSpec& spec(Topic t);
 
 /// The topic's name for agent `id`; throws std::invalid_argument when `id` is kSwarmWide for a
@@ -55,6 +55,7 @@ template <> struct Wire<Topic::status> { using type = v1::AgentStatus; using pub
 template <> struct Wire<Topic::reference> { using type = v1::LeaderReference; using pubsub = v1::LeaderReferencePubSubType; };
 template <> struct Wire<Topic::command> { using type = v1::SwarmCommand; using pubsub = v1::SwarmCommandPubSubType; };
 template <> struct Wire<Topic::summary> { using type = v1::MonitorSummary; using pubsub = v1::MonitorSummaryPubSubType; };
+template <> struct Wire<Topic::actuators> { using type = v1::ActuatorReport; using pubsub = v1::ActuatorReportPubSubType; };
 template <Topic K> using WireType = typename Wire<K>::type;
 
 }  // namespace bsw::dds

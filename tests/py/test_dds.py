@@ -130,9 +130,16 @@ class TestQuadrotorLockstep:
         tilt = np.degrees(np.arccos(np.clip(b3z, -1, 1)))
         assert np.nanmax(tilt) > 10.0
         assert np.nanmax(np.abs(a["wz"])) > 0.05
-        # A DDS run folder has no actuators.csv: the agents do not publish their actuators yet.
-        assert not (runs["dir"] / "dds" / "actuators.csv").exists()
-        assert (runs["dir"] / "inproc" / "actuators.csv").exists()
+        # The quadrotors' demands and applied commands crossed DDS (bsw/v1/agent/<id>/actuators).
+        tilt = read_run(runs["dir"] / "dds").actuators.values["tilt"]
+        assert np.nanmax(tilt) > np.radians(10.0)
+
+    def test_actuators_csv_is_identical_byte_for_byte(self, runs):
+        dds = runs["dir"] / "dds" / "actuators.csv"
+        assert dds.exists()
+        assert first_difference(dds, runs["dir"] / "inproc" / "actuators.csv") is None
+        rows = dds.read_text().count("\n") - 1
+        assert rows == 4 * self.DURATION * 100  # every agent at every logged tick but the last (100 Hz)
 
     def test_no_process_killed_no_shared_memory_left(self, runs):
         assert_no_leftovers(runs["leftovers"])

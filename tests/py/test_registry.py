@@ -31,8 +31,8 @@ def qos_profiles(source_dir):
 
 def test_every_topic_endpoint_and_clock_has_a_row(registry):
     names = {r["name"] for r in registry}
-    assert len(names) == 7
-    assert len(registry) == 7 * 3 * 2
+    assert len(names) == 8
+    assert len(registry) == 8 * 3 * 2
 
 
 def test_every_profile_named_is_in_the_qos_file_as_the_right_kind(registry, qos_profiles):
@@ -53,7 +53,7 @@ def test_the_lockstep_loses_nothing(registry):
     # Under the simulated clock every data topic is reliable and transient-local at both ends, or
     # the lockstep would stall on a lost step (or a late joiner would miss step 0).
     for r in registry:
-        if r["timing"] == "lockstep" and r["name"].split("/")[-1] in ("state", "truth", "measurements", "reference"):
+        if r["timing"] == "lockstep" and r["name"].split("/")[-1] in ("state", "truth", "measurements", "reference", "actuators"):
             assert (r["reliability"], r["durability"]) == ("reliable", "transient_local"), r
 
 

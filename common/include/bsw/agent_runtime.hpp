@@ -36,7 +36,11 @@ struct ActuatorSample {
   Vec3 accel_limited_F = Vec3::Zero();  ///< after the thrust range and the tilt limit [m/s^2]
   ThrustTorque demand;                  ///< the cascade's command, unclipped
   ThrustTorque applied;                 ///< clipped to the airframe's limits
+  double tilt_rad = 0.0;                ///< the airframe's tilt when the command was computed (tilt_of)
 };
+
+/// The angle between a body's z axis and the world's [rad], in [0, pi].
+double tilt_of(const Quat& q_WB);
 
 /// Integer control ticks map to time in one way everywhere: t_k = k / control_hz.
 inline double tick_time(std::int64_t k, double control_hz) { return static_cast<double>(k) / control_hz; }
@@ -102,6 +106,7 @@ class AgentRuntime {
   std::vector<NeighborRates> rates_;
   std::int64_t coast_steps_;           // kCoastLimit_s in control steps
   std::int64_t holding_ = 0;           // consecutive steps in StepStatus::hold
+  double tilt_ = 0.0;                  // the quadrotor's tilt at the last step's start
 };
 
 /// Per-edge errors at one instant, for edge e of the scenario's graph (i < j):

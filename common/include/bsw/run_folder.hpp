@@ -108,10 +108,11 @@ class RunFolderWriter {
   /// `present` flag is false are left out (a lost agent leaves a gap).
   void log(double t, const std::vector<RigidBodyState>& x, const Quat& q_WD, const std::vector<EdgeError>& errors,
            const std::vector<bool>* present = nullptr);
-  /// A quadrotor's actuators at time t (actuators.csv, quadrotor scenarios only): the command
-  /// computed at t and held over the next control period, and each airframe's tilt at t, from x.
+  /// The quadrotors' actuators at time t (actuators.csv, quadrotor scenarios only): each agent's
+  /// command computed at t and held over the next control period, and its airframe's tilt at t.
+  /// `a` is indexed by agent; a null entry (an agent whose sample never came) leaves a gap.
   /// Written by the caller's thread.
-  void log_actuators(double t, const std::vector<RigidBodyState>& x, const std::vector<ActuatorSample>& a);
+  void log_actuators(double t, const std::vector<const ActuatorSample*>& a);
   /// Writes every queued sample, closes the CSVs and writes summary.json. Throws on I/O errors.
   void finish(const RunSummary& summary);
   const std::string& dir() const { return dir_; }

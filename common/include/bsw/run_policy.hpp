@@ -176,6 +176,34 @@ class RunRecorder {
   double max_bearing_ = 0.0, max_attitude_ = 0.0;
 };
 
+/// The quadrotors' actuator samples as the monitor hears them (actuators.csv), gathered per logged
+/// tick and handed out in tick order: a tick once every agent has sent its sample of it, or once
+/// the recorder has sampled `patience` ticks beyond it (an agent lost, a best-effort sample
+/// dropped: its row is left out), and every tick still held at the end. Ticks the schedule does
+/// not log, the run's last tick (no command follows it) and ticks already handed out are ignored.
+class ActuatorRows {
+ public:
+  ActuatorRows(const TickSchedule& ticks, size_t agents, std::int64_t patience);
+  void add(size_t agent, std::int64_t k, const ActuatorSample& a);
+  struct Row {
+    std::int64_t k = 0;
+    std::vector<std::optional<ActuatorSample>> a;  // by agent
+  };
+  /// Appends the ticks that are ready once the recorder has sampled tick `recorded`, in order.
+  void take(std::int64_t recorded, std::vector<Row>* out);
+  /// Appends every tick held before tick `end` (the recorder's last), in order.
+  void take_all(std::int64_t end, std::vector<Row>* out);
+  /// Whether every tick held before `end` is complete (the end can wait for the rest).
+  bool complete_before(std::int64_t end) const;
+
+ private:
+  const TickSchedule& ticks_;
+  size_t n_;
+  std::int64_t patience_;
+  std::map<std::int64_t, Row> rows_;
+  std::int64_t next_ = 0;  // ticks before it were handed out
+};
+
 /// What the monitor hears of the swarm, and the policy that turns it into samples. DDS-free: the
 /// monitor feeds it from its listeners (under its own lock) and polls it from its loop. Times are
 /// seconds on the caller's steady clock.

@@ -22,6 +22,7 @@
 #include <optional>
 #include <string>
 
+#include "bsw/agent_runtime.hpp"
 #include "bsw/airframe.hpp"
 #include "bsw/control.hpp"
 
@@ -83,6 +84,8 @@ std::optional<Reject> check_header(std::uint64_t sender, std::uint64_t step, dou
 std::optional<Reject> check_value(const RigidBodyState& x);
 std::optional<Reject> check_value(const NeighborBroadcast& b);
 std::optional<Reject> check_value(const LeaderReference& r, double scale);
+/// Finite numbers, a thrust that is not negative and a tilt within [0, pi].
+std::optional<Reject> check_value(const ActuatorSample& a);
 bool is_unit(const Quat& q);
 
 /// Rejections counted by cause. Not thread-safe: the caller holds the lock of what it protects.
