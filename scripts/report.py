@@ -712,6 +712,7 @@ def section_scenario(run):
              ["schedule: origin [m]", vector(schedule["origin"])],
              ["schedule: initial_scale", num(schedule["initial_scale"])],
              ["schedule: initial heading [°]", degrees(schedule["initial_heading_rad"])],
+             ["schedule: path (SI units)", inline(schedule["path"]) if schedule["path"] else "none: the base velocity"],
              ["thresholds: final", named(sc["thresholds"]["final"])]]
     agents = sc["agents"]
     shared = {k for k in AGENT_SETTINGS if agents and all(a[k] == agents[0][k] for a in agents)}

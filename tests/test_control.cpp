@@ -712,6 +712,41 @@ TEST_CASE("Rotating-frame terms: the square's 90 degree turn keeps its bearings 
   CHECK(r.phases[4].max_bearing_error_end < 2e-5);
 }
 
+TEST_CASE("Waypoints: the square flies a slalom through them and comes to rest at the last, its bearings within 2e-4 with both extensions", "[simulation][rotating][path]") {
+  Scenario s = load_scenario(std::string(BSW_SOURCE_DIR) + "/scenarios/waypoints.yaml");
+  REQUIRE(s.schedule.path.shape == Path::Shape::waypoints);
+  const auto fly = [](const Scenario& sc, double from) {
+    Simulation sim(sc);
+    double worst = 0.0;
+    while (sim.time() < sc.duration_s - 1e-9) {
+      sim.step();
+      if (sim.time() >= from && sim.tick() % 10 == 0) {
+        for (const EdgeError& e : sim.errors()) worst = max_keep_nan(worst, e.bearing);
+      }
+    }
+    return std::pair{worst, sim.states()};
+  };
+  const RunSummary r = simulate(s, {});
+  CHECK(r.pass());
+  // Measured 8.8e-5 at worst once under way (at 107.6 s, in the climb); 1.24e-2 without the
+  // attitude feed-forward; 0.36 under (22) and (34).
+  const auto [worst, end] = fly(s, 40.0);
+  CHECK(worst < 2e-4);
+  // At rest at the last waypoint, 2 m higher, heading along the spline's last tangent.
+  const auto& last = s.schedule.path.points.back();
+  const Vec3 rest = s.schedule.origin_W + Vec3(last[0], last[1], -2.0);
+  CHECK((end[0].p_W - rest).norm() < 1e-3);
+  CHECK(end[0].v_W.norm() < 1e-4);
+  CHECK(std::abs(std::remainder(yaw_of(end[0].q_WB) - evaluate(s.schedule, 240.0).heading, 2.0 * kPi)) < 1e-4);
+  s.sync.accel_feedforward = 0.0;
+  const auto [lag, _l] = fly(s, 40.0);
+  s.formation.rotating_frame = false;
+  const auto [paper, _p] = fly(s, 40.0);
+  INFO("waypoints from 40 s: both extensions " << worst << ", rotating-frame terms only " << lag << ", (22) and (34) " << paper);
+  CHECK(lag > 5e-3);
+  CHECK(paper > 0.3);
+}
+
 TEST_CASE("Rotating-frame terms and the attitude feed-forward on the quadrotor: the square's turn within 1e-3", "[simulation][rotating][quadrotor]") {
   // The terms take the formation frame's angular acceleration from the heading acceleration the
   // cascade was asked (ControllerOutput::heading_accel), not from the whole omega_dot, whose tilt

@@ -392,6 +392,104 @@ TEST_CASE("A path: the circle and the figure eight start from rest, their deriva
   }
 }
 
+TEST_CASE("A path through waypoints: through every one in order, its acceleration continuous, the heading the tangent's, at rest at the last", "[reference][path]") {
+  Schedule s;
+  s.origin_W = Vec3(1.0, -2.0, -3.0);
+  s.initial_heading = 0.3;
+  s.path.speed_m_s = 0.5;
+  s.path.ramp_s = 10.0;
+  s.path.start_s = 5.0;
+  // A slalom, then a turn of more than half a circle and back: the heading must leave atan2's range.
+  set_waypoints(&s.path, {{8.0, 4.0}, {14.0, 9.0}, {20.0, 4.0}, {16.0, -2.0}, {10.0, -1.0}, {4.0, -6.0}, {-1.0, -3.0}, {-3.0, 3.0}}, s.initial_heading);
+  REQUIRE(s.path.shape == Path::Shape::waypoints);
+  const double length = s.path.end();
+  double chords = std::hypot(8.0, 4.0);
+  for (size_t k = 1; k < s.path.points.size(); ++k) {
+    chords += std::hypot(s.path.points[k][0] - s.path.points[k - 1][0], s.path.points[k][1] - s.path.points[k - 1][1]);
+  }
+  CHECK(length == Approx(chords).epsilon(1e-14));
+  // At rest until start_s, along the initial heading.
+  const FormationState f0 = evaluate(s, 0.0);
+  CHECK(f0.origin == s.origin_W);
+  CHECK(f0.origin_dot.norm() + f0.origin_ddot.norm() + std::abs(f0.heading_dot) == 0.0);
+  CHECK(f0.heading == Approx(s.initial_heading).epsilon(1e-15));
+  // The time it comes to rest: the ramps take w T / 2 each, the cruise the rest.
+  const double t_rest = s.path.start_s + s.path.ramp_s + length / s.path.speed_m_s;
+  // Every waypoint is on the path, in order: the closest approach to each, searched at 10 ms, is
+  // within the step's travel, and the times increase.
+  double t_prev = 0.0;
+  for (const auto& q : s.path.points) {
+    const Vec3 w = s.origin_W + Vec3(q[0], q[1], 0.0);
+    double best = INFINITY, t_best = 0.0;
+    for (double t = t_prev; t <= t_rest + 1.0; t += 0.01) {
+      const double d = (evaluate(s, t).origin - w).norm();
+      if (d < best) best = d, t_best = t;
+    }
+    INFO("waypoint " << q[0] << ", " << q[1]);
+    CHECK(best < 0.003);
+    CHECK(t_best > t_prev);
+    t_prev = t_best;
+  }
+  // At rest at the last waypoint from t_rest on, holding its heading.
+  const Vec3 last = s.origin_W + Vec3(s.path.points.back()[0], s.path.points.back()[1], 0.0);
+  for (const double t : {t_rest + 1e-9, t_rest + 50.0}) {  // (t_rest itself, rounded, may fall a hair before)
+    const FormationState f = evaluate(s, t);
+    CHECK((f.origin - last).norm() < 1e-9);
+    CHECK(f.origin_dot.norm() + f.origin_ddot.norm() + std::abs(f.heading_dot) + std::abs(f.heading_ddot) == 0.0);
+    CHECK(f.heading == evaluate(s, t_rest + 100.0).heading);
+  }
+  // Derivatives consistent (central differences) in the ramps, at cruise, and across the knots.
+  const double h = 1e-4;
+  std::vector<double> times = {5.5, 12.0, 14.99, 15.0, 15.01, t_rest - 9.0, t_rest - 0.5};
+  for (size_t k = 1; k < s.path.spline.s.size() - 1; ++k) {
+    // the knot's time at cruise: phi = w (t - start - T/2)
+    const double t_knot = s.path.start_s + 0.5 * s.path.ramp_s + s.path.spline.s[k] / s.path.speed_m_s;
+    for (const double dt : {-0.01, 0.0, 0.01}) times.push_back(t_knot + dt);
+  }
+  for (size_t n = 0; n < times.size(); ++n) {
+    const double t = times[n];
+    const FormationState a = evaluate(s, t - h), b = evaluate(s, t), c = evaluate(s, t + h);
+    INFO("t " << t);
+    CHECK(((c.origin - a.origin) / (2 * h) - b.origin_dot).norm() < 1e-6);
+    CHECK(((c.origin_dot - a.origin_dot) / (2 * h) - b.origin_ddot).norm() < 1e-6);
+    // On a knot the heading acceleration steps, and the central difference is off by about
+    // h |step| / 4 (measured steps up to 0.03 rad/s^2).
+    const bool on_knot = n >= 7 && (n - 7) % 3 == 1;
+    CHECK(std::abs(angle_between(c.heading, a.heading) / (2 * h) - b.heading_dot) < (on_knot ? 2e-6 : 1e-7));
+    CHECK(b.origin.z() == s.origin_W.z());
+    CHECK(std::abs(angle_between(std::atan2(b.origin_dot.y(), b.origin_dot.x()), b.heading)) < 1e-9);
+  }
+  // Continuous at 10 ms everywhere: no step in the acceleration, the heading or its rate (the
+  // heading acceleration steps at the knots, where the spline's third derivative does). The speed
+  // stays near the chord rate.
+  double worst_jump = 0.0, worst_turn = 0.0, worst_rate_jump = 0.0, fastest = 0.0, slowest = INFINITY;
+  FormationState prev = f0;
+  for (int k = 1; k <= static_cast<int>((t_rest + 10.0) * 100.0); ++k) {
+    const double t = 0.01 * k;
+    const FormationState f = evaluate(s, t);
+    worst_jump = std::max(worst_jump, (f.origin_ddot - prev.origin_ddot).norm());
+    worst_turn = std::max(worst_turn, std::abs(f.heading - prev.heading));
+    worst_rate_jump = std::max(worst_rate_jump, std::abs(f.heading_dot - prev.heading_dot));
+    if (t > s.path.start_s + s.path.ramp_s && t < t_rest - s.path.ramp_s) {
+      fastest = std::max(fastest, f.origin_dot.norm());
+      slowest = std::min(slowest, f.origin_dot.norm());
+    }
+    prev = f;
+  }
+  INFO("speed at cruise " << slowest << " - " << fastest << " m/s, largest steps per 10 ms: acceleration " << worst_jump
+       << ", heading " << worst_turn << ", heading rate " << worst_rate_jump);
+  CHECK(worst_jump < 2e-3);
+  CHECK(worst_turn < 3e-3);  // 0.2 rad/s at the sharpest: the heading never wraps
+  CHECK(worst_rate_jump < 5e-4);
+  CHECK(slowest > 0.4);
+  CHECK(fastest < 0.6);
+  // The heading turned past pi from the start: the path's own net turn, unwrapped.
+  const double net = evaluate(s, t_rest).heading - s.initial_heading;
+  const Vec3 v_end = evaluate(s, t_rest - 1.0).origin_dot;
+  CHECK(std::abs(std::remainder(net + s.initial_heading - std::atan2(v_end.y(), v_end.x()), 2.0 * kPi)) < 1e-6);
+  CHECK(std::abs(net) > kPi);
+}
+
 TEST_CASE("A path: the loader reads schedule.path and refuses what cannot go with it", "[reference][path][scenario]") {
   const Scenario s = load_scenario(std::string(BSW_SOURCE_DIR) + "/scenarios/circle.yaml");
   CHECK(s.schedule.path.shape == Path::Shape::circle);
@@ -403,7 +501,7 @@ TEST_CASE("A path: the loader reads schedule.path and refuses what cannot go wit
   CHECK(load_scenario(std::string(BSW_SOURCE_DIR) + "/scenarios/square.yaml").schedule.path.shape == Path::Shape::none);
   const std::string base = test::shipped_scenario("circle.yaml");
   const auto answer = [&](const std::string& a, const std::string& b) { return test::loader_answer(base, a, b, "c.yaml"); };
-  CHECK_THAT(answer("shape: circle", "shape: spiral"), Catch::Contains("schedule.path.shape: expected circle or figure_eight, got 'spiral'"));
+  CHECK_THAT(answer("shape: circle", "shape: spiral"), Catch::Contains("schedule.path.shape: expected circle, figure_eight or waypoints, got 'spiral'"));
   CHECK_THAT(answer("radius: 10.0", "radius: -1"), Catch::Contains("schedule.path.radius: must be positive"));
   CHECK_THAT(answer("speed: 0.5", "speed: 0"), Catch::Contains("schedule.path.speed: must be positive"));
   CHECK_THAT(answer("turn: right", "turn: up"), Catch::Contains("schedule.path.turn: expected right or left, got 'up'"));
@@ -425,4 +523,22 @@ TEST_CASE("A path: the loader reads schedule.path and refuses what cannot go wit
   CHECK_THAT(answer("accel_feedforward: 1}", "accel_feedforward: 1}\n  leader_attitude: {kq: 1.0, accel_feedforward: 1}"),
              Catch::Contains("gains.leader_attitude.accel_feedforward: unknown key"));
   CHECK(answer("accel_feedforward: 1}", "accel_feedforward: 0.5}") == "accepted");
+  // Waypoints: the loader's own refusals, and set_waypoints' reasons under schedule.path.
+  const std::string wp = test::shipped_scenario("waypoints.yaml");
+  const auto w = [&](const std::string& a, const std::string& b) { return test::loader_answer(wp, a, b, "w.yaml"); };
+  const std::string pts = "points: [[8.0, 3.0], [14.0, 8.0], [20.0, 3.0], [26.0, -3.0], [32.0, 0.0]]";
+  CHECK(w(pts, pts) == "accepted");
+  CHECK_THAT(w(pts, "points: []"), Catch::Contains("schedule.path.points: expected a non-empty list of [x, y] points"));
+  CHECK_THAT(w(pts, "points: [[8.0, 3.0, 1.0]]"), Catch::Contains("schedule.path.points[0]: expected [x, y]"));
+  CHECK_THAT(w(pts, "points: [[8.0, 3.0], [8.0, 3.0]]"), Catch::Contains("schedule.path: waypoint 2 is less than 1 mm from waypoint 1"));
+  CHECK_THAT(w(pts, "points: [[0.0, 0.0]]"), Catch::Contains("schedule.path: waypoint 1 is less than 1 mm from the start"));
+  CHECK_THAT(w(pts, "points: [[5.0, 0.0]]"), Catch::Contains("schedule.path: the path (5 m) is shorter than its two ramps at full speed (speed x ramp_s = 6 m)"));
+  // Back on itself: the spline must nearly stop to turn round.
+  CHECK_THAT(w(pts, "points: [[10.0, 0.0], [0.0, 0.01]]"), Catch::Contains("schedule.path: the spline through these waypoints nearly stops"));
+  CHECK_THAT(w("speed: 0.3", "speed: -0.3"), Catch::Contains("schedule.path.speed: must be positive"));
+  CHECK_THAT(w("speed: 0.3", "speed: 0.3, size: 2"), Catch::Contains("schedule.path.size: unknown key"));
+  const Scenario sw = load_scenario(std::string(BSW_SOURCE_DIR) + "/scenarios/waypoints.yaml");
+  CHECK(sw.schedule.path.shape == Path::Shape::waypoints);
+  CHECK(sw.schedule.path.points.size() == 5);
+  CHECK(sw.schedule.path.end() == Approx(39.36).epsilon(1e-3));
 }

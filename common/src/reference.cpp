@@ -5,6 +5,7 @@
 #include <charconv>
 #include <limits>
 #include <cmath>
+#include <cstdio>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -91,6 +92,7 @@ double Path::rate() const {
   switch (shape) {
     case Shape::circle: return speed_m_s / radius_m;
     case Shape::figure_eight: return 2.0 * kPi / period_s;
+    case Shape::waypoints: return speed_m_s;
     case Shape::none: break;
   }
   return 0.0;
@@ -100,6 +102,7 @@ const char* to_string(Path::Shape s) {
   switch (s) {
     case Path::Shape::circle: return "circle";
     case Path::Shape::figure_eight: return "figure_eight";
+    case Path::Shape::waypoints: return "waypoints";
     case Path::Shape::none: break;
   }
   return "none";
@@ -114,6 +117,24 @@ void path_parameter(const Path& p, double t_run, double* phi, double* dphi, doub
   if (t <= 0.0) {
     *phi = 0.0, *dphi = 0.0, *ddphi = 0.0;
     return;
+  }
+  if (const double end = p.end(); end > 0.0) {
+    // A path that ends: the rate falls over the last ramp_s as it rose (set_waypoints checked
+    // that end >= w T), and phi comes to rest at its end.
+    const double t_down = T + (end - w * T) / w;
+    if (t >= t_down + T) {
+      *phi = end, *dphi = 0.0, *ddphi = 0.0;
+      return;
+    }
+    if (t > t_down && T > 0.0) {
+      const double u = (t - t_down) / T, u4 = u * u * u * u;
+      double s, ds, dds;
+      smoothstep(u, &s, &ds, &dds);
+      *phi = end - 0.5 * w * T + w * T * (u - u4 * (u * u - 3.0 * u + 2.5));
+      *dphi = w * (1.0 - s);
+      *ddphi = -w * ds / T;
+      return;
+    }
   }
   if (t >= T) {
     *phi = w * (t - 0.5 * T), *dphi = w, *ddphi = 0.0;
@@ -133,8 +154,53 @@ struct PlaneCurve {
   Eigen::Vector2d c, d1, d2;
   double theta = 0.0, dtheta = 0.0, ddtheta = 0.0;
 };
+/// The tangent's angle, continuous along the path: `raw` (atan2's, in (-pi, pi]) taken to the turn
+/// nearest the unwrapped angle `near`.
+double unwrap_near(double raw, double near) { return near + std::remainder(raw - near, 2.0 * kPi); }
+
+/// The waypoint spline at chord length s: the point and its first three derivatives.
+void spline_at(const Path::Spline& sp, double s, size_t* seg, Eigen::Vector2d* c, Eigen::Vector2d* d1, Eigen::Vector2d* d2,
+               Eigen::Vector2d* d3) {
+  s = std::clamp(s, 0.0, sp.s.back());
+  const size_t i = std::min<size_t>(sp.s.size() - 2, static_cast<size_t>(std::upper_bound(sp.s.begin(), sp.s.end(), s) - sp.s.begin()) - 1);
+  const double h = sp.s[i + 1] - sp.s[i], a = sp.s[i + 1] - s, b = s - sp.s[i];
+  for (int d = 0; d < 2; ++d) {
+    const double m0 = sp.m[i][static_cast<size_t>(d)], m1 = sp.m[i + 1][static_cast<size_t>(d)];
+    const double y0 = sp.y[i][static_cast<size_t>(d)], y1 = sp.y[i + 1][static_cast<size_t>(d)];
+    (*c)(d) = m0 * a * a * a / (6.0 * h) + m1 * b * b * b / (6.0 * h) + (y0 / h - m0 * h / 6.0) * a + (y1 / h - m1 * h / 6.0) * b;
+    (*d1)(d) = -m0 * a * a / (2.0 * h) + m1 * b * b / (2.0 * h) + (y1 - y0) / h - (m1 - m0) * h / 6.0;
+    (*d2)(d) = m0 * a / h + m1 * b / h;
+    (*d3)(d) = (m1 - m0) / h;
+  }
+  *seg = i;
+}
+
+/// The tangent's angle and its first two derivatives by the parameter, from the curve's first
+/// three derivatives; `theta` is atan2's.
+void tangent_angle(const Eigen::Vector2d& d1, const Eigen::Vector2d& d2, const Eigen::Vector2d& d3, double* theta, double* dtheta,
+                   double* ddtheta) {
+  *theta = std::atan2(d1.y(), d1.x());
+  const double n = d1.x() * d2.y() - d1.y() * d2.x(), d = d1.squaredNorm();
+  const double dn = d1.x() * d3.y() - d1.y() * d3.x(), dd = 2.0 * d1.dot(d2);
+  *dtheta = n / d;
+  *ddtheta = (dn * d - n * dd) / (d * d);
+}
+
 PlaneCurve curve_at(const Path& p, double phi) {
   PlaneCurve k;
+  if (p.shape == Path::Shape::waypoints) {
+    const Path::Spline& sp = p.spline;
+    size_t i = 0;
+    Eigen::Vector2d d3;
+    const double s = std::clamp(phi, 0.0, sp.s.back());
+    spline_at(sp, s, &i, &k.c, &k.d1, &k.d2, &d3);
+    tangent_angle(k.d1, k.d2, d3, &k.theta, &k.dtheta, &k.ddtheta);
+    // Unwrapped against the sampled angle just before s in its segment.
+    const double h = sp.s[i + 1] - sp.s[i];
+    const int j = std::clamp(static_cast<int>((s - sp.s[i]) / h * Path::kThetaSamples), 0, Path::kThetaSamples - 1);
+    k.theta = unwrap_near(k.theta, sp.theta[i * Path::kThetaSamples + static_cast<size_t>(j)]);
+    return k;
+  }
   const double sn = std::sin(phi), cs = std::cos(phi);
   if (p.shape == Path::Shape::circle) {
     const double r = p.radius_m, turn = p.left ? -1.0 : 1.0;  // right: towards +y, the heading increasing (z down)
@@ -152,14 +218,85 @@ PlaneCurve curve_at(const Path& p, double phi) {
   k.d1 = {a * cs, a * c2};
   k.d2 = {-a * sn, -2.0 * a * s2};
   const Eigen::Vector2d d3(-a * cs, -4.0 * a * c2);
+  tangent_angle(k.d1, k.d2, d3, &k.theta, &k.dtheta, &k.ddtheta);
   k.theta = std::atan2(k.d1.x(), -k.d1.y()) - 0.5 * kPi;
-  const double n = k.d1.x() * k.d2.y() - k.d1.y() * k.d2.x(), d = k.d1.squaredNorm();
-  const double dn = k.d1.x() * d3.y() - k.d1.y() * d3.x(), dd = 2.0 * k.d1.dot(k.d2);
-  k.dtheta = n / d;
-  k.ddtheta = (dn * d - n * dd) / (d * d);
   return k;
 }
 }  // namespace
+
+void set_waypoints(Path* p, std::vector<std::array<double, 2>> points, double initial_heading) {
+  if (points.empty()) throw std::invalid_argument("needs at least one waypoint");
+  Path::Spline sp;
+  sp.y.push_back({0.0, 0.0});
+  sp.s.push_back(0.0);
+  for (size_t k = 0; k < points.size(); ++k) {
+    const double dx = points[k][0] - sp.y.back()[0], dy = points[k][1] - sp.y.back()[1], h = std::hypot(dx, dy);
+    if (!(h >= 1e-3)) {
+      throw std::invalid_argument("waypoint " + std::to_string(k + 1) + " is less than 1 mm from " +
+                                  (k == 0 ? std::string("the start") : "waypoint " + std::to_string(k)));
+    }
+    sp.s.push_back(sp.s.back() + h);
+    sp.y.push_back(points[k]);
+  }
+  const size_t n = sp.s.size() - 1;  // segments
+  // Second derivatives M: clamped at the start (slope along the heading, unit: chord length),
+  // natural at the end (M_n = 0); the tridiagonal system by the Thomas algorithm, per coordinate.
+  const double slope[2] = {std::cos(initial_heading), std::sin(initial_heading)};
+  sp.m.assign(n + 1, {0.0, 0.0});
+  for (int d = 0; d < 2; ++d) {
+    const auto du = static_cast<size_t>(d);
+    std::vector<double> lo(n + 1, 0.0), di(n + 1, 1.0), up(n + 1, 0.0), rhs(n + 1, 0.0);
+    const double h0 = sp.s[1] - sp.s[0];
+    di[0] = 2.0 * h0, up[0] = h0, rhs[0] = 6.0 * ((sp.y[1][du] - sp.y[0][du]) / h0 - slope[d]);
+    for (size_t i = 1; i < n; ++i) {
+      const double ha = sp.s[i] - sp.s[i - 1], hb = sp.s[i + 1] - sp.s[i];
+      lo[i] = ha, di[i] = 2.0 * (ha + hb), up[i] = hb;
+      rhs[i] = 6.0 * ((sp.y[i + 1][du] - sp.y[i][du]) / hb - (sp.y[i][du] - sp.y[i - 1][du]) / ha);
+    }
+    // Row n: M_n = 0 (lo, up 0, di 1, rhs 0).
+    for (size_t i = 1; i <= n; ++i) {
+      const double w = lo[i] / di[i - 1];
+      di[i] -= w * up[i - 1];
+      rhs[i] -= w * rhs[i - 1];
+    }
+    sp.m[n][du] = rhs[n] / di[n];
+    for (size_t i = n; i-- > 0;) sp.m[i][du] = (rhs[i] - up[i] * sp.m[i + 1][du]) / di[i];
+  }
+  // The tangent's angle, unwrapped from the initial heading through fine samples of every segment;
+  // and the spline's speed along its parameter, which must stay away from a cusp.
+  sp.theta.resize(n * Path::kThetaSamples);
+  double theta = initial_heading, slowest = INFINITY, slowest_s = 0.0;
+  for (size_t i = 0; i < n; ++i) {
+    for (int j = 0; j < Path::kThetaSamples; ++j) {
+      const double s = sp.s[i] + (sp.s[i + 1] - sp.s[i]) * j / Path::kThetaSamples;
+      size_t seg;
+      Eigen::Vector2d c, d1, d2, d3;
+      spline_at(sp, s, &seg, &c, &d1, &d2, &d3);
+      theta = unwrap_near(std::atan2(d1.y(), d1.x()), theta);
+      sp.theta[i * Path::kThetaSamples + static_cast<size_t>(j)] = theta;
+      for (int q = 0; q < 8; ++q) {  // the speed, more finely
+        size_t sq;
+        spline_at(sp, s + (sp.s[i + 1] - sp.s[i]) * q / (8.0 * Path::kThetaSamples), &sq, &c, &d1, &d2, &d3);
+        if (d1.norm() < slowest) slowest = d1.norm(), slowest_s = s;
+      }
+    }
+  }
+  char why[200];
+  if (slowest < 0.2) {
+    std::snprintf(why, sizeof why,
+                  "the spline through these waypoints nearly stops (|dc/ds| = %.3g at %.3g m along it, below 0.2): spread "
+                  "the waypoints out or soften the turn", slowest, slowest_s);
+    throw std::invalid_argument(why);
+  }
+  if (p->speed_m_s * p->ramp_s > sp.s.back()) {
+    std::snprintf(why, sizeof why, "the path (%.6g m) is shorter than its two ramps at full speed (speed x ramp_s = %.6g m)",
+                  sp.s.back(), p->speed_m_s * p->ramp_s);
+    throw std::invalid_argument(why);
+  }
+  p->shape = Path::Shape::waypoints;
+  p->points = std::move(points);
+  p->spline = std::move(sp);
+}
 
 FormationState evaluate(const Schedule& schedule, double t) {
   FormationState f;

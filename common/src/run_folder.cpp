@@ -107,6 +107,12 @@ std::string json_path(const Path& p) {
     case Path::Shape::figure_eight:
       return "{\"shape\": " + json_string(to_string(p.shape)) + ", \"size\": " + json_number(p.size_m) + ", \"period_s\": " + json_number(p.period_s) +
              ", \"start_s\": " + json_number(p.start_s) + ", \"ramp_s\": " + json_number(p.ramp_s) + "}";
+    case Path::Shape::waypoints: {
+      std::string pts;
+      for (const auto& q : p.points) pts += std::string(pts.empty() ? "" : ", ") + "[" + json_number(q[0]) + ", " + json_number(q[1]) + "]";
+      return "{\"shape\": " + json_string(to_string(p.shape)) + ", \"points\": [" + pts + "], \"speed\": " + json_number(p.speed_m_s) +
+             ", \"start_s\": " + json_number(p.start_s) + ", \"ramp_s\": " + json_number(p.ramp_s) + ", \"length\": " + json_number(p.end()) + "}";
+    }
   }
   return "null";
 }

@@ -591,8 +591,9 @@ PhaseDefaults read_thresholds(const Reader& rd, const YAML::Node& root, Scenario
   return d;
 }
 
-/// schedule.path: a circle {radius, speed, turn: right|left} or a figure eight {size, period_s},
-/// each with start_s and ramp_s (default 0).
+/// schedule.path: a circle {radius, speed, turn: right|left}, a figure eight {size, period_s} or
+/// waypoints {points: [[x, y], ...], speed}, each with start_s and ramp_s (default 0). The
+/// waypoints' spline is built once the initial heading is known (read_schedule).
 Path read_path(const Reader& rd, const YAML::Node& n) {
   const std::string f = "schedule.path";
   if (!n.IsMap()) rd.fail(f, "expected a mapping");
@@ -613,8 +614,19 @@ Path read_path(const Reader& rd, const YAML::Node& n) {
     p.shape = Path::Shape::figure_eight;
     p.size_m = rd.positive(n["size"], f + ".size");
     p.period_s = rd.positive(n["period_s"], f + ".period_s");
+  } else if (shape == "waypoints") {
+    rd.keys(n, f, {"shape", "points", "speed", "start_s", "ramp_s"});
+    p.shape = Path::Shape::waypoints;
+    p.speed_m_s = rd.positive(n["speed"], f + ".speed");
+    const YAML::Node pts = n["points"];
+    if (!pts || !pts.IsSequence() || pts.size() == 0) rd.fail(f + ".points", "expected a non-empty list of [x, y] points");
+    for (size_t k = 0; k < pts.size(); ++k) {
+      const std::string at = f + ".points[" + std::to_string(k) + "]";
+      if (!pts[k].IsSequence() || pts[k].size() != 2) rd.fail(at, "expected [x, y] (world frame, metres from the start)");
+      p.points.push_back({rd.number(pts[k][0], at + "[0]"), rd.number(pts[k][1], at + "[1]")});
+    }
   } else {
-    rd.fail(f + ".shape", "expected circle or figure_eight, got '" + shape + "'");
+    rd.fail(f + ".shape", "expected circle, figure_eight or waypoints, got '" + shape + "'");
   }
   for (const auto& [key, value] : {std::pair{"start_s", &p.start_s}, std::pair{"ramp_s", &p.ramp_s}}) {
     if (!n[key]) continue;
@@ -645,6 +657,13 @@ void read_schedule(const Reader& rd, const YAML::Node& root, Scenario& s) {
   if (sch["base_velocity"]) s.schedule.base_velocity_W = rd.vec3(sch["base_velocity"], "schedule.base_velocity");
   if (sch["initial_scale"]) s.schedule.initial_scale = rd.positive(sch["initial_scale"], "schedule.initial_scale");
   if (sch["initial_heading_deg"]) s.schedule.initial_heading = rd.number(sch["initial_heading_deg"], "schedule.initial_heading_deg") * kPi / 180.0;
+  if (Path& path = s.schedule.path; path.shape == Path::Shape::waypoints) {
+    try {
+      set_waypoints(&path, path.points, s.schedule.initial_heading);
+    } catch (const std::invalid_argument& e) {
+      rd.fail("schedule.path", e.what());
+    }
+  }
   s.schedule.origin_W = *s.agents[static_cast<size_t>(s.anchor)].target_F;  // a leader: it has one
   const YAML::Node phases = sch["phases"];
   if (!phases || !phases.IsSequence() || phases.size() == 0) rd.fail("schedule.phases", "expected a non-empty list");

@@ -548,6 +548,7 @@ def test_compare_draws_both_runs_side_by_side_and_tables_each_phase(compared):
     assert png_size(runs["rotating"] / "figures" / report.COMPARE_FIGURE) == report.FIG_PIXELS
     md = (runs["rotating"] / "report.md").read_text()
     assert f"(figures/{report.COMPARE_FIGURE})" in md
+    assert "| schedule: path (SI units) | {shape: circle, radius: 10, speed: 0.5, turn: right, start_s: 0, ramp_s: 20} |" in md
     section = md[md.index("## Compared: rotating-frame terms and law (22)"):md.index("## Figures")]
     rows = {r.split("|")[1].strip(): [c.strip() for c in r.split("|")[2:4]] for r in section.splitlines() if r.startswith("| ")}
     ours, theirs = read_summary(runs["rotating"]), read_summary(runs["law22"])

@@ -2,6 +2,7 @@
 // base velocity plus altitude changes, a scale, and a heading (the formation orientation R_d).
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <optional>
 #include <string>
@@ -34,8 +35,14 @@ struct Phase {
 /// a rate that rises from 0 to its full value over ramp_s by the quintic smoothstep, so the
 /// leaders' acceleration and angular acceleration are continuous from rest on; the leaders' feed-
 /// forward is the path's exact acceleration. The project's addition: the paper flies straight legs.
+///
+/// Waypoints are joined by a cubic spline whose parameter is the chord length (so the origin flies
+/// at about `speed`): clamped at the start along the initial heading, natural (no curvature) at
+/// the last point, twice continuously differentiable, so the acceleration is continuous and the
+/// heading rate too; the heading acceleration steps at the waypoints. The origin comes to rest at
+/// the last point, its rate falling over ramp_s as it rose, and holds there with the last heading.
 struct Path {
-  enum class Shape { none, circle, figure_eight };
+  enum class Shape { none, circle, figure_eight, waypoints };
   Shape shape = Shape::none;
   double radius_m = 0.0;   ///< circle
   double speed_m_s = 0.0;  ///< circle: the speed along it at the full rate
@@ -44,9 +51,27 @@ struct Path {
   double period_s = 0.0;   ///< figure eight: one loop at the full rate
   double start_s = 0.0;    ///< the origin waits at rest until then
   double ramp_s = 0.0;     ///< from rest to the full rate
-  /// The full rate of phi [rad/s]: speed / radius, or 2 pi / period.
+  /// Waypoints: world x, y from the anchor's start [m], in order (the start is the first knot);
+  /// speed_m_s is the rate of the chord length. set_waypoints builds the spline.
+  std::vector<std::array<double, 2>> points;
+  struct Spline {
+    std::vector<double> s;                     ///< knots: cumulative chord length [m], s[0] = 0
+    std::vector<std::array<double, 2>> y, m;  ///< the knots' points and second derivatives
+    std::vector<double> theta;                 ///< the tangent's angle, unwrapped, at kThetaSamples per segment
+  } spline;
+  static constexpr int kThetaSamples = 16;
+  /// The full rate of phi: speed / radius or 2 pi / period [rad/s]; for waypoints speed [m/s].
   double rate() const;
+  /// Where phi ends (the waypoints' total chord length [m]); 0: it never ends.
+  double end() const { return spline.s.empty() ? 0.0 : spline.s.back(); }
 };
+
+/// Makes p a waypoint path through `points` whose tangent at the start is along `initial_heading`
+/// [rad]. Throws std::invalid_argument, saying why, for two points less than 1 mm apart (the
+/// start counts), a path shorter than its two ramps at full speed (speed x ramp_s), or a spline
+/// whose speed along its parameter falls below 0.2 (a turn too sharp for its spacing: the heading
+/// would swing through a near-cusp).
+void set_waypoints(Path* p, std::vector<std::array<double, 2>> points, double initial_heading);
 const char* to_string(Path::Shape s);
 
 struct Schedule {

@@ -26,7 +26,8 @@ constexpr int kRunFolderFormatVersion = 9;  // 2: agents.csv gained position_err
                                             //    losses[].edges; 6: resolved_scenario.link.edges (links with faults of their own);
                                             // 7: resolved_scenario.quadrotor and .sensor, actuators.csv (quadrotor scenarios);
                                             // 8: resolved_scenario.schedule.path (null, or a circle or a figure eight);
-                                            // 9: gains.formation.rotating_frame, gains.attitude.accel_feedforward
+                                            // 9: gains.formation.rotating_frame, gains.attitude.accel_feedforward,
+                                            //    schedule.path's waypoints
 
 /// max(a, b) that keeps NaN: a diverged error must never read as zero.
 inline double max_keep_nan(double a, double b) { return (b > a || b != b) && a == a ? b : a; }
