@@ -12,6 +12,7 @@
 #include <string>
 
 #include <CLI/CLI.hpp>
+#include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
 #include "bsw/analysis.hpp"
@@ -105,6 +106,9 @@ std::string num(double v) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // The scenario may go to standard output: every log line goes to standard error.
+  spdlog::set_default_logger(spdlog::stderr_color_mt("bsw_generate"));
+  spdlog::set_pattern("[%Y-%m-%d %H:%M:%S.%e] [%l] %v");
   Config c;
   CLI::App app{"Generates a lattice formation scenario of any size: a jittered cubic lattice, a k-nearest-neighbour graph checked for infinitesimal bearing rigidity, and leaders spread through the volume (enough of them that law (22)'s feed-forward loop converges at the control rate)."};
   app.add_option("--n", c.n, "Number of agents")->required()->check(CLI::Range(3, 100000));
