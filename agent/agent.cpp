@@ -99,6 +99,7 @@ class AgentNode {
         started_ns_(std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch()).count()),
         gate_("agent " + std::to_string(opt.id), opt, s),
         dds_(participant_options(opt, name_, started_ns_)) {
+    created_ = Clock::now();
     state_w_ = dds_.writer<Topic::state>(opt.id);
     truth_w_ = dds_.writer<Topic::truth>(opt.id);
     meas_w_ = dds_.writer<Topic::measurements>(opt.id);
@@ -277,8 +278,25 @@ class AgentNode {
   /// that does not say counts as earlier). With `wait`, first gives discovery kClaimWait_ms to
   /// announce it: every participant of the project's profile announces itself each second
   /// (bearingswarm_qos.xml). Without, claimants found in flight are logged, once each.
+  /// Records when every neighbour's truth and state writers, and a leader agent's reference
+  /// writer, first matched this agent's readers (the time discovery took).
+  void note_discovery() {
+    if (discovered_at_ != Clock::time_point{}) return;
+    for (size_t k = 0; k < truth_r_.size(); ++k) {
+      if (truth_r_[k].matched() == 0 || state_r_[k].matched() == 0) return;
+    }
+    if (rt_.role() == Role::leader && ref_r_.matched() == 0) return;
+    discovered_at_ = Clock::now();
+  }
+
   std::optional<Peer> claimant(bool wait) {
-    if (wait) wait_until(Clock::now() + std::chrono::milliseconds(kClaimWait_ms));
+    if (wait) {
+      // Discovery goes on meanwhile: note when every neighbour has matched (bench_lan.sh's figure).
+      for (const auto until = Clock::now() + std::chrono::milliseconds(kClaimWait_ms); Clock::now() < until && !shutdown_requested();) {
+        note_discovery();
+        std::this_thread::sleep_for(std::chrono::milliseconds(5));
+      }
+    }
     const std::string me = dds_.guid();
     for (const Peer& p : dds_.peers_named(name_)) {
       long long theirs = 0;
@@ -708,6 +726,7 @@ class AgentNode {
         discovered = discovered && !inbox_.ref.empty();
       }
       const auto now = Clock::now();
+      note_discovery();
       if (discovered || shutdown_requested() || (common_start ? now >= t_start : now - t_wait > std::chrono::seconds(30))) break;
       maybe_status();  // waiting is not silence (run policy: alive)
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
@@ -715,6 +734,12 @@ class AgentNode {
     const double waited_s = std::chrono::duration<double>(Clock::now() - t_wait).count();
     if (discovered) {
       spdlog::info("agent {}: neighbours discovered after {:.2f} s", opt_.id, waited_s);
+      // Discovery's own time (scripts/bench_lan.sh): from this participant's creation until every
+      // neighbour's truth and state writers (and a leader's reference) matched.
+      if (discovered_at_ != Clock::time_point{}) {
+        spdlog::info("agent {}: discovery took {:.3f} s from the participant's creation", opt_.id,
+                     std::chrono::duration<double>(discovered_at_ - created_).count());
+      }
     } else {
       spdlog::warn("agent {}: starting after {:.2f} s without every neighbour discovered", opt_.id, waited_s);
     }
@@ -888,6 +913,7 @@ class AgentNode {
   v1::Measurements meas_msg_;
   v1::AgentStatus status_msg_;
   v1::ActuatorReport actuators_msg_;
+  Clock::time_point created_{}, discovered_at_{};  // the participant's creation; every neighbour matched
   std::int64_t k_ = 0;
   std::int64_t missed_ = 0, degraded_ = 0, held_ = 0;
   std::int64_t missed_reported_ = 0;  // rate-limited warnings about missed deadlines

@@ -33,11 +33,16 @@
 #   --no-report      skip the figures and the report
 #   --no-build       run the executables in the build folder (BUILD_DIR) as they are, without
 #                    building first
+#   --netns-prefix P each process on a host of its own (scripts/run_lan.sh makes them): agent ID
+#                    in network namespace P-uID, the leader process and the monitor in P-g
+#   --qos-dir DIR    with --netns-prefix: each process loads DIR/HOST.xml (HOST: uID or g), its
+#                    host's QoS file, instead of --qos-file
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 build=${BUILD_DIR:-$root/build}
 scenario=$root/scenarios/square.yaml
 clock=sim duration="" out="" domain=$(( 10 + $$ % 200 )) rt_priority=auto start_delay="" report=1 qos_file="" link=() build_first=1
+netns_prefix="" qos_dir=""
 while [ $# -gt 0 ]; do
   case $1 in
     --out) out=$2; shift 2 ;;
@@ -50,12 +55,24 @@ while [ $# -gt 0 ]; do
     --no-report) report=0; shift ;;
     --no-build) build_first=0; shift ;;
     --qos-file) qos_file=$2; shift 2 ;;
+    --netns-prefix) netns_prefix=$2; shift 2 ;;
+    --qos-dir) qos_dir=$2; shift 2 ;;
     --link-drop|--link-burst|--link-delay) link+=("$1" "$2"); shift 2 ;;
     -h|--help) sed -n '2,/^set -euo/p' "$0" | sed '$d; s/^# \{0,1\}//'; exit 0 ;;
     *) echo "run_square.sh: unknown option '$1' (see --help)" >&2; exit 2 ;;
   esac
 done
 case $clock in sim|real) ;; *) echo "run_square.sh: --clock must be sim or real" >&2; exit 2 ;; esac
+if [ -n "$qos_dir" ] && [ -z "$netns_prefix" ]; then echo "run_square.sh: --qos-dir goes with --netns-prefix" >&2; exit 2; fi
+# on_host HOST (g, or u<id>): `host` becomes the argv prefix that runs a process on that host
+# (its network namespace; nothing on this one), and `host_opts` its QoS file option.
+host=() host_opts=()
+on_host() {
+  host=() host_opts=()
+  [ -n "$netns_prefix" ] && host=(ip netns exec "$netns_prefix-$1")
+  if [ -n "$qos_dir" ]; then host_opts=(--qos-file "$qos_dir/$1.xml"); elif [ -n "$qos_file" ]; then host_opts=(--qos-file "$qos_file"); fi
+  return 0
+}
 [[ "$rt_priority" =~ ^(auto|[0-9]+)$ ]] || { echo "run_square.sh: --rt-priority must be a number (0: normal scheduling)" >&2; exit 2; }
 # Real time on one host: the loops under SCHED_FIFO where that is allowed (README, "Clocks",
 # "Overload"); the simulated clock does not need it.
@@ -85,7 +102,6 @@ ids=$("$build/sim/bsw_simulate" "$scenario" --describe | cut -d' ' -f1)
 mkdir -p "$out/logs"
 common=(--scenario "$scenario" --clock "$clock" --domain "$domain")
 [ -n "$duration" ] && common+=(--duration "$duration")
-[ -n "$qos_file" ] && common+=(--qos-file "$qos_file")
 common+=("${link[@]}")
 if [ "$clock" = real ]; then
   # One common start for every process, after they have had time to discover each other.
@@ -162,18 +178,20 @@ if [ "$rt_priority" -gt 0 ]; then
   fi
 fi
 # tee ignores Ctrl-C: it must outlive the monitor, which still writes after the signal.
-"${judge[@]}" "$build/monitor/bsw_monitor" "${common[@]}" --out "$out" > "$out/logs/monitor.log" 2> >(trap '' INT TERM; exec tee "$out/logs/monitor.err" >&2) &
+on_host g
+"${judge[@]}" "${host[@]}" "$build/monitor/bsw_monitor" "${common[@]}" "${host_opts[@]}" --out "$out" > "$out/logs/monitor.log" 2> >(trap '' INT TERM; exec tee "$out/logs/monitor.err" >&2) &
 monitor=$!
 pids+=("$monitor") names+=(monitor)
 # Where the schedule is, kept in its record, so that a leader process killed in flight can be
 # replaced: bsw_leader --restart --schedule-file RUN/logs/leader.schedule (and these options).
-"$build/leader/bsw_leader" "${common[@]}" --rt-priority "$rt_priority" --schedule-file "$out/logs/leader.schedule" \
-  > "$out/logs/leader.log" 2>&1 &
+"${host[@]}" "$build/leader/bsw_leader" "${common[@]}" "${host_opts[@]}" --rt-priority "$rt_priority" \
+  --schedule-file "$out/logs/leader.schedule" > "$out/logs/leader.log" 2>&1 &
 pids+=($!) names+=("leader process")
 for id in $ids; do
   # Each airframe is kept in its record, so that a process killed in flight can be replaced:
   #   bsw_agent --id ID --rejoin --airframe-file RUN/logs/agent_ID.airframe (and these options)
-  "$build/agent/bsw_agent" --id "$id" "${common[@]}" --rt-priority "$rt_priority" \
+  on_host "u$id"
+  "${host[@]}" "$build/agent/bsw_agent" --id "$id" "${common[@]}" "${host_opts[@]}" --rt-priority "$rt_priority" \
     --airframe-file "$out/logs/agent_$id.airframe" > "$out/logs/agent_$id.log" 2>&1 &
   pids+=($!) names+=("agent $id")
 done

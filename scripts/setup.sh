@@ -11,7 +11,8 @@ packages=(
   libfastrtps-dev libfastcdr-dev fastddsgen fastdds-tools   # Fast DDS 2.9 and its IDL generator
   cyclonedds-dev cyclonedds-tools                           # another vendor's DDS, for the interop test
   bc
-  iproute2                              # ip netns, for the network namespace of dds.transport
+  iproute2                              # ip netns: the namespaces of dds.transport and scripts/run_lan.sh
+  nftables                              # run_lan.sh --discovery server blocks multicast with it
   python3-matplotlib python3-numpy python3-pil # plots and the report (Debian's /usr/bin/python3)
   python3-pytest                                            # the test harness (tests/py, on /usr/bin/python3)
 )
