@@ -18,9 +18,9 @@
 #                          not use it (needs the nftables package)
 #   --name NAME            prefix of the namespaces and links (default b<PID>): NAME-g is the
 #                          ground station, NAME-u<id> agent <id>'s host, NAME-br the bridge
-#   everything else goes to scripts/run_square.sh (--scenario, --clock, --duration, --out,
-#   --domain, --rt-priority, --start-delay, --no-report, --no-build, --qos-file: the QoS file
-#   the hosts' files are made from).
+#   and run_square.sh's options, which go to it: --scenario, --clock, --duration, --out,
+#   --domain, --rt-priority, --start-delay, --link-drop, --link-burst, --link-delay,
+#   --no-report, --no-build, and --qos-file (here: the QoS file the hosts' files are made from).
 #
 # Besides the run folder, OUT/logs/lan.txt says what crossed the wire, one line per host:
 #   HOST ADDRESS eth0_tx_packets eth0_rx_packets eth1_tx_packets eth1_rx_packets multicast_dropped
@@ -44,8 +44,10 @@ while [ $# -gt 0 ]; do
     --netns-prefix|--qos-dir) echo "run_lan.sh: $1 is this script's to set" >&2; exit 2 ;;
     -h|--help) sed -n '2,/^set -euo/p' "$0" | sed '$d; s/^# \{0,1\}//'; exit 0 ;;
     --no-report) pass+=("$1"); shift ;;
-    *) [ $# -ge 2 ] || { echo "run_lan.sh: $1 needs a value (see --help)" >&2; exit 2; }
-       pass+=("$1" "$2"); shift 2 ;;
+    --clock|--duration|--domain|--rt-priority|--start-delay|--link-drop|--link-burst|--link-delay)
+      [ $# -ge 2 ] || { echo "run_lan.sh: $1 needs a value (see --help)" >&2; exit 2; }
+      pass+=("$1" "$2"); shift 2 ;;
+    *) echo "run_lan.sh: unknown option '$1' (see --help)" >&2; exit 2 ;;
   esac
 done
 case $discovery in multicast|server) ;; *) echo "run_lan.sh: --discovery must be multicast or server" >&2; exit 2 ;; esac
