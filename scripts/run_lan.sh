@@ -18,14 +18,21 @@
 #                          not use it (needs the nftables package)
 #   --name NAME            prefix of the namespaces and links (default b<PID>): NAME-g is the
 #                          ground station, NAME-u<id> agent <id>'s host, NAME-br the bridge
+#   --loss P               every UAV host drops P % of the UDP datagrams it sends and of those it
+#                          receives, at random (nftables numgen; P an integer 0-100)
+#   --cut HOST:AT:FOR      takes HOST's LAN interface down AT seconds into the flight (after the
+#                          common start in real time, after the launch under the simulated clock)
+#                          and up again FOR seconds later; HOST is g (the ground station) or u<id>;
+#                          repeatable. What happened when: OUT/logs/lan_events.txt
 #   and run_square.sh's options, which go to it: --scenario, --clock, --duration, --out,
 #   --domain, --rt-priority, --start-delay, --link-drop, --link-burst, --link-delay,
 #   --no-report, --no-build, and --qos-file (here: the QoS file the hosts' files are made from).
 #
 # Besides the run folder, OUT/logs/lan.txt says what crossed the wire, one line per host:
-#   HOST ADDRESS eth0_tx_packets eth0_rx_packets eth1_tx_packets eth1_rx_packets multicast_dropped
+#   HOST ADDRESS eth0_tx_packets eth0_rx_packets eth1_tx_packets eth1_rx_packets multicast_dropped loss_dropped
 # (eth1 is the second, unused interface; multicast_dropped counts the UDP datagrams to a
-# multicast address that the nftables rule dropped, - when multicast is allowed), and
+# multicast address that the nftables rule dropped, - when multicast is allowed; loss_dropped the
+# datagrams --loss dropped, in and out, - without it), and
 # OUT/logs/lan_qos/HOST.xml keeps each host's QoS file (discovery_server.xml the server's).
 # Exit status: run_square.sh's (0 every phase passed, 1 a phase failed, 4 lost, 130 interrupted),
 # 2 when the LAN cannot be made here.
@@ -33,6 +40,7 @@ set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 build=${BUILD_DIR:-$root/build}
 discovery=multicast name="b$$" pass=() scenario=$root/scenarios/square.yaml out="" qos_file="" build_first=1
+loss=0 cuts=() clock=sim start_delay=""
 while [ $# -gt 0 ]; do
   case $1 in
     --discovery) discovery=$2; shift 2 ;;
@@ -44,7 +52,11 @@ while [ $# -gt 0 ]; do
     --netns-prefix|--qos-dir) echo "run_lan.sh: $1 is this script's to set" >&2; exit 2 ;;
     -h|--help) sed -n '2,/^set -euo/p' "$0" | sed '$d; s/^# \{0,1\}//'; exit 0 ;;
     --no-report) pass+=("$1"); shift ;;
-    --clock|--duration|--domain|--rt-priority|--start-delay|--link-drop|--link-burst|--link-delay)
+    --loss) loss=$2; shift 2 ;;
+    --cut) cuts+=("$2"); shift 2 ;;
+    --clock) clock=$2; pass+=("$1" "$2"); shift 2 ;;
+    --start-delay) start_delay=$2; shift 2 ;;
+    --duration|--domain|--rt-priority|--link-drop|--link-burst|--link-delay)
       [ $# -ge 2 ] || { echo "run_lan.sh: $1 needs a value (see --help)" >&2; exit 2; }
       pass+=("$1" "$2"); shift 2 ;;
     *) echo "run_lan.sh: unknown option '$1' (see --help)" >&2; exit 2 ;;
@@ -57,20 +69,36 @@ if [ "$discovery" = server ]; then
   command -v nft > /dev/null || { echo "run_lan.sh: --discovery server blocks multicast with nftables: install it (scripts/setup.sh)" >&2; exit 2; }
   command -v fast-discovery-server > /dev/null || { echo "run_lan.sh: needs fast-discovery-server (package fastdds-tools)" >&2; exit 2; }
 fi
+[[ "$loss" =~ ^[0-9]+$ ]] && [ "$loss" -le 100 ] || { echo "run_lan.sh: --loss: an integer percentage, 0-100" >&2; exit 2; }
+for c in "${cuts[@]}"; do
+  [[ "$c" =~ ^(g|u[0-9]+):[0-9]+(\.[0-9]+)?:[0-9]+(\.[0-9]+)?$ ]] || { echo "run_lan.sh: --cut $c: expected HOST:AT:FOR, HOST g or u<id>, AT and FOR in seconds" >&2; exit 2; }
+done
 [ ${#name} -le 8 ] && [[ "$name" =~ ^[a-z][a-z0-9]*$ ]] || { echo "run_lan.sh: --name: 1-8 lower-case letters and digits, from a letter (link names are at most 15 characters)" >&2; exit 2; }
 [ -f "$scenario" ] || { echo "run_lan.sh: $scenario: no such file" >&2; exit 2; }
 [ "$build_first" -eq 1 ] && "$root/scripts/build.sh"
 [ -n "$qos_file" ] || qos_file=$build/share/bearingswarm/bearingswarm_qos.xml
 [ -f "$qos_file" ] || { echo "run_lan.sh: $qos_file: no such QoS file" >&2; exit 2; }
 ids=$("$build/sim/bsw_simulate" "$scenario" --describe --log-level error | cut -d' ' -f1) || exit 2
+for c in "${cuts[@]}"; do
+  h=${c%%:*}
+  [ "$h" = g ] || echo "$ids" | grep -qx "${h#u}" || { echo "run_lan.sh: --cut $c: the scenario has no agent ${h#u}" >&2; exit 2; }
+done
+# The common start of a real-time flight: run_square.sh's default delay, given to it explicitly so
+# that the cuts know when the flight starts.
+if [ "$clock" = real ]; then
+  n_agents=$(echo "$ids" | wc -w)
+  [ -n "$start_delay" ] || start_delay=$(( 4 + n_agents * n_agents / 40 ))
+  pass+=(--start-delay "$start_delay")
+fi
 [ -n "$out" ] || out=$root/runs/lan-$discovery-$(date +%Y%m%d-%H%M%S)
 mkdir -p "$out/logs/lan_qos"
 
 # ---------------------------------------------------------------- teardown, on every exit
-made_ns=() made_links=() server=""
+made_ns=() made_links=() server="" cutters=()
 teardown() {
   local ns p
   trap - EXIT INT TERM
+  for p in "${cutters[@]}"; do kill -TERM "$p" 2> /dev/null || true; done
   if [ -n "$server" ]; then kill -TERM "$server" 2> /dev/null || true; wait "$server" 2> /dev/null || true; fi
   for ns in "${made_ns[@]}"; do
     # Anything still running in a namespace (a process run_square.sh could not stop) goes first.
@@ -124,6 +152,15 @@ table inet bsw_lan {
     ip daddr 224.0.0.0/4 meta l4proto udp counter name multicast drop
     ip daddr 224.0.0.0/4 drop
   }
+}
+EOF
+  fi
+  if [ "$loss" -gt 0 ] && [ "$h" != g ]; then
+    ip netns exec "$ns" nft -f - <<EOF
+table inet bsw_loss {
+  counter dropped {}
+  chain in { type filter hook input priority 0; meta l4proto udp numgen random mod 100 < $loss counter name dropped drop; }
+  chain out { type filter hook output priority 0; meta l4proto udp numgen random mod 100 < $loss counter name dropped drop; }
 }
 EOF
   fi
@@ -202,8 +239,26 @@ echo "run_lan.sh: ${#hosts[@]} hosts on bridge $name-br (10.213.0.0/16): ground 
 # (a background job of a script ignores SIGINT): it stops every process and writes the run
 # folder, and the LAN goes after it.
 rc=0
+t_launch=$(date +%s.%N)
 BUILD_DIR=$build "$root/scripts/run_square.sh" "${pass[@]}" --no-build --out "$out" --netns-prefix "$name" --qos-dir "$out/logs/lan_qos" &
 flight=$!
+# The cuts: each in the background, on the wall clock from the flight's start.
+t_flight=$(echo "$t_launch + ${start_delay:-0}" | bc -l)
+: > "$out/logs/lan_events.txt"
+for c in "${cuts[@]}"; do
+  IFS=: read -r h at for <<< "$c"
+  (
+    # Sleeps in the background, so that the teardown's SIGTERM ends this at once (with its sleep).
+    trap 'kill $! 2> /dev/null; exit 0' TERM
+    sleep "$(echo "$t_flight + $at - $(date +%s.%N)" | bc -l | sed 's/^-.*/0/')" & wait $!
+    ip -n "$name-$h" link set eth0 down
+    echo "$h down $(echo "$(date +%s.%N) - $t_flight" | bc -l)" >> "$out/logs/lan_events.txt"
+    sleep "$for" & wait $!
+    ip -n "$name-$h" link set eth0 up
+    echo "$h up $(echo "$(date +%s.%N) - $t_flight" | bc -l)" >> "$out/logs/lan_events.txt"
+  ) &
+  cutters+=($!)
+done
 trap 'kill -TERM "$flight" 2> /dev/null || true' INT TERM
 while :; do
   set +e
@@ -225,9 +280,10 @@ for h in "${hosts[@]}"; do
   for side in 0 1; do
     for dir in tx rx; do stats+=("$(ip netns exec "$ns" cat "/sys/class/net/eth$side/statistics/${dir}_packets")"); done
   done
-  dropped=-
+  dropped=- lost=-
   [ "$discovery" = server ] && dropped=$(ip netns exec "$ns" nft list counter inet bsw_lan multicast | awk '/packets/ {print $2}')
-  echo "$h $(address 10.213 "$k") ${stats[*]} $dropped"
+  [ "$loss" -gt 0 ] && [ "$h" != g ] && lost=$(ip netns exec "$ns" nft list counter inet bsw_loss dropped | awk '/packets/ {print $2}')
+  echo "$h $(address 10.213 "$k") ${stats[*]} $dropped $lost"
   k=$((k + 1))
 done > "$out/logs/lan.txt"
 echo "run_lan.sh: packets per host (eth0 tx rx, the unused eth1 tx rx, multicast dropped): $out/logs/lan.txt"

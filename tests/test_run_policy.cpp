@@ -608,3 +608,36 @@ TEST_CASE("ActuatorRows: logged ticks in order, each once every agent sent it or
   CHECK(out[3].k == 990);
   CHECK(rows.complete_before(1000));
 }
+
+TEST_CASE("SwarmTracker: in real time a tick whose samples were lost on the way takes the agent's next one back, and the run is not lost", "[policy]") {
+  const Scenario s = load_scenario(kDir + "square.yaml");
+  const TickSchedule ticks(s, 1.0, 100.0);  // ticks every 10 steps
+  SwarmTracker tr(s, ticks, false);
+  std::vector<SwarmTracker::Sample> out;
+  // Agent index 1 (id 2) flies every step, but its truths of steps 495-504 never reach this
+  // reader (a lossy link): tick 500's newest before is 494, six steps old, the next is 505.
+  for (size_t i : {0u, 2u, 3u}) fly(tr, i, 0, 1000, 0.0);
+  fly(tr, 1, 0, 494, 0.0);
+  fly(tr, 1, 505, 1000, 0.505);
+  const auto o = tr.poll(1.0, &out);
+  REQUIRE(o.has_value());
+  CHECK(*o == Outcome::completed);
+  CHECK(tr.losses().empty());
+  const auto smp = std::find_if(out.begin(), out.end(), [](const SwarmTracker::Sample& x) { return x.k == 500; });
+  REQUIRE(smp != out.end());
+  REQUIRE(smp->present[1]);
+  // fly()'s truths stand still (no velocity): the state taken back from step 505 is step 505's.
+  CHECK(smp->x[1].p_W.y() == 0.505);
+  // A longer gap, past the stale limit either side (steps 595-610 lost): absent, the run lost.
+  SwarmTracker gap(s, ticks, false);
+  std::vector<SwarmTracker::Sample> out2;
+  for (size_t i : {0u, 2u, 3u}) fly(gap, i, 0, 1000, 0.0);
+  fly(gap, 1, 0, 594, 0.0);
+  fly(gap, 1, 611, 1000, 0.611);
+  const auto o2 = gap.poll(1.0, &out2);
+  REQUIRE(o2.has_value());
+  CHECK(*o2 == Outcome::lost);
+  REQUIRE(gap.losses().size() == 1);
+  CHECK(gap.losses()[0].k == 600);
+  CHECK(gap.losses()[0].k_back == 610);
+}

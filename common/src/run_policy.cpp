@@ -281,13 +281,22 @@ size_t SwarmTracker::alive_count(double now) const {
   return n;
 }
 
-bool SwarmTracker::present_at(const View& v, std::int64_t k) const {
-  if (v.final_step && *v.final_step < k) return false;
-  auto it = v.truth.upper_bound(k);
-  if (it == v.truth.begin()) return false;
-  --it;
-  return lockstep_ ? it->first == k : usable_at(it->first, k, s_.link.max_age_periods);
+std::optional<std::map<std::int64_t, RigidBodyState>::const_iterator> SwarmTracker::truth_for(const View& v, std::int64_t k) const {
+  if (v.final_step && *v.final_step < k) return std::nullopt;
+  auto after = v.truth.upper_bound(k);
+  if (after != v.truth.begin()) {
+    auto before = std::prev(after);
+    if (lockstep_) return before->first == k ? std::optional(before) : std::nullopt;
+    if (usable_at(before->first, k, s_.link.max_age_periods)) return before;
+  }
+  // Real time: the samples of k and just before were lost on the way to this reader (a lossy
+  // link), but one just after k came; the agent flew on, and its state at k is that one's, taken
+  // back (the same rule of age, after k).
+  if (!lockstep_ && after != v.truth.end() && after->first - k <= s_.link.max_age_periods) return after;
+  return std::nullopt;
 }
+
+bool SwarmTracker::present_at(const View& v, std::int64_t k) const { return truth_for(v, k).has_value(); }
 
 std::int64_t SwarmTracker::reached(const View& v) const {
   // Lockstep samples need the exact truth, which reliable delivery brings; in real time a final
@@ -306,8 +315,8 @@ void SwarmTracker::take(std::int64_t k, bool last, double now, std::vector<Sampl
   for (size_t i = 0; i < views_.size(); ++i) {
     View& v = views_[i];
     const bool landed_before = v.landed && v.final_step && *v.final_step < k;
-    if (present_at(v, k)) {
-      auto it = std::prev(v.truth.upper_bound(k));
+    if (const auto found = truth_for(v, k)) {
+      const auto it = *found;
       smp.x[i] = it->first == k ? it->second : extrapolate(it->second, static_cast<double>(k - it->first) * h);
       smp.present[i] = true;
       if (v.absent && !losses_.empty()) {
@@ -319,7 +328,7 @@ void SwarmTracker::take(std::int64_t k, bool last, double now, std::vector<Sampl
         }
       }
       v.absent = false;
-      v.truth.erase(v.truth.begin(), it);  // keep the newest at or before k
+      v.truth.erase(v.truth.begin(), it);  // keep the one used, and anything newer
     } else if (!landed_before) {
       // A landed agent that has stopped is at rest, not lost; anyone else missing is.
       any_absent_ = true;

@@ -257,6 +257,10 @@ class SwarmTracker {
     std::int64_t extra = -1;       // lockstep: the kept step that is not a sampled tick
   };
   template <class T> void keep(std::map<std::int64_t, T>& history, std::int64_t* extra, std::int64_t k, const T& value);
+  /// The truth agent `v`'s state at tick k is taken from: in lockstep k's own; in real time the
+  /// newest at or before k within link.max_age_periods, or else the oldest after k within as many
+  /// periods (its samples around k lost on the way); nothing when there is none.
+  std::optional<std::map<std::int64_t, RigidBodyState>::const_iterator> truth_for(const View& v, std::int64_t k) const;
   bool present_at(const View& v, std::int64_t k) const;
   /// Agent i's loss at tick k, with its edges.
   AgentLoss loss(size_t i, std::int64_t k, const char* why) const;
