@@ -29,10 +29,11 @@
 #   --no-report, --no-build, and --qos-file (here: the QoS file the hosts' files are made from).
 #
 # Besides the run folder, OUT/logs/lan.txt says what crossed the wire, one line per host:
-#   HOST ADDRESS eth0_tx_packets eth0_rx_packets eth1_tx_packets eth1_rx_packets multicast_dropped loss_dropped
+#   HOST ADDRESS eth0_tx_packets eth0_rx_packets eth1_tx_packets eth1_rx_packets multicast_dropped loss_out loss_in
 # (eth1 is the second, unused interface; multicast_dropped counts the UDP datagrams to a
-# multicast address that the nftables rule dropped, - when multicast is allowed; loss_dropped the
-# datagrams --loss dropped, in and out, - without it), and
+# multicast address that the nftables rule dropped, - when multicast is allowed; loss_out and
+# loss_in the datagrams --loss dropped on their way out and in, - without it; eth0_tx counts the
+# datagrams that left, eth0_rx those that arrived, before the input rule), and
 # OUT/logs/lan_qos/HOST.xml keeps each host's QoS file (discovery_server.xml the server's).
 # Exit status: run_square.sh's (0 every phase passed, 1 a phase failed, 4 lost, 130 interrupted),
 # 2 when the LAN cannot be made here.
@@ -158,9 +159,10 @@ EOF
   if [ "$loss" -gt 0 ] && [ "$h" != g ]; then
     ip netns exec "$ns" nft -f - <<EOF
 table inet bsw_loss {
-  counter dropped {}
-  chain in { type filter hook input priority 0; meta l4proto udp numgen random mod 100 < $loss counter name dropped drop; }
-  chain out { type filter hook output priority 0; meta l4proto udp numgen random mod 100 < $loss counter name dropped drop; }
+  counter dropped_in {}
+  counter dropped_out {}
+  chain in { type filter hook input priority 0; meta l4proto udp numgen random mod 100 < $loss counter name dropped_in drop; }
+  chain out { type filter hook output priority 0; meta l4proto udp numgen random mod 100 < $loss counter name dropped_out drop; }
 }
 EOF
   fi
@@ -280,9 +282,13 @@ for h in "${hosts[@]}"; do
   for side in 0 1; do
     for dir in tx rx; do stats+=("$(ip netns exec "$ns" cat "/sys/class/net/eth$side/statistics/${dir}_packets")"); done
   done
-  dropped=- lost=-
+  dropped=- lost=
   [ "$discovery" = server ] && dropped=$(ip netns exec "$ns" nft list counter inet bsw_lan multicast | awk '/packets/ {print $2}')
-  [ "$loss" -gt 0 ] && [ "$h" != g ] && lost=$(ip netns exec "$ns" nft list counter inet bsw_loss dropped | awk '/packets/ {print $2}')
+  if [ "$loss" -gt 0 ] && [ "$h" != g ]; then
+    lost="$(ip netns exec "$ns" nft list counter inet bsw_loss dropped_out | awk '/packets/ {print $2}') $(ip netns exec "$ns" nft list counter inet bsw_loss dropped_in | awk '/packets/ {print $2}')"
+  else
+    lost="- -"
+  fi
   echo "$h $(address 10.213 "$k") ${stats[*]} $dropped $lost"
   k=$((k + 1))
 done > "$out/logs/lan.txt"

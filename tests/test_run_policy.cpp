@@ -269,15 +269,40 @@ TEST_CASE("SwarmTracker: a silent swarm ends the same way under both clocks: los
     references(tr, 1000);
     for (size_t i = 0; i < 4; ++i) fly(tr, i, 0, 1000, 0.0);
     CHECK_FALSE(tr.poll(1.0, &out).has_value());
-    // Polled every 0.1 s, as the monitor polls: everyone silent from 1 s + the liveness timeout.
+    // Polled every 0.1 s, as the monitor polls: everyone silent from 1 s + the liveness timeout,
+    // and the judge waits kSwarmSilenceTimeout_s from the last it heard (its own link may be cut).
     std::optional<Outcome> o;
     double ended = 1.0;
-    while (!o && ended < 10.0) o = tr.poll(ended += 0.1, &out);
+    while (!o && ended < 20.0) o = tr.poll(ended += 0.1, &out);
     REQUIRE(o.has_value());
     CHECK(*o == Outcome::lost);
-    CHECK(ended == Approx(1.0 + kLivenessTimeout_s).margin(0.11));
+    CHECK(ended == Approx(1.0 + kSwarmSilenceTimeout_s).margin(0.11));
     CHECK(tr.losses().size() == 4);
   }
+}
+
+TEST_CASE("SwarmTracker: a swarm silent for 5 s, as behind a cut of the judge's link, is sampled again when heard", "[policy]") {
+  const Scenario s = load_scenario(kDir + "square.yaml");
+  const TickSchedule ticks(s, 12.0, 10.0);  // ticks every 100 steps
+  SwarmTracker tr(s, ticks, false);
+  std::vector<SwarmTracker::Sample> out;
+  for (size_t i = 0; i < 4; ++i) fly(tr, i, 0, 1000, 0.0);
+  CHECK_FALSE(tr.poll(1.0, &out).has_value());
+  // Nothing reaches the judge from 1 s to 6 s; it keeps waiting.
+  for (double now = 1.1; now < 6.0; now += 0.1) REQUIRE_FALSE(tr.poll(now, &out).has_value());
+  CHECK(out.back().k == 1000);
+  // The link is back: the agents, which flew on, are heard from step 6000.
+  for (size_t i = 0; i < 4; ++i) fly(tr, i, 6000, 12000, 6.0);
+  const auto o = tr.poll(12.0, &out);
+  REQUIRE(o.has_value());
+  CHECK(*o == Outcome::lost);  // the samples of the silence lack everyone: said, not hidden
+  REQUIRE(tr.losses().size() == 4);
+  for (const AgentLoss& l : tr.losses()) {
+    CHECK(l.k == 1100);
+    CHECK(l.k_back == 6000);
+  }
+  CHECK(out.back().k == 12000);
+  for (size_t i = 0; i < 4; ++i) CHECK(out.back().present[i]);
 }
 
 TEST_CASE("SwarmTracker: the judge's own stall is not the swarm's silence", "[policy]") {

@@ -207,6 +207,7 @@ SwarmTracker::SwarmTracker(const Scenario& s, const TickSchedule& ticks, bool lo
 void SwarmTracker::on_truth(size_t i, std::int64_t k, const RigidBodyState& x, double now) {
   View& v = views_[i];
   live_.heard(i, now);
+  last_heard_ = std::max(last_heard_, now);
   if (k > 0 && first_flying_ < 0.0) first_flying_ = now;
   if (!lockstep_ && k < v.newest) {
     // Steps only go forward in one agent process: this is a restarted one.
@@ -237,6 +238,7 @@ template <class T> void SwarmTracker::keep(std::map<std::int64_t, T>& history, s
 void SwarmTracker::on_status(size_t i, std::int64_t k, Report report, double now) {
   View& v = views_[i];
   live_.heard(i, now);
+  last_heard_ = std::max(last_heard_, now);
   if (k > 0 && first_flying_ < 0.0) first_flying_ = now;
   if (report == Report::running) {
     if (v.final_step && k < *v.final_step) v.final_step.reset(), v.landed = false;  // restarted
@@ -392,8 +394,12 @@ std::optional<Outcome> SwarmTracker::poll(double now, std::vector<Sample>* out) 
     }
     if (!heard_any) return std::nullopt;  // nobody has come yet
     if (!active) {
-      // Every agent has finished or is silent: the run ends at its last sample, the newest final
-      // step if that is still to be taken.
+      // Every agent has finished or is silent. Silent ones may be behind a cut of this judge's
+      // own link: it waits kSwarmSilenceTimeout_s from the last agent heard before it ends.
+      bool silent = false;
+      for (const View& v : views_) silent = silent || !v.final_step;
+      if (silent && now - last_heard_ < kSwarmSilenceTimeout_s) return std::nullopt;
+      // The run ends at its last sample, the newest final step if that is still to be taken.
       if (final_max >= next_ && final_max < k) {
         take(final_max, true, now, out);
         continue;  // judge the step after it: everyone finished

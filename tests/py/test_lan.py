@@ -46,18 +46,27 @@ def lan_leftovers(name):
 
 
 def lan_traffic(out):
-    """OUT/logs/lan.txt as {host: {eth0_tx, eth0_rx, eth1_tx, eth1_rx, multicast_dropped}}."""
+    """OUT/logs/lan.txt as {host: {eth0_tx, eth0_rx, eth1_tx, eth1_rx, multicast_dropped, loss_out,
+    loss_in}} (None where the run had no such rule)."""
     rows = {}
     for line in text_of(Path(out) / "logs" / "lan.txt").splitlines():
         host, _addr, *counts = line.split()
         rows[host] = dict(zip(("eth0_tx", "eth0_rx", "eth1_tx", "eth1_rx"), map(int, counts[:4])),
-                          multicast_dropped=None if counts[4] == "-" else int(counts[4]))
+                          **{k: None if v == "-" else int(v) for k, v in zip(("multicast_dropped", "loss_out", "loss_in"), counts[4:])})
     return rows
 
 
-def run_lan(launcher, name, build_dir, domain, *args):
-    return launcher.start(name, [RUN_LAN, "--name", f"l{domain}", "--domain", domain, "--no-build", *args],
+def run_lan(launcher, name, build_dir, domain, *args, lan=None):
+    """run_lan.sh on the LAN named `lan` (default l<domain>), started in the background."""
+    return launcher.start(name, [RUN_LAN, "--name", lan or f"l{domain}", "--domain", domain, "--no-build", *args],
                           env={"BUILD_DIR": str(build_dir)})
+
+
+def square200_in(workdir, name):
+    """A fresh folder workdir/name and the 200 Hz square in it (the real-time runs' scenario)."""
+    d = workdir / name
+    d.mkdir()
+    return d, square_200hz(d / "square200.yaml")
 
 
 def agent_steps(out, ids=(1, 2, 3, 4)):
@@ -144,9 +153,7 @@ class TestLanDiscoveryServer:
     @pytest.fixture(scope="class")
     def runs(self, launcher, build_dir, domain, workdir):
         require_lan(server=True)
-        d = workdir / "lan_server"
-        d.mkdir()
-        scenario = square_200hz(d / "square200.yaml")
+        d, scenario = square200_in(workdir, "lan_server")
         found = {}
         p = run_lan(launcher, "lan_server_real", build_dir, domain, "--discovery", "server", "--scenario", scenario,
                     "--clock", "real", "--duration", self.SECONDS, "--out", d / "real", "--no-report")
@@ -216,5 +223,128 @@ class TestLanInterrupted:
     def test_the_lan_was_there_and_is_gone(self, run):
         spaces, links = run["in_flight"]
         assert len(spaces) == 5 and len(links) == 2 + 2 * 5   # two bridges, two veths per host
+        assert run["lan"] == ([], [])
+        assert_no_leftovers(run["leftovers"])
+
+
+class TestLanLoss:
+    """Random UDP loss on every UAV host, in real time: 5 % and 20 % of the datagrams each host
+    sends and of those it receives are dropped (nftables), two LANs flown at once, the whole
+    square at 200 Hz. It still passes every phase: the bound on its errors is the square's own
+    thresholds, 1e-3 at the end of each phase and 1e-2 at the end of the rotation and of the run
+    (measured at 20 %: 5.3e-5 at 40 s, 1.8e-3 at 210 s)."""
+
+    @pytest.fixture(scope="class")
+    def runs(self, launcher, build_dir, domain, workdir):
+        require_lan()
+        d, scenario = square200_in(workdir, "lan_loss")
+        procs = {loss: run_lan(launcher, f"lan_loss_{loss}", build_dir, domain, "--scenario", scenario, "--clock", "real",
+                               "--loss", loss, "--out", d / f"loss{loss}", "--no-report", lan=f"l{domain}x{loss}")
+                 for loss in (5, 20)}
+        found = {loss: p.wait(timeout=600) for loss, p in procs.items()}
+        for loss, p in procs.items():
+            print(f"loss {loss} %:\n" + "\n".join(p.output().rstrip("\n").split("\n")[-14:]))
+        # (The two LANs share nothing, so they can share the domain.)
+        found.update(dir=d, leftovers=stop_and_check_shared_memory(launcher, domain),
+                     lan=[lan_leftovers(f"l{domain}x{loss}") for loss in (5, 20)])
+        return found
+
+    @pytest.mark.parametrize("loss", [5, 20])
+    def test_the_square_passes_every_phase(self, runs, loss):
+        assert runs[loss] == 0
+        s = read_summary(runs["dir"] / f"loss{loss}")
+        assert s["outcome"] == "completed"
+        assert all(p["pass"] for p in s["phases"]), s["phases"]
+        assert s["final"]["max_bearing_error_end"] < 1e-2
+
+    @pytest.mark.parametrize("loss", [5, 20])
+    def test_the_hosts_really_lost_that_share(self, runs, loss):
+        for host, t in lan_traffic(runs["dir"] / f"loss{loss}").items():
+            if host == "g":
+                assert t["loss_out"] is None
+                continue
+            out = t["loss_out"] / (t["loss_out"] + t["eth0_tx"])   # of the datagrams it sent
+            inn = t["loss_in"] / t["eth0_rx"]                       # of those that reached it
+            assert abs(out - loss / 100) < 0.01 and abs(inn - loss / 100) < 0.01, (host, out, inn)
+
+    def test_nothing_left(self, runs):
+        assert runs["lan"] == [([], []), ([], [])]
+        assert_no_leftovers(runs["leftovers"])
+
+
+def events(out):
+    """OUT/logs/lan_events.txt as {(host, "down"|"up"): seconds into the flight}."""
+    found = {}
+    for line in text_of(Path(out) / "logs" / "lan_events.txt").splitlines():
+        host, what, t = line.split()
+        found[(host, what)] = float(t)
+    return found
+
+
+class TestLanCuts:
+    """Links cut and restored, in real time (the square at 200 Hz, 70 s): UAV 3's LAN interface
+    down at 15 s for 5 s, then the ground station's at 40 s for 5 s. UAV 3's neighbours and the
+    monitor find it lost about the liveness timeout (2 s) after the cut, it finds them lost, and
+    it rejoins and reconverges once its link is back. Cut off the ground station, the leader agents
+    fly their last reference down to hover (the safe behaviour of a lost leader process) and take
+    the schedule up again when it is back; the monitor, which hears nobody meanwhile, waits for
+    the swarm instead of ending the run, and logs it again."""
+
+    SECONDS = 70
+
+    @pytest.fixture(scope="class")
+    def run(self, launcher, build_dir, domain, workdir):
+        require_lan()
+        d, scenario = square200_in(workdir, "lan_cuts")
+        p = run_lan(launcher, "lan_cuts", build_dir, domain, "--scenario", scenario, "--clock", "real", "--duration", self.SECONDS,
+                    "--cut", "u3:15:5", "--cut", "g:40:5", "--out", d / "run", "--no-report")
+        rc = p.wait(timeout=300)
+        print("\n".join(p.output().rstrip("\n").split("\n")[-16:]))
+        return dict(rc=rc, out=d / "run", leftovers=stop_and_check_shared_memory(launcher, domain), lan=lan_leftovers(f"l{domain}"))
+
+    def test_both_cuts_happened_on_time(self, run):
+        e = events(run["out"])
+        assert abs(e[("u3", "down")] - 15.0) < 0.2 and abs(e[("u3", "up")] - 20.0) < 0.3
+        assert abs(e[("g", "down")] - 40.0) < 0.2 and abs(e[("g", "up")] - 45.0) < 0.3
+
+    def test_uav3s_neighbours_found_it_lost_and_back(self, run):
+        hz = 200
+        for j in (1, 2, 4):
+            log = text_of(run["out"] / "logs" / f"agent_{j}.log")
+            lost = int(re.search(r"neighbour 3 lost at step (\d+)", log).group(1)) / hz
+            back = int(re.search(r"neighbour 3 is back at step (\d+)", log).group(1)) / hz
+            assert 16.5 < lost < 18.0, (j, lost)   # the cut at 15 s, plus the liveness timeout
+            assert 19.5 < back < 24.0, (j, back)   # measured 16.98 s and 20.0 s
+        own = text_of(run["out"] / "logs" / "agent_3.log")
+        assert all(f"neighbour {j} lost at step" in own and f"neighbour {j} is back at step" in own for j in (1, 2, 4))
+
+    def test_the_leader_agents_held_on_their_last_reference_and_resumed(self, run):
+        for j in (1, 2):
+            held = int(re.search(r"steps on a decelerated reference (\d+)", text_of(run["out"] / "logs" / f"agent_{j}.log")).group(1))
+            assert 150 < held < 1100, (j, held)   # measured 997: the 5 s of the cut at 200 Hz
+
+    def test_the_monitor_saw_both_outages_and_the_end(self, run):
+        assert run["rc"] == 4   # agents missing from samples: lost, said plainly
+        s = read_summary(run["out"])
+        assert s["outcome"] == "lost"
+        by_agent = {}
+        for loss in s["losses"]:
+            by_agent.setdefault(loss["agent"], []).append((loss["t"], loss["step_back"]))
+        assert sorted(by_agent) == [1, 2, 3, 4]
+        # UAV 3 twice (its own cut, and the ground's), the others once (the ground's); each came
+        # back, and the last sample is the run's end.
+        assert [round(t) for t, _ in by_agent[3]] == [15, 40]
+        assert all([round(t) for t, _ in by_agent[a]] == [40] for a in (1, 2, 4))
+        for agent, gaps in by_agent.items():
+            for t, back in gaps:
+                assert back is not None and t < back / 200 < t + 10, (agent, gaps)
+        rows = (run["out"] / "agents.csv").read_text().splitlines()
+        assert float(rows[-1].split(",")[0]) == self.SECONDS
+
+    def test_the_formation_reconverged(self, run):
+        s = read_summary(run["out"])
+        assert s["final"]["max_bearing_error_end"] < 1e-2
+
+    def test_nothing_left(self, run):
         assert run["lan"] == ([], [])
         assert_no_leftovers(run["leftovers"])

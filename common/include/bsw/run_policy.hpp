@@ -45,6 +45,10 @@ constexpr double kStallTimeout_s = 5.0;
 /// While the swarm waits for its common start it only announces step 0, and nobody is late. A
 /// lockstep always waits.
 constexpr double kJoinTimeout_s = 5.0;
+/// When the judge hears no agent at all, the silence may be its own: its host's link to the swarm
+/// cut (a ground station off the LAN). It waits this long after it last heard any agent before it
+/// ends the run lost; an agent heard again meanwhile rejoins the samples (its gap is a loss).
+constexpr double kSwarmSilenceTimeout_s = 10.0;
 
 /// Who is alive, by the definition above: the one implementation, used by the monitor's
 /// SwarmTracker for every agent and by each agent for its neighbours. Times are seconds on the
@@ -279,6 +283,7 @@ class SwarmTracker {
   std::int64_t next_ = 0;            // the next tick to sample
   double last_progress_ = -1.0;
   double first_flying_ = -1.0;      // when a step beyond 0 was first heard
+  double last_heard_ = -1.0;        // when any agent's truth or status was last heard
   bool any_absent_ = false;
   std::vector<AgentLoss> losses_;
   size_t keep_steps_;
