@@ -75,6 +75,26 @@ double max_follower_error(const Scenario& s, const Simulation& sim) {
   return e;
 }
 
+/// The square flown from 0 to `until` (its duration when negative): the largest bearing error at
+/// every 10th tick from `from` s on (a NaN kept), and every agent's state at the end.
+struct Flown {
+  double worst = 0.0;
+  std::vector<RigidBodyState> end;
+};
+Flown fly_worst(const Scenario& sc, double from, double until = -1.0) {
+  Simulation sim(sc);
+  Flown f;
+  const double stop = until < 0.0 ? sc.duration_s : until;
+  while (sim.time() < stop - 1e-9) {
+    sim.step();
+    if (sim.time() >= from && sim.tick() % 10 == 0) {
+      for (const EdgeError& e : sim.errors()) f.worst = max_keep_nan(f.worst, e.bearing);
+    }
+  }
+  f.end = sim.states();
+  return f;
+}
+
 }  // namespace
 
 TEST_CASE("Law (22) in the formation frame equals the world-frame law for tilted agents", "[control]") {
@@ -682,17 +702,7 @@ TEST_CASE("Attitude feed-forward: the runtime estimates a neighbour's angular ac
 
 TEST_CASE("Rotating-frame terms: the square's 90 degree turn keeps its bearings within about 1e-2, against 0.37 under (22)", "[simulation][rotating]") {
   Scenario s = load_scenario(std::string(BSW_SOURCE_DIR) + "/scenarios/square.yaml");
-  const auto worst_in_turn = [](const Scenario& sc) {
-    Simulation sim(sc);
-    double worst = 0.0;
-    while (sim.time() < 180.0 - 1e-9) {
-      sim.step();
-      if (sim.time() >= 150.0 && sim.tick() % 10 == 0) {
-        for (const EdgeError& e : sim.errors()) worst = std::max(worst, e.bearing);
-      }
-    }
-    return worst;
-  };
+  const auto worst_in_turn = [](const Scenario& sc) { return fly_worst(sc, 150.0, 180.0).worst; };
   const double paper = worst_in_turn(s);
   s.formation.rotating_frame = true;
   const double rotating = worst_in_turn(s);
@@ -715,22 +725,11 @@ TEST_CASE("Rotating-frame terms: the square's 90 degree turn keeps its bearings 
 TEST_CASE("Waypoints: the square flies a slalom through them and comes to rest at the last, its bearings within 2e-4 with both extensions", "[simulation][rotating][path]") {
   Scenario s = load_scenario(std::string(BSW_SOURCE_DIR) + "/scenarios/waypoints.yaml");
   REQUIRE(s.schedule.path.shape == Path::Shape::waypoints);
-  const auto fly = [](const Scenario& sc, double from) {
-    Simulation sim(sc);
-    double worst = 0.0;
-    while (sim.time() < sc.duration_s - 1e-9) {
-      sim.step();
-      if (sim.time() >= from && sim.tick() % 10 == 0) {
-        for (const EdgeError& e : sim.errors()) worst = max_keep_nan(worst, e.bearing);
-      }
-    }
-    return std::pair{worst, sim.states()};
-  };
   const RunSummary r = simulate(s, {});
   CHECK(r.pass());
   // Measured 8.8e-5 at worst once under way (at 107.6 s, in the climb); 1.24e-2 without the
   // attitude feed-forward; 0.36 under (22) and (34).
-  const auto [worst, end] = fly(s, 40.0);
+  const auto [worst, end] = fly_worst(s, 40.0);
   CHECK(worst < 2e-4);
   // At rest at the last waypoint, 2 m higher, heading along the spline's last tangent.
   const auto& last = s.schedule.path.points.back();
@@ -739,9 +738,9 @@ TEST_CASE("Waypoints: the square flies a slalom through them and comes to rest a
   CHECK(end[0].v_W.norm() < 1e-4);
   CHECK(std::abs(std::remainder(yaw_of(end[0].q_WB) - evaluate(s.schedule, 240.0).heading, 2.0 * kPi)) < 1e-4);
   s.sync.accel_feedforward = 0.0;
-  const auto [lag, _l] = fly(s, 40.0);
+  const double lag = fly_worst(s, 40.0).worst;
   s.formation.rotating_frame = false;
-  const auto [paper, _p] = fly(s, 40.0);
+  const double paper = fly_worst(s, 40.0).worst;
   INFO("waypoints from 40 s: both extensions " << worst << ", rotating-frame terms only " << lag << ", (22) and (34) " << paper);
   CHECK(lag > 5e-3);
   CHECK(paper > 0.3);
@@ -753,22 +752,11 @@ TEST_CASE("Rotating-frame terms and the attitude feed-forward on the quadrotor: 
   // part would feed the acceleration demand back on itself (it did: 1.8 from the first second).
   Scenario s = load_scenario(std::string(BSW_SOURCE_DIR) + "/scenarios/square_quadrotor.yaml");
   REQUIRE(s.dynamics == Dynamics::quadrotor);
-  const auto worst_from = [](const Scenario& sc, double from) {
-    Simulation sim(sc);
-    double worst = 0.0;
-    while (sim.time() < sc.duration_s - 1e-9) {
-      sim.step();
-      if (sim.time() >= from && sim.tick() % 10 == 0) {
-        for (const EdgeError& e : sim.errors()) worst = max_keep_nan(worst, e.bearing);
-      }
-    }
-    return worst;
-  };
-  const double paper = worst_from(s, 150.0);
+  const double paper = fly_worst(s, 150.0).worst;
   s.formation.rotating_frame = true;
-  const double rotating = worst_from(s, 150.0);
+  const double rotating = fly_worst(s, 150.0).worst;
   s.sync.accel_feedforward = 1.0;
-  const double both = worst_from(s, 150.0);
+  const double both = fly_worst(s, 150.0).worst;
   INFO("largest bearing error in the turn: (22) " << paper << ", rotating-frame terms " << rotating << ", and the feed-forward " << both);
   // Measured 0.37, 1.0e-2 and 6.4e-4.
   CHECK(paper > 0.3);
@@ -780,33 +768,21 @@ TEST_CASE("Rotating-frame terms and the attitude feed-forward on the quadrotor: 
 }
 
 TEST_CASE("Rotating-frame terms on curved paths: the circle and the figure eight keep their bearings, (22) lags by 0.2-0.4", "[simulation][rotating][path]") {
-  // The largest bearing error from `from` s on (every 10th tick), and the run's summary.
-  const auto fly = [](const Scenario& sc, double from) {
-    Simulation sim(sc);
-    double worst = 0.0;
-    while (sim.time() < sc.duration_s - 1e-9) {
-      sim.step();
-      if (sim.time() >= from && sim.tick() % 10 == 0) {
-        for (const EdgeError& e : sim.errors()) worst = std::max(worst, e.bearing);
-      }
-    }
-    return std::pair{worst, sim.states()};
-  };
   Scenario c = load_scenario(std::string(BSW_SOURCE_DIR) + "/scenarios/circle.yaml");
   const RunSummary rc = simulate(c, {});
   CHECK(rc.pass());
   // Circling for good (a full turn every 126 s, the heading past 2 pi by 200 s), the formation
-  // holds its shape once the scaling at 120-125 s has settled: measured 1.2e-5 from 150 s on and
-  // 2.5e-6 at 200 s; (22) alone lags by 0.198 all along the circle.
+  // holds its shape once the scaling at 120-125 s has settled: measured 5.7e-6 from 150 s on (1.2e-5
+  // before the attitude feed-forward) and 2.5e-6 at 200 s; (22) and (34) alone lag by 0.198.
   CHECK(rc.final.max_bearing_error_end < 1e-5);
-  const auto [c_worst, c_end] = fly(c, 150.0);
+  const auto [c_worst, c_end] = fly_worst(c, 150.0);
   CHECK(c_worst < 2e-5);
   const Vec3 centre = c.schedule.origin_W + 10.0 * Vec3::UnitY();
   CHECK((c_end[0].p_W - centre).norm() == Approx(10.0).epsilon(1e-4));  // leader 1 on its circle
   CHECK(std::abs(std::remainder(yaw_of(c_end[0].q_WB) - evaluate(c.schedule, 200.0).heading, 2.0 * kPi)) < 1e-4);
   c.formation.rotating_frame = false;
   c.sync.accel_feedforward = 0.0;
-  const auto [c22, _c] = fly(c, 150.0);
+  const double c22 = fly_worst(c, 150.0).worst;
   INFO("circle from 150 s: rotating-frame terms " << c_worst << ", (22) " << c22);
   CHECK(c22 > 0.15);
   Scenario e = load_scenario(std::string(BSW_SOURCE_DIR) + "/scenarios/figure_eight.yaml");
@@ -815,13 +791,13 @@ TEST_CASE("Rotating-frame terms on curved paths: the circle and the figure eight
   // Its heading rate swings between +-0.11 rad/s, its heading acceleration all the time: measured
   // 8.8e-5 at worst in flight after 60 s (at the descent); without the attitude feed-forward the
   // headings lag the leaders' and leave 1.27e-2.
-  const auto [e_worst, _e] = fly(e, 60.0);
+  const double e_worst = fly_worst(e, 60.0).worst;
   CHECK(e_worst < 2e-4);
   e.sync.accel_feedforward = 0.0;
-  const auto [e_lag, _el] = fly(e, 60.0);
+  const double e_lag = fly_worst(e, 60.0).worst;
   CHECK(e_lag > 5e-3);
   e.formation.rotating_frame = false;
-  const auto [e22, _e22] = fly(e, 60.0);
+  const double e22 = fly_worst(e, 60.0).worst;
   INFO("figure eight from 60 s: rotating-frame terms and attitude feed-forward " << e_worst << ", without the feed-forward "
        << e_lag << ", (22) " << e22);
   CHECK(e22 > 0.3);
