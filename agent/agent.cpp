@@ -991,6 +991,7 @@ int main(int argc, char** argv) {
                  "Real time: wait up to this fraction of a period for the neighbours' data of the same step (0: use what is there)")
       ->check(CLI::Range(0.0, 0.9));
   BSW_CLI_PARSE(app, argc, argv);
+  opt.identity = agent_identity(opt.id);
   bsw::Scenario s;
   if (!start_node(opt, &s)) return kExitRefused;
   const int index = s.index_of(opt.id);

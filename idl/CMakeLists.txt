@@ -29,10 +29,12 @@ set_target_properties(bsw_idl PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 # The DDS layer (idl/dds, included as "dds/..."): participant, topic registry, IDL <-> core
 # conversions, the options of a DDS process.
-add_library(bsw_dds STATIC dds/participant.cpp dds/transport.cpp dds/topics.cpp dds/convert.cpp dds/node.cpp)
+add_library(bsw_dds STATIC dds/participant.cpp dds/transport.cpp dds/topics.cpp dds/convert.cpp dds/node.cpp
+            dds/security.cpp dds/permissions.cpp)
 add_library(bearingswarm::dds ALIAS bsw_dds)
 target_include_directories(bsw_dds PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(bsw_dds PUBLIC bsw_idl bearingswarm::core bearingswarm::process spdlog::spdlog CLI11::CLI11
+find_package(OpenSSL REQUIRED)
+target_link_libraries(bsw_dds PUBLIC bsw_idl bearingswarm::core bearingswarm::process spdlog::spdlog CLI11::CLI11 OpenSSL::Crypto
                       PRIVATE bsw_flags)
 
 # The QoS profiles, found by every executable in share/bearingswarm beside its bin folder
@@ -44,3 +46,8 @@ set(BSW_BUILD_QOS_FILE ${PROJECT_BINARY_DIR}/share/bearingswarm/bearingswarm_qos
 configure_file(${BSW_QOS_FILE} ${BSW_BUILD_QOS_FILE} COPYONLY)
 # Not CMAKE_INSTALL_DATADIR: the executables look exactly in ../share/bearingswarm.
 install(FILES ${BSW_QOS_FILE} DESTINATION share/bearingswarm)
+
+# DDS-Security's documents of a scenario's swarm (scripts/make_credentials.sh signs them).
+add_executable(bsw_permissions bsw_permissions.cpp)
+target_link_libraries(bsw_permissions PRIVATE bsw_dds CLI11::CLI11 bsw_flags)
+install(TARGETS bsw_permissions RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -28,6 +28,8 @@ int main(int argc, char** argv) {
                  "command too; Ctrl-C ends it early. Whether it lives changes nothing for the readers that have it")
       ->check(CLI::NonNegativeNumber);
   bsw::dds::add_qos_option(app, qos_file);
+  std::string secure;
+  bsw::dds::add_secure_option(app, secure, "the operator");
   BSW_CLI_PARSE(app, argc, argv);
   if (!bsw::dds::check_qos_file(qos_file)) return bsw::kExitRefused;
   bsw::install_shutdown_handlers();
@@ -36,8 +38,10 @@ int main(int argc, char** argv) {
     // Not the first free participant id: after a bsw_command killed with SIGKILL, the next one
     // would take the dead one's, and some of the swarm's participants never matched it
     // (dds.commands): ids 80-99, the first whose shared-memory ports nobody left behind.
-    bsw::dds::ParticipantOptions po{domain, qos_file, "bsw_command", bsw::dds::Timing::realtime, {}};
+    bsw::dds::ParticipantOptions po;
+    po.domain = domain, po.qos_file = qos_file, po.name = "bsw_command";
     po.participant_id = bsw::dds::unpinned_participant_id(domain, 80, 99);
+    if (!secure.empty()) po.security = {secure, bsw::dds::kOperatorIdentity};
     bsw::dds::Participant p(po);
     auto w = p.writer<bsw::dds::Topic::command>(bsw::dds::kSwarmWide);
     v1::SwarmCommand c;

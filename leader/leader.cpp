@@ -377,6 +377,7 @@ int main(int argc, char** argv) {
                "an operator resumes it (bsw_command resume)")
       ->needs("--schedule-file");
   BSW_CLI_PARSE(app, argc, argv);
+  opt.identity = kLeaderIdentity;
   bsw::Scenario s;
   if (!start_node(opt, &s)) return kExitRefused;
   if (restart) {

@@ -377,6 +377,7 @@ int main(int argc, char** argv) {
   app.add_option("--timeout", opt.timeout, "Give up after this long without progress [s]")->check(CLI::PositiveNumber);
   app.add_flag("--quiet,-q", opt.quiet, "No live status line");
   BSW_CLI_PARSE(app, argc, argv);
+  opt.identity = kMonitorIdentity;
   bsw::Scenario s;
   if (!start_node(opt, &s)) return kExitRefused;
   if (opt.log_hz > 0) {

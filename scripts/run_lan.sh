@@ -25,7 +25,7 @@
 #                          and up again FOR seconds later; HOST is g (the ground station) or u<id>;
 #                          repeatable. What happened when: OUT/logs/lan_events.txt
 #   and run_square.sh's options, which go to it: --scenario, --clock, --duration, --out,
-#   --domain, --rt-priority, --start-delay, --link-drop, --link-burst, --link-delay,
+#   --domain, --rt-priority, --start-delay, --link-drop, --link-burst, --link-delay, --secure,
 #   --no-report, --no-build, and --qos-file (here: the QoS file the hosts' files are made from).
 #
 # Besides the run folder, OUT/logs/lan.txt says what crossed the wire, one line per host:
@@ -57,7 +57,7 @@ while [ $# -gt 0 ]; do
     --cut) cuts+=("$2"); shift 2 ;;
     --clock) clock=$2; pass+=("$1" "$2"); shift 2 ;;
     --start-delay) start_delay=$2; shift 2 ;;
-    --duration|--domain|--rt-priority|--link-drop|--link-burst|--link-delay)
+    --duration|--domain|--rt-priority|--link-drop|--link-burst|--link-delay|--secure)
       [ $# -ge 2 ] || { echo "run_lan.sh: $1 needs a value (see --help)" >&2; exit 2; }
       pass+=("$1" "$2"); shift 2 ;;
     *) echo "run_lan.sh: unknown option '$1' (see --help)" >&2; exit 2 ;;

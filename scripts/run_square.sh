@@ -37,12 +37,14 @@
 #                    in network namespace P-uID, the leader process and the monitor in P-g
 #   --qos-dir DIR    with --netns-prefix: each process loads DIR/HOST.xml (HOST: uID or g), its
 #                    host's QoS file, instead of --qos-file
+#   --secure DIR     DDS-Security on: every process holds its identity in the credentials
+#                    directory DIR (scripts/make_credentials.sh; README, "Credentials")
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 build=${BUILD_DIR:-$root/build}
 scenario=$root/scenarios/square.yaml
 clock=sim duration="" out="" domain=$(( 10 + $$ % 200 )) rt_priority=auto start_delay="" report=1 qos_file="" link=() build_first=1
-netns_prefix="" qos_dir=""
+netns_prefix="" qos_dir="" secure=""
 while [ $# -gt 0 ]; do
   case $1 in
     --out) out=$2; shift 2 ;;
@@ -57,6 +59,7 @@ while [ $# -gt 0 ]; do
     --qos-file) qos_file=$2; shift 2 ;;
     --netns-prefix) netns_prefix=$2; shift 2 ;;
     --qos-dir) qos_dir=$2; shift 2 ;;
+    --secure) secure=$2; shift 2 ;;
     --link-drop|--link-burst|--link-delay) link+=("$1" "$2"); shift 2 ;;
     -h|--help) sed -n '2,/^set -euo/p' "$0" | sed '$d; s/^# \{0,1\}//'; exit 0 ;;
     *) echo "run_square.sh: unknown option '$1' (see --help)" >&2; exit 2 ;;
@@ -64,13 +67,18 @@ while [ $# -gt 0 ]; do
 done
 case $clock in sim|real) ;; *) echo "run_square.sh: --clock must be sim or real" >&2; exit 2 ;; esac
 if [ -n "$qos_dir" ] && [ -z "$netns_prefix" ]; then echo "run_square.sh: --qos-dir goes with --netns-prefix" >&2; exit 2; fi
+if [ -n "$secure" ]; then
+  [ -f "$secure/governance.p7s" ] || { echo "run_square.sh: --secure $secure: not a credentials directory (no governance.p7s; scripts/make_credentials.sh makes one)" >&2; exit 2; }
+  secure=$(cd "$secure" && pwd)
+fi
 # on_host HOST (g, or u<id>): `host` becomes the argv prefix that runs a process on that host
-# (its network namespace; nothing on this one), and `host_opts` its QoS file option.
+# (its network namespace; nothing on this one), and `host_opts` its QoS file (and credentials) options.
 host=() host_opts=()
 on_host() {
   host=() host_opts=()
   [ -n "$netns_prefix" ] && host=(ip netns exec "$netns_prefix-$1")
   if [ -n "$qos_dir" ]; then host_opts=(--qos-file "$qos_dir/$1.xml"); elif [ -n "$qos_file" ]; then host_opts=(--qos-file "$qos_file"); fi
+  [ -n "$secure" ] && host_opts+=(--secure "$secure")
   return 0
 }
 [[ "$rt_priority" =~ ^(auto|[0-9]+)$ ]] || { echo "run_square.sh: --rt-priority must be a number (0: normal scheduling)" >&2; exit 2; }

@@ -49,6 +49,14 @@ void add_node_options(CLI::App& app, NodeOptions& o, const std::string& clock_he
                  "when its peers are discovered")
       ->check(CLI::NonNegativeNumber);
   add_link_options(app, o.link);
+  add_secure_option(app, o.secure, "its own (agent<id>, leader or monitor)");
+}
+
+void add_secure_option(CLI::App& app, std::string& dir, const std::string& identity) {
+  app.add_option("--secure", dir,
+                 "DDS-Security on: the credentials directory (scripts/make_credentials.sh); this process holds " + identity +
+                     " identity there, and meets only participants the same CA admitted. Default: security off")
+      ->check(CLI::ExistingDirectory);
 }
 
 bool start_node(const NodeOptions& o, Scenario* s) {

@@ -23,6 +23,8 @@ std::string default_qos_file();
 
 /// --qos-file, defaulting to default_qos_file().
 void add_qos_option(CLI::App& app, std::string& qos_file);
+/// --secure DIR: the credentials directory, `identity` the one this process holds there.
+void add_secure_option(CLI::App& app, std::string& dir, const std::string& identity);
 /// Refuses (false, with the reason on stderr) a QoS file that is empty or missing: the one
 /// message a user sees when neither --qos-file nor an installed file is there.
 bool check_qos_file(const std::string& qos_file);
@@ -33,14 +35,19 @@ struct NodeOptions : ProcessOptions {
   std::string clock = "real";
   double start_at = 0.0;  ///< real time: the run's common start [s since the Unix epoch], 0 = none
   LinkOverrides link;     ///< the same in every process of a run
+  std::string secure;     ///< DDS-Security's credentials directory (security.hpp); empty: off
+  std::string identity;   ///< the identity this process holds there (each executable sets its own)
 
   Timing timing() const { return clock == "sim" ? Timing::lockstep : Timing::realtime; }
   ParticipantOptions participant(const std::string& name, const std::string& user_data = {}) const {
-    return {domain, qos_file, name, timing(), user_data};
+    ParticipantOptions p;
+    p.domain = domain, p.qos_file = qos_file, p.name = name, p.timing = timing(), p.user_data = user_data;
+    if (!secure.empty()) p.security = {secure, identity};
+    return p;
   }
 };
 
-/// --scenario, --domain, --qos-file, --clock, --duration, --log-level, --start-at, --link-*.
+/// --scenario, --domain, --qos-file, --clock, --duration, --log-level, --start-at, --link-*, --secure.
 void add_node_options(CLI::App& app, NodeOptions& o, const std::string& clock_help, const std::string& duration_help);
 
 /// After parsing: sets up logging, checks the QoS file, loads the scenario and applies the link

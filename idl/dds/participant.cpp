@@ -115,8 +115,22 @@ Participant::Participant(const ParticipantOptions& opt) : timing_(opt.timing), d
   if (opt.participant_id >= 0) qos.wire_protocol().participant_id = opt.participant_id;
   if (use_shm_first_transports(qos)) spdlog::debug("transports: shared memory, then UDPv4 for the peers it does not reach");
   qos.user_data().setValue(std::vector<eprosima::fastrtps::rtps::octet>(opt.user_data.begin(), opt.user_data.end()));
+  if (opt.security.enabled()) {
+    const auto properties = security_properties(opt.security);  // the files are there
+    check_credentials(opt.security);
+    for (const auto& [name, value] : properties) qos.properties().properties().emplace_back(name, value);
+  }
   // The listener only hears discovery: no status goes to it (each reader has its own listener).
   participant_ = factory->create_participant(opt.domain, qos, discovery_.get(), StatusMask::none());
+  if (participant_ == nullptr && opt.security.enabled()) {
+    // The plugins refuse a participant whose certificate, governance or permissions the CA did
+    // not sign, whose permissions do not name its certificate's subject or are out of their
+    // validity, or whose key does not match its certificate.
+    throw bsw::RefusedInput("DDS-Security refused identity '" + opt.security.identity + "' of " + opt.security.dir +
+                            ": its certificate, the governance or its permissions are not signed by the CA in " +
+                            opt.security.dir + "/ca/ca.pem, or are not valid now, or do not match each other "
+                            "(Fast DDS's messages above say which)");
+  }
   if (participant_ == nullptr) throw std::runtime_error("cannot create a DDS participant on domain " + std::to_string(opt.domain));
   publisher_ = participant_->create_publisher(PUBLISHER_QOS_DEFAULT);
   subscriber_ = participant_->create_subscriber(SUBSCRIBER_QOS_DEFAULT);

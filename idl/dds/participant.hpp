@@ -22,6 +22,7 @@
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
 
+#include "dds/security.hpp"
 #include "dds/topics.hpp"
 
 namespace bsw::dds {
@@ -43,6 +44,7 @@ struct ParticipantOptions {
   Timing timing = Timing::realtime;  ///< picks each endpoint's profile from the registry
   std::string user_data;  ///< announced with the participant (USER_DATA), read by peers()
   int participant_id = -1;  ///< the RTPS participant id (its ports); -1: the first free one
+  Credentials security;     ///< DDS-Security's credentials (security.hpp); none: security off
 };
 
 /// The first RTPS participant id in [first, last] whose shared-memory ports on `domain` have no

@@ -13,6 +13,7 @@
 #include <CLI/CLI.hpp>
 
 #include "bsw/process.hpp"
+#include "dds/node.hpp"
 #include "dds/participant.hpp"
 
 namespace v1 = bearingswarm::v1;
@@ -34,19 +35,28 @@ int main(int argc, char** argv) {
   app.add_option("--profile", profile, "QoS profile of both topics")->capture_default_str();
   app.add_option("--qos-file", qos_file, "QoS profile file")->check(CLI::ExistingFile)->capture_default_str();
   app.add_option("--timeout", timeout_s, "Give up after [s]");
+  std::string secure;
+  bsw::dds::add_secure_option(app, secure, "agent 1's (--ping) or agent 2's (--pong)");
   BSW_CLI_PARSE(app, argc, argv);
   if (ping == pong) {
     std::fprintf(stderr, "give exactly one of --ping or --pong\n");
     return 2;
   }
   bsw::install_shutdown_handlers();
-  bsw::dds::Participant p(bsw::dds::ParticipantOptions{domain, qos_file, ping ? "bsw_ping" : "bsw_pong", bsw::dds::Timing::realtime, {}});
+  bsw::dds::ParticipantOptions po;
+  po.domain = domain, po.qos_file = qos_file, po.name = ping ? "bsw_ping" : "bsw_pong";
+  // Secured, the ping holds agent 1's identity and the pong agent 2's (neighbours in the square),
+  // and each writes its own state topic: what their permissions grant.
+  if (!secure.empty()) po.security = {secure, bsw::dds::agent_identity(ping ? 1 : 2)};
+  const std::string ping_topic = secure.empty() ? "bsw/bench/ping" : bsw::dds::topic_name(Topic::state, 1);
+  const std::string pong_topic = secure.empty() ? "bsw/bench/pong" : bsw::dds::topic_name(Topic::state, 2);
+  bsw::dds::Participant p(po);
   std::mutex m;
   std::condition_variable cv;
   std::uint64_t echoed = 0;
-  auto out = p.writer_named<Topic::state>(ping ? "bsw/bench/ping" : "bsw/bench/pong", profile.c_str());
+  auto out = p.writer_named<Topic::state>(ping ? ping_topic : pong_topic, profile.c_str());
   v1::AgentState echo;
-  auto in = p.reader_named<Topic::state>(ping ? "bsw/bench/pong" : "bsw/bench/ping", profile.c_str(),
+  auto in = p.reader_named<Topic::state>(ping ? pong_topic : ping_topic, profile.c_str(),
                                      [&](const bsw::dds::Reader<v1::AgentState>& r) {
                                        r.take_each([&](const v1::AgentState& s) {
                                          if (pong) {

@@ -6,23 +6,42 @@
 // as an application built on idl/bearingswarm.idl would. With --super-client it discovers through
 // a Discovery Server instead of multicast.
 //
+// Its participant QoS is the default one, so FASTRTPS_DEFAULT_PROFILES_FILE can give it an
+// identity of a secured swarm (DIR/<identity>/fastdds_profile.xml), as it would any Fast DDS
+// application. With --read-all it subscribes to every bsw/ topic it discovers a writer of and
+// counts the samples it reads; with --try-write TOPIC it tries to create a writer on TOPIC (it
+// writes nothing) and reports whether the middleware refused it and how many readers matched it.
+//
 // It ends after --seconds, or 1 s after it has seen --expect-writers writers, and prints one line
-//   probe: participants P writers W readers R typeobjects T types_discovered D
-// (T: the writers' topics whose discovery data held a complete TypeObject), then one line per
-// discovered type and one per topic with a TypeObject. Exit 0 when --expect-writers writers were seen (or none was
-// asked for), 1 otherwise. A crash of Fast DDS in discovery shows as a signal exit status.
+//   probe: participants P writers W readers R typeobjects T types_discovered D topics_read K samples S
+// (T: the writers' topics whose discovery data held a complete TypeObject; K, S: --read-all's
+// topics with at least one sample, and the samples), then one line per discovered type, one per
+// topic with a TypeObject, and
+//   read <topic> <samples>                  for each topic --read-all subscribed to
+//   write <topic> refused|matched <readers> for each --try-write (the most readers matched at once)
+// Exit 0 when --expect-writers writers were seen (or none was asked for), 1 otherwise. A crash of
+// Fast DDS in discovery shows as a signal exit status.
 #include <atomic>
 #include <chrono>
 #include <cstdio>
+#include <functional>
+#include <map>
 #include <mutex>
 #include <set>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include <CLI/CLI.hpp>
 #include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastdds/dds/domain/DomainParticipantListener.hpp>
+#include <fastdds/dds/publisher/DataWriter.hpp>
+#include <fastdds/dds/publisher/Publisher.hpp>
+#include <fastdds/dds/subscriber/DataReader.hpp>
+#include <fastdds/dds/subscriber/SampleInfo.hpp>
+#include <fastdds/dds/subscriber/Subscriber.hpp>
+#include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
 #include <fastdds/rtps/attributes/ServerAttributes.h>
 #include <fastrtps/types/DynamicType.h>
@@ -57,6 +76,7 @@ class Counter : public DomainParticipantListener {
     if (info.status != rtps::WriterDiscoveryInfo::DISCOVERED_WRITER || !ours(info.info.topicName().to_string())) return;
     std::lock_guard<std::mutex> lock(m_);
     writers_.insert(guid_text(info.info.guid()));
+    topics_[info.info.topicName().to_string()] = info.info.typeName().to_string();
     // has_type() only says the proxy holds a TypeObject member, which a reused proxy always does.
     if (info.info.has_type() && info.info.type().m_type_object._d() == eprosima::fastrtps::types::EK_COMPLETE)
       with_type_object_.insert(info.info.topicName().to_string());
@@ -83,11 +103,16 @@ class Counter : public DomainParticipantListener {
                            : "? on " + topic.to_string());
   }
   std::size_t writers() const { return n_writers_.load(); }
-  void print() const {
+  /// The topics of the bsw/ writers discovered so far, with their type names.
+  std::map<std::string, std::string> topics() const {
     std::lock_guard<std::mutex> lock(m_);
-    std::printf("probe: participants %zu writers %zu readers %zu typeobjects %zu types_discovered %zu\n", participants_.size(),
-                writers_.size(), readers_.size(),
-                with_type_object_.size(), types_.size());
+    return topics_;
+  }
+  void print(std::size_t topics_read, std::size_t samples) const {
+    std::lock_guard<std::mutex> lock(m_);
+    std::printf("probe: participants %zu writers %zu readers %zu typeobjects %zu types_discovered %zu topics_read %zu samples %zu\n",
+                participants_.size(), writers_.size(), readers_.size(), with_type_object_.size(), types_.size(), topics_read,
+                samples);
     for (const auto& t : types_) std::printf("type %s\n", t.c_str());
     for (const auto& t : with_type_object_) std::printf("typeobject on %s\n", t.c_str());
   }
@@ -95,12 +120,50 @@ class Counter : public DomainParticipantListener {
  private:
   mutable std::mutex m_;
   std::set<std::string> participants_, writers_, readers_, types_, with_type_object_;
+  std::map<std::string, std::string> topics_;
   std::atomic<std::size_t> n_writers_{0};
 };
 
 template <class P> void register_type(DomainParticipant* p) {
   TypeSupport t(new P());
   if (t.register_type(p) != ReturnCode_t::RETCODE_OK) std::fprintf(stderr, "cannot register %s\n", t.get_type_name().c_str());
+}
+
+// The project's types by name, and by the last part of a swarm topic's name (".../state").
+const std::map<std::string, std::function<TypeSupport()>>& types_by_name() {
+  static const std::map<std::string, std::function<TypeSupport()>> m{
+      {"bearingswarm::v1::AgentState", [] { return TypeSupport(new v1::AgentStatePubSubType()); }},
+      {"bearingswarm::v1::Measurements", [] { return TypeSupport(new v1::MeasurementsPubSubType()); }},
+      {"bearingswarm::v1::SimTruth", [] { return TypeSupport(new v1::SimTruthPubSubType()); }},
+      {"bearingswarm::v1::AgentStatus", [] { return TypeSupport(new v1::AgentStatusPubSubType()); }},
+      {"bearingswarm::v1::LeaderReference", [] { return TypeSupport(new v1::LeaderReferencePubSubType()); }},
+      {"bearingswarm::v1::SwarmCommand", [] { return TypeSupport(new v1::SwarmCommandPubSubType()); }},
+      {"bearingswarm::v1::MonitorSummary", [] { return TypeSupport(new v1::MonitorSummaryPubSubType()); }},
+      {"bearingswarm::v1::ActuatorReport", [] { return TypeSupport(new v1::ActuatorReportPubSubType()); }},
+  };
+  return m;
+}
+
+std::string type_of_topic(const std::string& topic) {
+  static const std::map<std::string, std::string> by_suffix{
+      {"state", "AgentState"}, {"measurements", "Measurements"}, {"truth", "SimTruth"}, {"status", "AgentStatus"},
+      {"reference", "LeaderReference"}, {"command", "SwarmCommand"}, {"summary", "MonitorSummary"}, {"actuators", "ActuatorReport"}};
+  const auto it = by_suffix.find(topic.substr(topic.rfind('/') + 1));
+  return it == by_suffix.end() ? std::string() : "bearingswarm::v1::" + it->second;
+}
+
+/// The topic of `name` with type `type_name`, registering the type first.
+eprosima::fastdds::dds::Topic* make_topic(DomainParticipant* p, const std::string& name, const std::string& type_name) {
+  const auto t = types_by_name().find(type_name);
+  if (t == types_by_name().end()) return nullptr;
+  if (p->find_type(type_name).empty()) {
+    TypeSupport ts = t->second();
+    ts->auto_fill_type_object(false);
+    ts->auto_fill_type_information(false);
+    ts.register_type(p);
+  }
+  if (auto* found = dynamic_cast<eprosima::fastdds::dds::Topic*>(p->lookup_topicdescription(name))) return found;
+  return p->create_topic(name, type_name, TOPIC_QOS_DEFAULT);
 }
 
 }  // namespace
@@ -111,6 +174,8 @@ int main(int argc, char** argv) {
   std::size_t expect_writers = 0;
   bool register_types = false;
   std::string super_client;
+  bool read_all = false;
+  std::vector<std::string> try_write;
   CLI::App app{"A plain Fast DDS participant on a swarm's domain: what it discovers, and whether it survives."};
   app.add_option("--domain", domain, "DDS domain id")->required();
   app.add_option("--seconds", seconds, "Longest time to listen [s]");
@@ -119,11 +184,17 @@ int main(int argc, char** argv) {
   app.add_option("--super-client", super_client,
                  "Discover through these Discovery Servers (ROS_DISCOVERY_SERVER syntax, e.g. 127.0.0.1:11811) as a "
                  "SUPER_CLIENT, which is told of every endpoint (a CLIENT only of those it shares a topic with)");
+  app.add_flag("--read-all", read_all, "Subscribe to every bsw/ topic a writer is discovered on, and count the samples read");
+  app.add_option("--try-write", try_write, "Try to create a writer on this swarm topic (it writes nothing); repeatable");
   CLI11_PARSE(app, argc, argv);
 
   Counter listener;
   auto* factory = DomainParticipantFactory::get_instance();
-  DomainParticipantQos qos = PARTICIPANT_QOS_DEFAULT;
+  // The default QoS, with FASTRTPS_DEFAULT_PROFILES_FILE's default profile when there is one
+  // (profiles load lazily: load them first).
+  factory->load_profiles();
+  DomainParticipantQos qos;
+  factory->get_default_participant_qos(qos);
   if (!super_client.empty()) {
     auto& d = qos.wire_protocol().builtin.discovery_config;
     if (!eprosima::fastdds::rtps::load_environment_server_info(super_client, d.m_DiscoveryServers)) {
@@ -146,13 +217,57 @@ int main(int argc, char** argv) {
     register_type<v1::SwarmCommandPubSubType>(p);
     register_type<v1::MonitorSummaryPubSubType>(p);
   }
+  Publisher* publisher = p->create_publisher(PUBLISHER_QOS_DEFAULT);
+  Subscriber* subscriber = p->create_subscriber(SUBSCRIBER_QOS_DEFAULT);
+  struct Tried { std::string topic; DataWriter* w = nullptr; int matched = 0; };
+  std::vector<Tried> tried;
+  for (const auto& name : try_write) {
+    eprosima::fastdds::dds::Topic* t = make_topic(p, name, type_of_topic(name));
+    // RELIABLE and TRANSIENT_LOCAL (the default): it would match every reader of the topic.
+    tried.push_back({name, t ? publisher->create_datawriter(t, DATAWRITER_QOS_DEFAULT) : nullptr, 0});
+  }
+  struct Read { DataReader* r; TypeSupport type; std::size_t samples = 0; };
+  std::map<std::string, Read> reads;
+  auto poll = [&] {
+    for (auto& t : tried) {
+      if (t.w == nullptr) continue;
+      PublicationMatchedStatus st;
+      t.w->get_publication_matched_status(st);
+      t.matched = std::max(t.matched, st.current_count);
+    }
+    if (!read_all) return;
+    for (const auto& [topic, type] : listener.topics()) {
+      if (reads.count(topic) != 0 || types_by_name().count(type) == 0) continue;
+      eprosima::fastdds::dds::Topic* t = make_topic(p, topic, type);
+      DataReaderQos rq = DATAREADER_QOS_DEFAULT;  // BEST_EFFORT, VOLATILE: matches every writer
+      DataReader* r = t ? subscriber->create_datareader(t, rq) : nullptr;
+      if (r != nullptr) reads.emplace(topic, Read{r, types_by_name().at(type)(), 0});
+    }
+    for (auto& [topic, rd] : reads) {
+      void* data = rd.type->createData();
+      SampleInfo info;
+      while (rd.r->take_next_sample(data, &info) == ReturnCode_t::RETCODE_OK) rd.samples += info.valid_data ? 1 : 0;
+      rd.type->deleteData(data);
+    }
+  };
   const auto t0 = std::chrono::steady_clock::now();
   auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
   while (elapsed() < seconds && (expect_writers == 0 || listener.writers() < expect_writers)) {
+    poll();
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
-  if (expect_writers > 0 && listener.writers() >= expect_writers) std::this_thread::sleep_for(std::chrono::seconds(1));
-  listener.print();
+  if (expect_writers > 0 && listener.writers() >= expect_writers) {
+    for (int i = 0; i < 50; ++i) poll(), std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  poll();
+  std::size_t topics_read = 0, samples = 0;
+  for (const auto& [topic, rd] : reads) topics_read += rd.samples > 0 ? 1 : 0, samples += rd.samples;
+  listener.print(topics_read, samples);
+  for (const auto& [topic, rd] : reads) std::printf("read %s %zu\n", topic.c_str(), rd.samples);
+  for (const auto& t : tried) {
+    if (t.w == nullptr) std::printf("write %s refused\n", t.topic.c_str());
+    else std::printf("write %s matched %d\n", t.topic.c_str(), t.matched);
+  }
   p->delete_contained_entities();
   factory->delete_participant(p);
   return (expect_writers == 0 || listener.writers() >= expect_writers) ? 0 : 1;

@@ -255,7 +255,9 @@ int main(int argc, char** argv) {
   app.add_option("--not-before", opt.not_before, "Start once the target has flown this long [s]")->check(CLI::NonNegativeNumber);
   app.add_option("--rate-hz", opt.rate_hz, "Rounds of samples per second")->check(CLI::Range(0.1, 1000.0));
   add_node_options(app, opt, "The swarm's clock (sim: lockstep; real)", "The run's duration [s] (default: the scenario's), which bounds the target's steps");
+  app.add_option("--identity", opt.identity, "With --secure: the identity it holds (default: agent<target>)");
   BSW_CLI_PARSE(app, argc, argv);
+  if (opt.identity.empty()) opt.identity = agent_identity(opt.target);
   bsw::Scenario s;
   if (!start_node(opt, &s)) return kExitRefused;
   return run_guarded("rogue", [&] { return Rogue(opt, s).run(); });
