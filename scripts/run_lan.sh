@@ -41,7 +41,7 @@ set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 build=${BUILD_DIR:-$root/build}
 discovery=multicast name="b$$" pass=() scenario=$root/scenarios/square.yaml out="" qos_file="" build_first=1
-loss=0 cuts=() clock=sim start_delay=""
+loss=0 cuts=() clock=sim start_delay="" secure=""
 while [ $# -gt 0 ]; do
   case $1 in
     --discovery) discovery=$2; shift 2 ;;
@@ -57,13 +57,21 @@ while [ $# -gt 0 ]; do
     --cut) cuts+=("$2"); shift 2 ;;
     --clock) clock=$2; pass+=("$1" "$2"); shift 2 ;;
     --start-delay) start_delay=$2; shift 2 ;;
-    --duration|--domain|--rt-priority|--link-drop|--link-burst|--link-delay|--secure)
+    --secure) secure=$2; pass+=("$1" "$2"); shift 2 ;;
+    --duration|--domain|--rt-priority|--link-drop|--link-burst|--link-delay)
       [ $# -ge 2 ] || { echo "run_lan.sh: $1 needs a value (see --help)" >&2; exit 2; }
       pass+=("$1" "$2"); shift 2 ;;
     *) echo "run_lan.sh: unknown option '$1' (see --help)" >&2; exit 2 ;;
   esac
 done
 case $discovery in multicast|server) ;; *) echo "run_lan.sh: --discovery must be multicast or server" >&2; exit 2 ;; esac
+if [ -n "$secure" ] && [ "$discovery" = server ]; then
+  # Measured with Fast DDS 2.9.1: a server holding an identity of the swarm (its GUID prefix then
+  # derives from its certificate, which the clients were given) matched no client; each logged
+  # "Security manager returns an error" for the server's secure builtin endpoints.
+  echo "run_lan.sh: --secure works with simple discovery only: Fast DDS 2.9's Discovery Server does not serve a secured swarm (README, \"Credentials\")" >&2
+  exit 2
+fi
 [ "$(id -u)" -eq 0 ] || { echo "run_lan.sh: needs root (network namespaces, veth links, a bridge)" >&2; exit 2; }
 command -v ip > /dev/null || { echo "run_lan.sh: needs iproute2 (ip); scripts/setup.sh installs it" >&2; exit 2; }
 if [ "$discovery" = server ]; then

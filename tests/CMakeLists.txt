@@ -91,7 +91,8 @@ if(BSW_WITH_DDS)
   set(bsw_cases lockstep_equals_inprocess realtime_converges signals neighbours_only commands cyclone_subscriber
       third_party_participant discovery_server lossy_lockstep transport
       rogue_samples stale_shared_memory overload agent_killed leader_killed leader_restarted quadrotor_lockstep host_stalled
-      lan_lockstep lan_discovery_server lan_interrupted lan_loss lan_cuts)
+      lan_lockstep lan_discovery_server lan_interrupted lan_loss lan_cuts
+      credentials security_refusals secured_lockstep lan_security)
   set(bsw_classes test_dds.py::TestLockstepEqualsInprocess test_dds.py::TestRealtimeConverges test_dds.py::TestSignals
       test_dds.py::TestNeighboursOnly test_dds.py::TestCommands test_dds.py::TestCycloneSubscriber
       test_typeobject.py::TestThirdPartyParticipant test_typeobject.py::TestDiscoveryServer
@@ -99,7 +100,9 @@ if(BSW_WITH_DDS)
       test_dds.py::TestStaleSharedMemory test_dds.py::TestOverload test_dds.py::TestAgentKilled
       test_dds.py::TestLeaderProcessKilled test_dds.py::TestLeaderProcessRestarted test_dds.py::TestQuadrotorLockstep
       test_dds.py::TestHostStalled test_lan.py::TestLanLockstep test_lan.py::TestLanDiscoveryServer test_lan.py::TestLanInterrupted
-      test_lan.py::TestLanLoss test_lan.py::TestLanCuts)
+      test_lan.py::TestLanLoss test_lan.py::TestLanCuts
+      test_security.py::TestCredentials test_security.py::TestSecurityRefusals test_security.py::TestSecuredLockstep
+      test_lan.py::TestLanSecurity)
   foreach(case class IN ZIP_LISTS bsw_cases bsw_classes)
     add_test(NAME dds.${case} COMMAND ${bsw_pytest} ${bsw_py}/${class}
              --build-dir ${PROJECT_BINARY_DIR} --domain ${bsw_dds_domain})

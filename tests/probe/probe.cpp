@@ -192,7 +192,10 @@ int main(int argc, char** argv) {
   auto* factory = DomainParticipantFactory::get_instance();
   // The default QoS, with FASTRTPS_DEFAULT_PROFILES_FILE's default profile when there is one
   // (profiles load lazily: load them first).
-  factory->load_profiles();
+  if (factory->load_profiles() != ReturnCode_t::RETCODE_OK) {
+    std::fprintf(stderr, "FASTRTPS_DEFAULT_PROFILES_FILE: cannot load the profiles (Fast DDS's messages above say why)\n");
+    return 2;
+  }
   DomainParticipantQos qos;
   factory->get_default_participant_qos(qos);
   if (!super_client.empty()) {

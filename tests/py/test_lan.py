@@ -348,3 +348,157 @@ class TestLanCuts:
     def test_nothing_left(self, run):
         assert run["lan"] == ([], [])
         assert_no_leftovers(run["leftovers"])
+
+
+def third_party_profile(host_qos, identity_profile=None):
+    """A Fast DDS profile file whose default participant profile has the host's LAN transport
+    (from its QoS file) and, given an identity's fastdds_profile.xml, that identity's properties."""
+    text = Path(host_qos).read_text()
+    transports = re.search(r"<transport_descriptors>.*?</transport_descriptors>", text, re.S).group(0)
+    properties = "\n".join(re.findall(r"<property>.*?</property>", Path(identity_profile).read_text())) if identity_profile else ""
+    if properties:
+        properties = f"<propertiesPolicy><properties>{properties}</properties></propertiesPolicy>"
+    return f"""<?xml version="1.0" encoding="UTF-8"?>
+<dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <profiles>
+    {transports}
+    <participant profile_name="third_party" is_default_profile="true">
+      <rtps>
+        <userTransports><transport_id>bsw_lan_udp</transport_id></userTransports>
+        <useBuiltinTransports>false</useBuiltinTransports>
+        {properties}
+      </rtps>
+    </participant>
+  </profiles>
+</dds>
+"""
+
+
+class TestLanSecurity:
+    """DDS-Security on the LAN, in real time: two LANs fly the 200 Hz square one after the other,
+    one secured (scripts/make_credentials.sh, --secure) and one open, and the same stranger tries
+    both from the ground station. On the open LAN a participant with no identity discovers the swarm's writers,
+    reads its samples and lands it with one LAND command (the attempt can succeed: the test can
+    fail). On the secured LAN the same participant discovers no endpoint and reads nothing, its
+    LAND reaches no reader and the square flies on and passes; a participant holding agent 3's
+    identity, on agent 3's host, is refused a writer of the command, of leader 1's reference and
+    of agent 4's state, while its own status writer is created and matched; and a third-party
+    subscriber (a plain Fast DDS participant given the monitor's identity by an XML profile)
+    reads every topic of the swarm."""
+
+    SECONDS = 40
+    TOPICS = 19   # 4 agents x (state, measurements, truth, status), 2 references, the summary
+
+    @pytest.fixture(scope="class")
+    def runs(self, launcher, build_dir, domain, workdir):
+        from test_security import make_credentials
+        require_lan()
+        d, scenario = square200_in(workdir, "lan_security")
+        creds = d / "creds"
+        made = make_credentials(build_dir, scenario, creds)
+        assert made.returncode == 0, made.stderr
+        lans = {"secured": f"l{domain}s", "open": f"l{domain}o"}
+        probe = build_dir / "tests" / "probe" / "bsw_probe_participant"
+        command = build_dir / "leader" / "bsw_command"
+
+        flights = {}
+
+        def fly(kind, seconds):
+            p = flights[kind] = run_lan(launcher, f"lan_{kind}", build_dir, domain, "--scenario", scenario, "--clock", "real", "--duration", seconds,
+                        "--out", d / kind, "--no-report", *(["--secure", creds] if kind == "secured" else []), lan=lans[kind])
+            wait_until(lambda: len(text_of(d / kind / "agents.csv").splitlines()) > 200, 180, f"the {kind} square flying", process=p)
+            return p
+
+        def on(kind, host, name, argv, identity=None):
+            # As a third party on that host would: its default profile (FASTRTPS_DEFAULT_PROFILES_FILE)
+            # on the host's LAN address only, like the swarm's processes there (Fast DDS would
+            # otherwise reach a participant of its own host at 127.0.0.1, where they do not
+            # listen), with the identity's properties when it holds one.
+            profile = d / f"{kind}_{name}_profile.xml"
+            profile.write_text(third_party_profile(d / kind / "logs" / "lan_qos" / f"{host}.xml",
+                                                   creds / identity / "fastdds_profile.xml" if identity else None))
+            return launcher.start(f"{kind}_{name}", ["ip", "netns", "exec", f"{lans[kind]}-{host}", *argv],
+                                  env={"FASTRTPS_DEFAULT_PROFILES_FILE": str(profile)})
+
+        def land(kind):
+            # The operator's tool on the ground station, with the ground station's QoS file.
+            return launcher.run(f"{kind}_land", ["ip", "netns", "exec", f"{lans[kind]}-g", command, "land", "--domain", domain,
+                                                 "--wait", 6, "--readers", 5, "--qos-file", d / kind / "logs" / "lan_qos" / "g.xml"],
+                                timeout=60)
+
+        # One LAN after the other: a LAN torn down beside a real-time flight stalls its loops (100 ms).
+        found = {"dir": d}
+        p = fly("secured", self.SECONDS)
+        started = {"stranger": on("secured", "g", "stranger", [probe, "--domain", domain, "--seconds", 8, "--read-all"]),
+                   "agent3": on("secured", "u3", "agent3", [probe, "--domain", domain, "--seconds", 8,
+                                                            "--try-write", "bsw/v1/swarm/command",
+                                                            "--try-write", "bsw/v1/leader/1/reference",
+                                                            "--try-write", "bsw/v1/agent/4/state",
+                                                            "--try-write", "bsw/v1/agent/3/status"], identity="agent3"),
+                   "monitor": on("secured", "g", "monitor", [probe, "--domain", domain, "--seconds", 8, "--read-all"],
+                                 identity="monitor")}
+        for name, q in started.items():
+            q.wait(timeout=60)
+            found["secured", name] = q
+        found["secured", "land"] = land("secured")
+        found["secured"] = p.wait(timeout=300)
+        p = fly("open", 30)
+        found["open", "stranger"] = on("open", "g", "stranger", [probe, "--domain", domain, "--seconds", 8, "--read-all"])
+        found["open", "stranger"].wait(timeout=60)
+        found["open", "land"] = land("open")
+        found["open"] = p.wait(timeout=300)
+        for kind, q in flights.items():
+            print(f"{kind}:\n" + "\n".join(q.output().rstrip("\n").split("\n")[-12:]))
+        found.update(leftovers=stop_and_check_shared_memory(launcher, domain), lan=[lan_leftovers(lan) for lan in lans.values()])
+        return found
+
+    @staticmethod
+    def probe(p):
+        m = re.search(r"^probe: (.*)$", p.output(), re.M)
+        assert m, p.output()
+        fields = m.group(1).split()
+        return {k: int(v) for k, v in zip(fields[::2], fields[1::2])}
+
+    def test_on_the_open_lan_a_stranger_reads_and_lands_the_swarm(self, runs):
+        seen = self.probe(runs["open", "stranger"])
+        assert seen["writers"] >= self.TOPICS and seen["topics_read"] >= self.TOPICS - 2 and seen["samples"] > 100, seen
+        assert runs["open", "land"].returncode == 0 and "to 5 readers" in runs["open", "land"].output()
+        assert runs["open"] == 5 and read_summary(runs["dir"] / "open")["outcome"] == "landed"
+
+    def test_on_the_secured_lan_a_stranger_discovers_and_reads_nothing(self, runs):
+        seen = self.probe(runs["secured", "stranger"])
+        # It sees the participants' announcements, which DDS-Security sends in the clear so that
+        # peers can authenticate each other; no endpoint, no sample.
+        assert (seen["writers"], seen["readers"], seen["topics_read"], seen["samples"]) == (0, 0, 0, 0), seen
+
+    def test_on_the_secured_lan_a_strangers_land_reaches_nobody(self, runs):
+        land = runs["secured", "land"]
+        assert land.returncode == 1 and "to 0 readers" in land.output()
+        assert runs["secured"] == 0
+        s = read_summary(runs["dir"] / "secured")
+        assert s["outcome"] == "completed" and s["phases"][0]["pass"] is True, s["phases"]   # acquisition, 0-40 s
+        assert all(p["pass"] is None for p in s["phases"][1:]), s["phases"]                 # not reached
+        assert s["final"]["max_bearing_error_end"] < 1e-2
+
+    def test_agent_3s_identity_writes_only_agent_3s_topics(self, runs):
+        out = runs["secured", "agent3"].output()
+        for t in ("bsw/v1/swarm/command", "bsw/v1/leader/1/reference", "bsw/v1/agent/4/state"):
+            assert f"write {t} refused" in out, t
+            assert "topic not found in allow rule" in out   # Fast DDS's access control said why
+        # Its own status: created, and matched by its three neighbours and the monitor (and the
+        # monitor-identity probe, when it has matched it by then).
+        matched = re.search(r"^write bsw/v1/agent/3/status matched (\d+)$", out, re.M)
+        assert matched and int(matched.group(1)) >= 4, out[-500:]
+
+    def test_the_monitors_identity_reads_every_topic(self, runs):
+        out = runs["secured", "monitor"].output()
+        seen = self.probe(runs["secured", "monitor"])
+        assert seen["topics_read"] == self.TOPICS, out
+        read = dict(re.findall(r"^read (\S+) (\d+)$", out, re.M))
+        assert sorted(read) == sorted([f"bsw/v1/agent/{i}/{k}" for i in range(1, 5) for k in ("state", "measurements", "status")] +
+                                      [f"bsw/v1/sim/agent/{i}/truth" for i in range(1, 5)] +
+                                      ["bsw/v1/leader/1/reference", "bsw/v1/leader/2/reference", "bsw/v1/monitor/summary"])
+
+    def test_nothing_left(self, runs):
+        assert runs["lan"] == [([], []), ([], [])]
+        assert_no_leftovers(runs["leftovers"])
