@@ -786,6 +786,15 @@ class AgentNode {
       publish(last_health_);
       take_command(&k_stop);
       if (k_ >= k_stop) break;
+      if (discovered_at_ == Clock::time_point{} && k_ % static_cast<std::int64_t>(std::max(1.0, hz / 10)) == 0) {
+        // Started without every neighbour (DDS-Security's handshake can take seconds): say when
+        // the last one matched, ten times a second at most.
+        note_discovery();
+        if (discovered_at_ != Clock::time_point{}) {
+          spdlog::info("agent {}: every neighbour discovered in flight, at step {}: discovery took {:.3f} s from the participant's creation",
+                       opt_.id, k_, std::chrono::duration<double>(discovered_at_ - created_).count());
+        }
+      }
       {
         // Neighbours publish their step k at the same instant: give their messages up to
         // sync_wait of a period to arrive, so that the controller runs on step-k data, as in

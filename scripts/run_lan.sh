@@ -96,7 +96,8 @@ done
 # that the cuts know when the flight starts.
 if [ "$clock" = real ]; then
   n_agents=$(echo "$ids" | wc -w)
-  [ -n "$start_delay" ] || start_delay=$(( 4 + n_agents * n_agents / 40 ))
+  # run_square.sh's default, with its 0.7 s between secured processes' launches.
+  [ -n "$start_delay" ] || start_delay=$(echo "$(( 4 + n_agents * n_agents / 40 )) + $([ -n "$secure" ] && echo 0.7 || echo 0) * ($n_agents + 2)" | bc -l)
   pass+=(--start-delay "$start_delay")
 fi
 [ -n "$out" ] || out=$root/runs/lan-$discovery-$(date +%Y%m%d-%H%M%S)

@@ -38,7 +38,10 @@
 #   --qos-dir DIR    with --netns-prefix: each process loads DIR/HOST.xml (HOST: uID or g), its
 #                    host's QoS file, instead of --qos-file
 #   --secure DIR     DDS-Security on: every process holds its identity in the credentials
-#                    directory DIR (scripts/make_credentials.sh; README, "Credentials")
+#                    directory DIR (scripts/make_credentials.sh; README, "Credentials"); the
+#                    processes are launched 0.7 s apart (started together, some pairs never
+#                    completed the security handshake), and real time's default start delay
+#                    grows by as much
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 build=${BUILD_DIR:-$root/build}
@@ -70,6 +73,11 @@ if [ -n "$qos_dir" ] && [ -z "$netns_prefix" ]; then echo "run_square.sh: --qos-
 if [ -n "$secure" ]; then
   [ -f "$secure/governance.p7s" ] || { echo "run_square.sh: --secure $secure: not a credentials directory (no governance.p7s; scripts/make_credentials.sh makes one)" >&2; exit 2; }
   secure=$(cd "$secure" && pwd)
+  if [ "$clock" = sim ]; then
+    # Measured with Fast DDS 2.9.1 (BENCHMARKS.md, "DDS-Security"): some secured lockstep runs
+    # never complete, one pair of participants never exchanging data.
+    echo "run_square.sh: warning: under the simulated clock a secured swarm sometimes stalls or loses a process's samples for good (Fast DDS 2.9; README, \"Credentials\"): prefer --clock real with --secure" >&2
+  fi
 fi
 # on_host HOST (g, or u<id>): `host` becomes the argv prefix that runs a process on that host
 # (its network namespace; nothing on this one), and `host_opts` its QoS file (and credentials) options.
@@ -109,12 +117,18 @@ fi
 ids=$("$build/sim/bsw_simulate" "$scenario" --describe | cut -d' ' -f1)
 mkdir -p "$out/logs"
 common=(--scenario "$scenario" --clock "$clock" --domain "$domain")
+# Secured, the processes start 0.7 s apart: started together, some pairs of Fast DDS 2.9
+# participants never completed DDS-Security's handshake and exchanged nothing for the whole run
+# (measured on the namespace LAN: 1 of 4 runs with a pair that never did, 3 of 5 in another series;
+# 0.7 s apart, 0 of 4; README, "Credentials").
+stagger=0
+[ -n "$secure" ] && stagger=0.7
 [ -n "$duration" ] && common+=(--duration "$duration")
 common+=("${link[@]}")
 if [ "$clock" = real ]; then
   # One common start for every process, after they have had time to discover each other.
   n_agents=$(echo "$ids" | wc -w)
-  [ -n "$start_delay" ] || start_delay=$(( 4 + n_agents * n_agents / 40 ))
+  [ -n "$start_delay" ] || start_delay=$(echo "$(( 4 + n_agents * n_agents / 40 )) + $stagger * ($n_agents + 2)" | bc -l)
   common+=(--start-at "$(echo "$(date +%s.%N) + $start_delay" | bc -l)")
 fi
 
@@ -190,11 +204,13 @@ on_host g
 "${judge[@]}" "${host[@]}" "$build/monitor/bsw_monitor" "${common[@]}" "${host_opts[@]}" --out "$out" > "$out/logs/monitor.log" 2> >(trap '' INT TERM; exec tee "$out/logs/monitor.err" >&2) &
 monitor=$!
 pids+=("$monitor") names+=(monitor)
+sleep "$stagger"
 # Where the schedule is, kept in its record, so that a leader process killed in flight can be
 # replaced: bsw_leader --restart --schedule-file RUN/logs/leader.schedule (and these options).
 "${host[@]}" "$build/leader/bsw_leader" "${common[@]}" "${host_opts[@]}" --rt-priority "$rt_priority" \
   --schedule-file "$out/logs/leader.schedule" > "$out/logs/leader.log" 2>&1 &
 pids+=($!) names+=("leader process")
+sleep "$stagger"
 for id in $ids; do
   # Each airframe is kept in its record, so that a process killed in flight can be replaced:
   #   bsw_agent --id ID --rejoin --airframe-file RUN/logs/agent_ID.airframe (and these options)
@@ -202,6 +218,7 @@ for id in $ids; do
   "${host[@]}" "$build/agent/bsw_agent" --id "$id" "${common[@]}" "${host_opts[@]}" --rt-priority "$rt_priority" \
     --airframe-file "$out/logs/agent_$id.airframe" > "$out/logs/agent_$id.log" 2>&1 &
   pids+=($!) names+=("agent $id")
+  sleep "$stagger"
 done
 
 set +e

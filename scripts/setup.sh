@@ -13,6 +13,7 @@ packages=(
   bc
   iproute2                              # ip netns: the namespaces of dds.transport and scripts/run_lan.sh
   nftables                              # run_lan.sh --discovery server blocks multicast with it
+  openssl libssl-dev                    # DDS-Security: make_credentials.sh, and the processes check their credentials
   python3-matplotlib python3-numpy python3-pil # plots and the report (Debian's /usr/bin/python3)
   python3-pytest                                            # the test harness (tests/py, on /usr/bin/python3)
 )

@@ -8,7 +8,7 @@ import signal
 import numpy as np
 import pytest
 
-from harness import read_run, read_summary, wait_until
+from harness import SOURCE_DIR, read_run, read_summary, wait_until
 
 import bsw_runfolder
 
@@ -74,7 +74,7 @@ def test_a_missing_file_is_refused_with_exit_2(launcher, sim):
 # Every shipped executable, with the arguments it needs besides the bad one.
 SHIPPED = {"sim/bsw_simulate": ["SQUARE"], "sim/bsw_generate": ["--n", "8"], "agent/bsw_agent": ["--id", "1", "--scenario", "SQUARE"],
            "leader/bsw_leader": ["--scenario", "SQUARE"], "leader/bsw_command": ["hold"],
-           "monitor/bsw_monitor": ["--scenario", "SQUARE"]}
+           "monitor/bsw_monitor": ["--scenario", "SQUARE"], "idl/bsw_permissions": ["--scenario", "SQUARE", "--out", "/tmp/unused"]}
 
 
 @pytest.mark.parametrize("exe", sorted(SHIPPED))
@@ -88,6 +88,21 @@ def test_an_unknown_option_is_refused_with_exit_2_and_named(launcher, build_dir,
 
 DDS_EXECUTABLES = {"agent/bsw_agent": ["--id", "1", "--scenario", "SQUARE"], "leader/bsw_leader": ["--scenario", "SQUARE"],
                    "monitor/bsw_monitor": ["--scenario", "SQUARE"], "leader/bsw_command": ["hold"]}
+
+
+@pytest.mark.parametrize("exe", sorted(DDS_EXECUTABLES))
+def test_every_dds_executable_takes_the_credentials_directory(launcher, build_dir, workdir, exe):
+    p = launcher.run(f"help_{exe.split('/')[1]}", [build_dir / exe, "--help"], timeout=30)
+    assert p.returncode == 0 and "--secure" in p.output(), p.output()
+    args = [str(SOURCE_DIR / "scenarios" / "square.yaml") if a == "SQUARE" else a for a in DDS_EXECUTABLES[exe]]
+    p = launcher.run(f"nosecure_{exe.split('/')[1]}", [build_dir / exe, *args, "--secure", workdir / "no_such_dir"], timeout=30)
+    assert p.returncode == 2 and "no_such_dir" in p.output(), p.output()
+
+
+@pytest.mark.parametrize("script", ["make_credentials.sh", "run_lan.sh", "bench_security.sh", "bench_lan.sh"])
+def test_the_scripts_say_how_to_use_them(launcher, script):
+    p = launcher.run(f"help_{script}", [SOURCE_DIR / "scripts" / script, "--help"], timeout=30)
+    assert p.returncode == 0 and "scripts/" + script in p.output(), p.output()
 
 
 @pytest.mark.parametrize("exe", sorted(DDS_EXECUTABLES))

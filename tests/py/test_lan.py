@@ -480,6 +480,15 @@ class TestLanSecurity:
         assert all(p["pass"] is None for p in s["phases"][1:]), s["phases"]                 # not reached
         assert s["final"]["max_bearing_error_end"] < 1e-2
 
+    def test_on_the_secured_lan_every_agent_heard_every_neighbour(self, runs):
+        # Every pair completed the handshake: launched together, some pairs never did and
+        # exchanged nothing (run_square.sh launches secured processes 0.7 s apart).
+        for i in (1, 2, 3, 4):
+            line = re.search(r"^received \{(.*)\}", text_of(runs["dir"] / "secured" / "logs" / f"agent_{i}.log"), re.M)
+            counts = {int(j): int(n) for j, n in (item.split(": ") for item in line.group(1).split(", "))}
+            # state and truth each step from each of its 3 neighbours: 2 x 8000, most of them
+            assert sorted(counts) == sorted({1, 2, 3, 4} - {i}) and all(n > 12000 for n in counts.values()), (i, counts)
+
     def test_agent_3s_identity_writes_only_agent_3s_topics(self, runs):
         out = runs["secured", "agent3"].output()
         for t in ("bsw/v1/swarm/command", "bsw/v1/leader/1/reference", "bsw/v1/agent/4/state"):

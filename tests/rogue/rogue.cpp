@@ -11,7 +11,8 @@
 //   stamp                 the stamp an hour ahead
 //   invalid_value         an enum value v1 does not define, a formation scale of -1
 // Topics: the target's state, truth and status, the leader's reference, and the swarm's command
-// (an undefined kind only: a well-formed command is obeyed from anyone until DDS-Security lands).
+// (an undefined kind only: on an open domain a well-formed command is obeyed from anyone; under
+// --secure only the operator identity may publish one, tests/py/test_lan.py::TestLanSecurity).
 // It starts once the target has flown --not-before seconds, ends --seconds later, and prints
 // one line per topic:
 //   rogue: <topic> sent N
