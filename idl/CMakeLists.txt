@@ -28,14 +28,14 @@ target_link_libraries(bsw_idl PUBLIC fastrtps fastcdr)
 set_target_properties(bsw_idl PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 # The DDS layer (idl/dds, included as "dds/..."): participant, topic registry, IDL <-> core
-# conversions, the options of a DDS process.
+# conversions, the options of a DDS process, DDS-Security (OpenSSL checks the credentials).
 add_library(bsw_dds STATIC dds/participant.cpp dds/transport.cpp dds/topics.cpp dds/convert.cpp dds/node.cpp
             dds/security.cpp dds/permissions.cpp)
 add_library(bearingswarm::dds ALIAS bsw_dds)
 target_include_directories(bsw_dds PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 find_package(OpenSSL REQUIRED)
-target_link_libraries(bsw_dds PUBLIC bsw_idl bearingswarm::core bearingswarm::process spdlog::spdlog CLI11::CLI11 OpenSSL::Crypto
-                      PRIVATE bsw_flags)
+target_link_libraries(bsw_dds PUBLIC bsw_idl bearingswarm::core bearingswarm::process spdlog::spdlog CLI11::CLI11
+                      PRIVATE bsw_flags OpenSSL::Crypto)
 
 # The QoS profiles, found by every executable in share/bearingswarm beside its bin folder
 # (dds/node.hpp, default_qos_file): installed there, and copied to the same place in the build

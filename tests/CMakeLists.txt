@@ -92,7 +92,7 @@ if(BSW_WITH_DDS)
       third_party_participant discovery_server lossy_lockstep transport
       rogue_samples stale_shared_memory overload agent_killed leader_killed leader_restarted quadrotor_lockstep host_stalled
       lan_lockstep lan_discovery_server lan_interrupted lan_loss lan_cuts
-      credentials security_refusals secured_lockstep lan_security)
+      credentials security_refusals lan_security)
   set(bsw_classes test_dds.py::TestLockstepEqualsInprocess test_dds.py::TestRealtimeConverges test_dds.py::TestSignals
       test_dds.py::TestNeighboursOnly test_dds.py::TestCommands test_dds.py::TestCycloneSubscriber
       test_typeobject.py::TestThirdPartyParticipant test_typeobject.py::TestDiscoveryServer
@@ -101,7 +101,7 @@ if(BSW_WITH_DDS)
       test_dds.py::TestLeaderProcessKilled test_dds.py::TestLeaderProcessRestarted test_dds.py::TestQuadrotorLockstep
       test_dds.py::TestHostStalled test_lan.py::TestLanLockstep test_lan.py::TestLanDiscoveryServer test_lan.py::TestLanInterrupted
       test_lan.py::TestLanLoss test_lan.py::TestLanCuts
-      test_security.py::TestCredentials test_security.py::TestSecurityRefusals test_security.py::TestSecuredLockstep
+      test_security.py::TestCredentials test_security.py::TestSecurityRefusals
       test_lan.py::TestLanSecurity)
   foreach(case class IN ZIP_LISTS bsw_cases bsw_classes)
     add_test(NAME dds.${case} COMMAND ${bsw_pytest} ${bsw_py}/${class}

@@ -123,13 +123,11 @@ Participant::Participant(const ParticipantOptions& opt) : timing_(opt.timing), d
   // The listener only hears discovery: no status goes to it (each reader has its own listener).
   participant_ = factory->create_participant(opt.domain, qos, discovery_.get(), StatusMask::none());
   if (participant_ == nullptr && opt.security.enabled()) {
-    // The plugins refuse a participant whose certificate, governance or permissions the CA did
-    // not sign, whose permissions do not name its certificate's subject or are out of their
-    // validity, or whose key does not match its certificate.
+    // check_credentials found the signatures, the subject and the key right: what the plugins
+    // check besides is the validity of the documents and their form.
     throw bsw::RefusedInput("DDS-Security refused identity '" + opt.security.identity + "' of " + opt.security.dir +
-                            ": its certificate, the governance or its permissions are not signed by the CA in " +
-                            opt.security.dir + "/ca/ca.pem, or are not valid now, or do not match each other "
-                            "(Fast DDS's messages above say which)");
+                            " although the CA signed its files: are its permissions valid now (their <validity>, in UTC, "
+                            "against this host's clock), and were the documents written by bsw_permissions?");
   }
   if (participant_ == nullptr) throw std::runtime_error("cannot create a DDS participant on domain " + std::to_string(opt.domain));
   publisher_ = participant_->create_publisher(PUBLISHER_QOS_DEFAULT);

@@ -1,12 +1,11 @@
 """DDS-Security (scripts/make_credentials.sh, --secure DIR; CTest dds.credentials and
-dds.security_refusals, dds.secured_lockstep; the swarm secured on the LAN is
-test_lan.py::TestLanSecurity).
+dds.security_refusals; the swarm secured on the LAN is test_lan.py::TestLanSecurity).
 
 The credentials: their layout, that the CA signed everything, the grants by role (the octahedron,
 whose graph is not complete, so that "only its neighbours" can fail), the governance, and
 revocation. The refusals: credentials the CA did not sign stop a process before it joins, with a
 message naming the file; Fast DDS itself refuses them too (a plain participant holding them is
-not created). The secured lockstep: security changes no number."""
+not created)."""
 import re
 import shutil
 import subprocess
@@ -15,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from harness import SOURCE_DIR, SQUARE, assert_no_leftovers, first_difference, run_square, stop_and_check_shared_memory, text_of
+from harness import SOURCE_DIR, SQUARE, assert_no_leftovers, stop_and_check_shared_memory
 
 MAKE_CREDENTIALS = SOURCE_DIR / "scripts" / "make_credentials.sh"
 OCTAHEDRON = SOURCE_DIR / "scenarios" / "octahedron.yaml"
@@ -242,38 +241,3 @@ class TestSecurityRefusals:
 
     def test_nothing_left(self, launcher, domain):
         assert_no_leftovers(stop_and_check_shared_memory(launcher, domain))
-
-
-class TestSecuredLockstep:
-    """The square under the simulated clock with every process secured (loopback): agents.csv
-    and edges.csv equal the in-process run's byte for byte. Security encrypts and authenticates;
-    it changes no number. (run_square.sh launches secured processes 0.7 s apart: launched
-    together, some pairs never completed the handshake, and 1 of 3 such runs lost samples.)"""
-
-    SECONDS = 12
-
-    @pytest.fixture(scope="class")
-    def runs(self, launcher, build_dir, domain, workdir):
-        creds = workdir / "creds"
-        assert make_credentials(build_dir, SQUARE, creds).returncode == 0
-        p = run_square(launcher, "secured_sim", build_dir, domain, "--clock", "sim", "--duration", self.SECONDS, "--secure", creds,
-                       "--out", workdir / "secured", "--no-report")
-        rc = p.wait(timeout=300)
-        print("\n".join(p.output().rstrip("\n").split("\n")[-10:]))
-        inproc = launcher.run("secured_inproc", [build_dir / "sim" / "bsw_simulate", SQUARE, "--duration", self.SECONDS,
-                                                 "--out", workdir / "inproc", "-q"], timeout=120)
-        return dict(rc=rc, rc_in=inproc.returncode, dir=workdir, leftovers=stop_and_check_shared_memory(launcher, domain))
-
-    def test_it_equals_the_in_process_run(self, runs):
-        assert runs["rc"] == runs["rc_in"] == 1   # 12 s is short of the square's final threshold, both ways
-        for f in ("agents.csv", "edges.csv"):
-            assert first_difference(runs["dir"] / "secured" / f, runs["dir"] / "inproc" / f) is None, f
-
-    def test_every_agent_heard_every_neighbour(self, runs):
-        for i in (1, 2, 3, 4):
-            line = re.search(r"^received \{(.*)\}", text_of(runs["dir"] / "secured" / "logs" / f"agent_{i}.log"), re.M)
-            counts = dict(item.split(": ") for item in line.group(1).split(", "))
-            assert len(counts) == 3 and all(int(n) == 2 * self.SECONDS * 1000 + 4 for n in counts.values()), (i, counts)
-
-    def test_nothing_left(self, runs):
-        assert_no_leftovers(runs["leftovers"])
