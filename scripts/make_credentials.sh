@@ -15,7 +15,8 @@
 #   --revoke ID        revoke identity ID's certificate (a lost or stolen UAV): the CA lists it
 #                      in DIR/ca/crl.pem, which every participant checks; if ID is still in the
 #                      scenario it gets a new key and certificate (its replacement). Repeatable
-#   --rotate           new keys and certificates for every identity (the CA is kept)
+#   --rotate           new keys and certificates for every identity (the CA is kept); the old
+#                      certificates are revoked
 #   --no-build         use the build folder's bsw_permissions as it is
 #
 # The layout (dds/security.hpp): DIR/ca/ca.pem, DIR/ca/crl.pem and DIR/governance.p7s go to every
@@ -101,14 +102,16 @@ for id in "${revoke[@]}"; do
   rm -f "$dir/$id/cert.pem" "$dir/$id/key.pem"
   echo "make_credentials.sh: revoked $id"
 done
-# The revocation list, always there (empty at first), so that every participant checks it.
+# The revocation list, always there (empty at first), so that every participant checks it (each
+# identity's third-party profile names it only if it exists); written again below, after --rotate.
 quiet openssl ca -config "$ca/ca.cnf" -gencrl -out "$ca/crl.pem"
-
 "$build/idl/bsw_permissions" --scenario "$scenario" --out "$dir" --days "$days"
 issued=0
 while read -r id; do
+  if [ "$rotate" = 1 ] && [ -f "$dir/$id/cert.pem" ]; then quiet openssl ca -config "$ca/ca.cnf" -revoke "$dir/$id/cert.pem"; fi
   if [ "$rotate" = 1 ] || [ ! -f "$dir/$id/key.pem" ] || [ ! -f "$dir/$id/cert.pem" ]; then issue "$id"; issued=$((issued + 1)); fi
   quiet openssl smime -sign -in "$dir/$id/permissions.xml" -text -out "$dir/$id/permissions.p7s" -signer "$ca/ca.pem" -inkey "$ca/ca.key"
 done < "$dir/identities.txt"
 quiet openssl smime -sign -in "$dir/governance.xml" -text -out "$dir/governance.p7s" -signer "$ca/ca.pem" -inkey "$ca/ca.key"
+quiet openssl ca -config "$ca/ca.cnf" -gencrl -out "$ca/crl.pem"
 echo "make_credentials.sh: $(wc -l < "$dir/identities.txt") identities in $dir ($issued new keys); every host gets ca/ca.pem, ca/crl.pem and governance.p7s, each its own <identity>/ folder; ca/ca.key stays off the hosts"

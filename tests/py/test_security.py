@@ -156,6 +156,19 @@ class TestCredentials:
         assert (d / "agent1" / "key.pem").read_bytes() == keys["agent1"]
         assert (d / "agent5" / "cert.pem").is_file() and (d / "agent6" / "cert.pem").is_file()
 
+    def test_rotating_revokes_every_old_certificate(self, build_dir, workdir):
+        d = workdir / "rotate"
+        assert make_credentials(build_dir, SQUARE, d).returncode == 0
+        old = {i: (d / i / "cert.pem").read_bytes() for i in ("agent1", "monitor")}
+        for i, pem in old.items():
+            (workdir / f"{i}_before_rotation.pem").write_bytes(pem)
+        assert make_credentials(build_dir, SQUARE, d, "--rotate").returncode == 0
+        for i in old:
+            was = openssl("verify", "-CAfile", d / "ca/ca.pem", "-crl_check", "-CRLfile", d / "ca/crl.pem", workdir / f"{i}_before_rotation.pem")
+            assert was.returncode != 0 and "certificate revoked" in was.stdout + was.stderr, i
+            now = openssl("verify", "-CAfile", d / "ca/ca.pem", "-crl_check", "-CRLfile", d / "ca/crl.pem", d / i / "cert.pem")
+            assert now.returncode == 0 and (d / i / "cert.pem").read_bytes() != old[i], i
+
     def test_bad_input_is_refused(self, build_dir, workdir):
         r = make_credentials(build_dir, workdir / "none.yaml", workdir / "x")
         assert r.returncode == 2 and "no such file" in r.stderr
