@@ -377,14 +377,16 @@ def third_party_profile(host_qos, identity_profile=None):
 class TestLanSecurity:
     """DDS-Security on the LAN, in real time: two LANs fly the 200 Hz square one after the other,
     one secured (scripts/make_credentials.sh, --secure) and one open, and the same stranger tries
-    both from the ground station. On the open LAN a participant with no identity discovers the swarm's writers,
-    reads its samples and lands it with one LAND command (the attempt can succeed: the test can
-    fail). On the secured LAN the same participant discovers no endpoint and reads nothing, its
-    LAND reaches no reader and the square flies on and passes; a participant holding agent 3's
-    identity, on agent 3's host, is refused a writer of the command, of leader 1's reference and
-    of agent 4's state, while its own status writer is created and matched; and a third-party
-    subscriber (a plain Fast DDS participant given the monitor's identity by an XML profile)
-    reads every topic of the swarm."""
+    both from the ground station. On the open LAN a participant with no identity discovers the
+    swarm's writers, reads its samples and lands it with one LAND command (the attempt can
+    succeed: the test can fail). On the secured LAN the same participant discovers no endpoint and
+    reads nothing, its LAND reaches no reader and the square flies on and passes; a participant
+    holding agent 3's identity, on agent 3's host, is refused a writer of the command, of leader
+    1's reference and of agent 4's state, while its own status writer is created and matched; and
+    a third-party subscriber (a plain Fast DDS participant given the monitor's identity by an XML
+    profile) reads every topic of the swarm. Every agent must hear each neighbour; when Fast DDS
+    2.9's silent-pair defect strikes (README, "Credentials"), the cases that need the whole
+    formation are expected failures naming the pair."""
 
     SECONDS = 30
     TOPICS = 19   # 4 agents x (state, measurements, truth, status), 2 references, the summary
