@@ -48,6 +48,7 @@
 
 #include "bearingswarm.h"
 #include "bearingswarmPubSubTypes.h"
+#include "dds/topics.hpp"
 
 using namespace eprosima::fastdds::dds;
 namespace rtps = eprosima::fastrtps::rtps;
@@ -144,12 +145,25 @@ const std::map<std::string, std::function<TypeSupport()>>& types_by_name() {
   return m;
 }
 
+/// The type of a swarm topic, from the project's topic registry (dds/topics.hpp): the spec whose
+/// name, "{id}" standing for a number, is `topic`. Empty for any other topic.
 std::string type_of_topic(const std::string& topic) {
-  static const std::map<std::string, std::string> by_suffix{
-      {"state", "AgentState"}, {"measurements", "Measurements"}, {"truth", "SimTruth"}, {"status", "AgentStatus"},
-      {"reference", "LeaderReference"}, {"command", "SwarmCommand"}, {"summary", "MonitorSummary"}, {"actuators", "ActuatorReport"}};
-  const auto it = by_suffix.find(topic.substr(topic.rfind('/') + 1));
-  return it == by_suffix.end() ? std::string() : "bearingswarm::v1::" + it->second;
+  for (const auto& spec : bsw::dds::topic_registry()) {
+    const std::string name = spec.name;
+    const auto at = name.find("{id}");
+    if (at == std::string::npos) {
+      if (name == topic) return spec.type;
+      continue;
+    }
+    const std::string head = name.substr(0, at), tail = name.substr(at + 4);
+    if (topic.size() <= head.size() + tail.size() || topic.compare(0, head.size(), head) != 0 ||
+        topic.compare(topic.size() - tail.size(), tail.size(), tail) != 0) {
+      continue;
+    }
+    const std::string id = topic.substr(head.size(), topic.size() - head.size() - tail.size());
+    if (id.find_first_not_of("0123456789") == std::string::npos) return spec.type;
+  }
+  return {};
 }
 
 /// The topic of `name` with type `type_name`, registering the type first.
@@ -225,6 +239,10 @@ int main(int argc, char** argv) {
   struct Tried { std::string topic; DataWriter* w = nullptr; int matched = 0; };
   std::vector<Tried> tried;
   for (const auto& name : try_write) {
+    if (type_of_topic(name).empty()) {
+      std::fprintf(stderr, "--try-write %s: not a topic of the swarm's registry\n", name.c_str());
+      return 2;
+    }
     eprosima::fastdds::dds::Topic* t = make_topic(p, name, type_of_topic(name));
     // RELIABLE and TRANSIENT_LOCAL (the default): it would match every reader of the topic.
     tried.push_back({name, t ? publisher->create_datawriter(t, DATAWRITER_QOS_DEFAULT) : nullptr, 0});
