@@ -108,6 +108,7 @@ class MonitorNode {
       });
     }, Endpoint::monitor);
     summary_w_ = dds_.writer<Topic::summary>(kSwarmWide);
+    created_ = Clock::now();
   }
 
   int run() {
@@ -117,9 +118,21 @@ class MonitorNode {
     if (!lockstep_ && opt_.start_at > 0.0) {
       // A monitor started late samples from the current step: what came before is "not reached".
       const auto period = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / s_.rates.control_hz));
-      const std::int64_t k0 = join_common_start("monitor", steady_at(opt_.start_at), period).k;
-      std::lock_guard<std::mutex> lock(m_);
-      tracker_.start_at(k0);
+      const auto t_start = steady_at(opt_.start_at);
+      while (!shutdown_requested() && Clock::now() < t_start - std::chrono::milliseconds(100)) {
+        note_discovery();  // the common start may be seconds away
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      }
+      const std::int64_t k0 = join_common_start("monitor", t_start, period).k;
+      {
+        std::lock_guard<std::mutex> lock(m_);
+        tracker_.start_at(k0);
+      }
+      if (const std::string missing = undiscovered(); !missing.empty()) {
+        spdlog::warn("monitor: at the common start, {:.2f} s after its participant's creation, discovery has not matched the "
+                     "truth writer of agent(s) {}: each is missing from the run until it does",
+                     std::chrono::duration<double>(Clock::now() - created_).count(), missing);
+      }
     }
     const Outcome outcome = collect();
     if (outcome != Outcome::interrupted) await_final_status();
@@ -212,6 +225,7 @@ class MonitorNode {
         log_actuators();
       }
       if (ended) return *ended;
+      note_discovery();
       if (Clock::now() - last_progress > std::chrono::duration<double>(opt_.timeout)) {
         std::lock_guard<std::mutex> lock(m_);
         spdlog::error("monitor: no sample for {} s (next tick {}, last {})", opt_.timeout, tracker_.next_tick(), taken);
@@ -224,6 +238,24 @@ class MonitorNode {
       }
       std::this_thread::sleep_for(std::chrono::milliseconds(lockstep_ ? 5 : 10));
     }
+  }
+
+  /// The agents whose truth writer has not matched this monitor's reader yet, as "2 5".
+  std::string undiscovered() const {
+    std::string ids;
+    for (size_t i = 0; i < n_; ++i) {
+      if (truth_r_[i].matched() == 0) ids += (ids.empty() ? "" : " ") + std::to_string(s_.agents[i].id);
+    }
+    return ids;
+  }
+
+  /// Logs, once, how long discovery took: from the participant's creation until every agent's
+  /// truth writer had matched (bench_lan.sh and the lossy LAN read it).
+  void note_discovery() {
+    if (discovered_ || !undiscovered().empty()) return;
+    discovered_ = true;
+    spdlog::info("monitor: every agent's truth writer matched: discovery took {:.3f} s from the participant's creation",
+                 std::chrono::duration<double>(Clock::now() - created_).count());
   }
 
   /// The run has ended on the agents' last truth; their final status (how many steps each flew,
@@ -349,6 +381,8 @@ class MonitorNode {
   std::vector<bool> final_seen_ = std::vector<bool>(n_, false);                 // its stopped or landed status
   std::uint32_t phase_ = 0;
   bool reference_lost_ = false;  // collect()'s: the warning said
+  Clock::time_point created_;    // when the participant and its endpoints were made
+  bool discovered_ = false;      // note_discovery() has logged
   std::optional<RunFolderWriter> writer_;
   std::optional<RunRecorder> recorder_;  // the monitor's thread only
   std::optional<ActuatorRows> actuator_rows_;  // quadrotor scenarios with a run folder; under m_

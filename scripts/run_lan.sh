@@ -19,7 +19,11 @@
 #   --name NAME            prefix of the namespaces and links (default b<PID>): NAME-g is the
 #                          ground station, NAME-u<id> agent <id>'s host, NAME-br the bridge
 #   --loss P               every UAV host drops P % of the UDP datagrams it sends and of those it
-#                          receives, at random (nftables numgen; P an integer 0-100)
+#                          receives, at random (nftables numgen; P an integer 0-100). In real
+#                          time the default common start is then P/2 s later: discovery's lost
+#                          datagrams are resent only once a second (Fast DDS), and at 20 % the
+#                          monitor took up to 4.1 s to match every agent, an agent up to 9 s
+#                          to match its neighbours (10 runs: BENCHMARKS.md, "LAN faults")
 #   --cut HOST:AT:FOR      takes HOST's LAN interface down AT seconds into the flight (after the
 #                          common start in real time, after the launch under the simulated clock)
 #                          and up again FOR seconds later; HOST is g (the ground station) or u<id>;
@@ -96,8 +100,9 @@ done
 # that the cuts know when the flight starts.
 if [ "$clock" = real ]; then
   n_agents=$(echo "$ids" | wc -w)
-  # run_square.sh's default, with its 0.7 s between secured processes' launches.
-  [ -n "$start_delay" ] || start_delay=$(echo "$(( 4 + n_agents * n_agents / 40 )) + $([ -n "$secure" ] && echo 0.7 || echo 0) * ($n_agents + 2)" | bc -l)
+  # run_square.sh's default, with its 0.7 s between secured processes' launches, and P/2 s more
+  # under --loss P (discovery's resends).
+  [ -n "$start_delay" ] || start_delay=$(echo "$(( 4 + n_agents * n_agents / 40 )) + $([ -n "$secure" ] && echo 0.7 || echo 0) * ($n_agents + 2) + $loss / 2" | bc -l)
   pass+=(--start-delay "$start_delay")
 fi
 [ -n "$out" ] || out=$root/runs/lan-$discovery-$(date +%Y%m%d-%H%M%S)

@@ -232,7 +232,9 @@ class TestLanLoss:
     sends and of those it receives are dropped (nftables), two LANs flown at once, the whole
     square at 200 Hz. It still passes every phase: the bound on its errors is the square's own
     thresholds, 1e-3 at the end of each phase and 1e-2 at the end of the rotation and of the run
-    (measured at 20 %: 5.3e-5 at 40 s, 1.8e-3 at 210 s)."""
+    (measured at 20 %: 5.3e-5 at 40 s, 1.8e-3 at 210 s). Discovery's lost datagrams are resent
+    once a second, so run_lan.sh starts the flight P/2 s later under --loss P (at 20 % with the
+    4 s of no loss, the monitor once missed an agent for the flight's first 1.1 s)."""
 
     @pytest.fixture(scope="class")
     def runs(self, launcher, build_dir, domain, workdir):
@@ -256,6 +258,12 @@ class TestLanLoss:
         assert s["outcome"] == "completed"
         assert all(p["pass"] for p in s["phases"]), s["phases"]
         assert s["final"]["max_bearing_error_end"] < 1e-2
+
+    @pytest.mark.parametrize("loss", [5, 20])
+    def test_the_monitor_matched_every_agent_before_the_start(self, runs, loss):
+        log = text_of(runs["dir"] / f"loss{loss}" / "logs" / "monitor.log")
+        took = re.findall(r"every agent's truth writer matched: discovery took ([0-9.]+) s", log)
+        assert len(took) == 1 and "at the common start" not in log, log[-2000:]
 
     @pytest.mark.parametrize("loss", [5, 20])
     def test_the_hosts_really_lost_that_share(self, runs, loss):
