@@ -94,17 +94,12 @@ ParticipantOptions participant_options(const Options& opt, const std::string& na
 class AgentNode {
  public:
   AgentNode(const Options& opt, const Scenario& s, int index, const RigidBodyState& initial)
-      : opt_(opt), s_(s), rt_(s, index, initial),
+      : opt_(opt), s_(s), rt_(s, index, initial), index_(index),
         lockstep_(opt.timing() == Timing::lockstep), name_("bsw_agent_" + std::to_string(opt.id)),
         started_ns_(std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch()).count()),
         gate_("agent " + std::to_string(opt.id), opt, s),
-        dds_(participant_options(opt, name_, started_ns_)) {
+        dds_(std::make_unique<Participant>(participant_options(opt, name_, started_ns_))) {
     created_ = Clock::now();
-    state_w_ = dds_.writer<Topic::state>(opt.id);
-    truth_w_ = dds_.writer<Topic::truth>(opt.id);
-    meas_w_ = dds_.writer<Topic::measurements>(opt.id);
-    status_w_ = dds_.writer<Topic::status>(opt.id);
-    if (s.dynamics == Dynamics::quadrotor) actuators_w_ = dds_.writer<Topic::actuators>(opt.id);
     inbox_.slots.resize(rt_.neighbors().size());
     inbox_.peers = PeerWatch(rt_.neighbors().size(), lockstep_);
     // A leader agent that has had no reference yet (a replacement whose leader process is lost
@@ -113,12 +108,28 @@ class AgentNode {
     last_ref_.q_WD = initial.q_WB;
     received_.assign(rt_.neighbors().size(), 0);
     last_used_stamp_.assign(rt_.neighbors().size(), 0.0);
+    open_endpoints();
+  }
+
+ private:
+  /// This agent's writers and readers on its participant dds_ (made anew by reopen()). The
+  /// listeners fill the inbox, which outlives the participant.
+  void open_endpoints() {
+    opened_ = Clock::now();
+    state_w_ = dds_->writer<Topic::state>(opt_.id);
+    truth_w_ = dds_->writer<Topic::truth>(opt_.id);
+    meas_w_ = dds_->writer<Topic::measurements>(opt_.id);
+    status_w_ = dds_->writer<Topic::status>(opt_.id);
+    if (s_.dynamics == Dynamics::quadrotor) actuators_w_ = dds_->writer<Topic::actuators>(opt_.id);
+    truth_r_.clear();
+    state_r_.clear();
+    status_r_.clear();
     // Agent i subscribes only to its neighbours' topics: traffic follows the graph's edges. A
     // replacement (--rejoin) joins ahead of its neighbours: it takes none of their history.
-    const bool history = !opt.rejoin;
+    const bool history = !opt_.rejoin;
     for (size_t k = 0; k < rt_.neighbors().size(); ++k) {
-      const int jid = s.agents[static_cast<size_t>(rt_.neighbors()[k])].id;
-      truth_r_.push_back(dds_.reader<Topic::truth>(jid, [this, k, jid](const Reader<v1::SimTruth>& r) {
+      const int jid = s_.agents[static_cast<size_t>(rt_.neighbors()[k])].id;
+      truth_r_.push_back(dds_->reader<Topic::truth>(jid, [this, k, jid](const Reader<v1::SimTruth>& r) {
         std::lock_guard<std::mutex> lock(inbox_.m);
         r.take_each([&](const v1::SimTruth& t) {
           const RigidBodyState x = from_truth(t);
@@ -131,7 +142,7 @@ class AgentNode {
         });
         wake_if_ready();
       }, Endpoint::reader, history));
-      state_r_.push_back(dds_.reader<Topic::state>(jid, [this, k, jid](const Reader<v1::AgentState>& r) {
+      state_r_.push_back(dds_->reader<Topic::state>(jid, [this, k, jid](const Reader<v1::AgentState>& r) {
         std::lock_guard<std::mutex> lock(inbox_.m);
         r.take_each([&](const v1::AgentState& st) {
           const NeighborBroadcast b = from_state(st);
@@ -145,7 +156,7 @@ class AgentNode {
         wake_if_ready();
       }, Endpoint::reader, history));
       // Its status says it is alive while it waits (a lockstep) and sends nothing else.
-      status_r_.push_back(dds_.reader<Topic::status>(jid, [this, k, jid](const Reader<v1::AgentStatus>& r) {
+      status_r_.push_back(dds_->reader<Topic::status>(jid, [this, k, jid](const Reader<v1::AgentStatus>& r) {
         std::lock_guard<std::mutex> lock(inbox_.m);
         r.take_each([&](const v1::AgentStatus& st) {
           if (!gate_.accept(Topic::status, jid, header(st.agent_id(), st.step(), st.stamp_s(), jid), check_status(st))) return;
@@ -159,7 +170,7 @@ class AgentNode {
       }));
     }
     if (rt_.role() == Role::leader) {
-      ref_r_ = dds_.reader<Topic::reference>(opt.id, [this](const Reader<v1::LeaderReference>& r) {
+      ref_r_ = dds_->reader<Topic::reference>(opt_.id, [this](const Reader<v1::LeaderReference>& r) {
         std::lock_guard<std::mutex> lock(inbox_.m);
         r.take_each([&](const v1::LeaderReference& ref) {
           const LeaderReference x = from_reference(ref);
@@ -174,7 +185,7 @@ class AgentNode {
         wake_if_ready();
       });
     }
-    cmd_r_ = dds_.reader<Topic::command>(kSwarmWide, [this](const Reader<v1::SwarmCommand>& r) {
+    cmd_r_ = dds_->reader<Topic::command>(kSwarmWide, [this](const Reader<v1::SwarmCommand>& r) {
       std::lock_guard<std::mutex> lock(inbox_.m);
       r.take_each([&](const v1::SwarmCommand& c) {
         if (!gate_.accept(Topic::command, kSwarmWide, std::nullopt, check_command(c))) return;
@@ -182,14 +193,83 @@ class AgentNode {
       });
       inbox_.cv.notify_all();
     });
-    if (opt.rejoin) {
+    if (opt_.rejoin) {
       // The process it replaces, if it is alive after all, says so on its own status topic.
-      own_status_r_ = dds_.reader<Topic::status>(opt.id, [this](const Reader<v1::AgentStatus>& r) {
+      own_status_r_ = dds_->reader<Topic::status>(opt_.id, [this](const Reader<v1::AgentStatus>& r) {
         r.take_each([&](const v1::AgentStatus&) { own_status_heard_.fetch_add(1, std::memory_order_relaxed); });
       });
     }
   }
 
+  /// Makes this agent's participant anew (a new GUID, a fresh handshake with every peer) and its
+  /// endpoints on it. Before the flight only, from the control thread: nothing else uses the
+  /// endpoints meanwhile, and what the listeners had put in the inbox stays.
+  void reopen() {
+    dds_.reset();
+    dds_ = std::make_unique<Participant>(participant_options(opt_, name_, started_ns_));
+    peers_seen_ = 0;
+    pair_matched_.clear();
+    open_endpoints();
+  }
+
+  /// The silent pair (Participant, silent_peer) that this agent mends by making its participant
+  /// anew, described, and how long it waited; empty when there is none. It watches its
+  /// neighbours, and a leader agent the leader process (bsw_leader), whose reference it reads;
+  /// the monitor mends its own pairs. The waits: participant.hpp (silent_pair_to_mend), this
+  /// agent's rank its index.
+  std::string silent_pair(double* wait_s) {
+    if (opt_.secure.empty()) return {};
+    watched_.clear();
+    for (size_t k = 0; k < truth_r_.size(); ++k) {
+      const int jid = s_.agents[static_cast<size_t>(rt_.neighbors()[k])].id;
+      watched_.push_back({"neighbour " + std::to_string(jid), dds_->peers_named("bsw_agent_" + std::to_string(jid)),
+                          truth_r_[k].matched() + state_r_[k].matched() + status_r_[k].matched() > 0});
+    }
+    if (rt_.role() == Role::leader) watched_.push_back({"the leader process", dds_->peers_named("bsw_leader"), ref_r_.matched() > 0});
+    const WatchedPeer* w = silent_pair_to_mend(watched_, index_, opened_, Clock::now(), wait_s);
+    return w ? w->what : std::string();
+  }
+
+  /// Before the flight: logs, once per participant, each neighbour whose endpoints first matched
+  /// more than a second after its participant was discovered, and how long that took (under
+  /// DDS-Security a pair's handshake comes first).
+  void note_slow_pairs() {
+    if (pair_matched_.size() != truth_r_.size()) pair_matched_.assign(truth_r_.size(), false);
+    const auto now = Clock::now();
+    for (size_t k = 0; k < truth_r_.size(); ++k) {
+      if (pair_matched_[k] || truth_r_[k].matched() + state_r_[k].matched() + status_r_[k].matched() == 0) continue;
+      pair_matched_[k] = true;
+      const int jid = s_.agents[static_cast<size_t>(rt_.neighbors()[k])].id;
+      const auto peers = dds_->peers_named("bsw_agent_" + std::to_string(jid));
+      if (peers.empty()) continue;
+      auto seen = peers.front().discovered;
+      for (const Peer& p : peers) seen = std::max(seen, p.discovered);
+      const double took = std::chrono::duration<double>(now - std::max(seen, opened_)).count();
+      if (took > 1.0) spdlog::info("agent {}: neighbour {} matched {:.2f} s after its participant was discovered", opt_.id, jid, took);
+    }
+  }
+
+  /// Before the flight (`flight`: its start, far enough ahead for a fresh handshake; none in
+  /// lockstep before step 0): a silent pair found is mended by making the participant anew, at
+  /// most kMaxReopen times. Returns whether it did.
+  bool mend_silent_pair(std::optional<Clock::time_point> flight) {
+    if (reopened_ >= kMaxReopen) return false;
+    if (flight && Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(kReopenLead_s)) > *flight) {
+      return false;
+    }
+    double waited = 0.0;
+    const std::string who = silent_pair(&waited);
+    if (who.empty()) return false;
+    ++reopened_;
+    spdlog::warn("agent {}: {}'s participant has been known for {:.2f} s and none of its endpoints matched this agent's (a "
+                 "DDS-Security handshake that never completed: a Fast DDS 2.9 defect); making this agent's participant anew "
+                 "({} of at most {})",
+                 opt_.id, who, waited, reopened_, kMaxReopen);
+    reopen();
+    return true;
+  }
+
+ public:
   int run() {
     // One process per agent: a second one started with an id already alive refuses to fly,
     // before it publishes anything. A replacement (--rejoin) is started while discovery still
@@ -297,8 +377,8 @@ class AgentNode {
         std::this_thread::sleep_for(std::chrono::milliseconds(5));
       }
     }
-    const std::string me = dds_.guid();
-    for (const Peer& p : dds_.peers_named(name_)) {
+    const std::string me = dds_->guid();
+    for (const Peer& p : dds_->peers_named(name_)) {
       long long theirs = 0;
       const bool dated = std::sscanf(p.user_data.c_str(), "started_ns=%lld", &theirs) == 1;
       if (!dated || theirs < started_ns_ || (theirs == started_ns_ && p.guid < me)) {
@@ -471,7 +551,7 @@ class AgentNode {
       keep_record();
       // A claimant of this id that discovery announced since is logged; the peer list is read
       // only when discovery changed it.
-      if (const std::uint64_t c = dds_.peers_changes(); c != peers_seen_) {
+      if (const std::uint64_t c = dds_->peers_changes(); c != peers_seen_) {
         peers_seen_ = c;
         claimant(false);
       }
@@ -671,6 +751,8 @@ class AgentNode {
         // Waiting is not silence: the status topic keeps saying this process is alive.
         lock.unlock();
         maybe_status();
+        // Before step 0 is flown, a silent pair is mended; the new writers publish step 0 again.
+        if (k_ == 0 && !opt_.rejoin && mend_silent_pair(std::nullopt)) jumped = true;
         lock.lock();
         if (!jumped && Clock::now() - waited > std::chrono::seconds(5)) {
           spdlog::warn("agent {}: still waiting for step {} data from its neighbours{}", opt_.id, k_,
@@ -728,6 +810,8 @@ class AgentNode {
       const auto now = Clock::now();
       note_discovery();
       if (discovered || shutdown_requested() || (common_start ? now >= t_start : now - t_wait > std::chrono::seconds(30))) break;
+      note_slow_pairs();
+      if (common_start) mend_silent_pair(t_start);
       maybe_status();  // waiting is not silence (run policy: alive)
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
     }
@@ -743,19 +827,26 @@ class AgentNode {
     } else {
       spdlog::warn("agent {}: starting after {:.2f} s without every neighbour discovered", opt_.id, waited_s);
     }
-    const LoopScheduling scheduling(opt_.rt_priority, "agent " + std::to_string(opt_.id));  // until this returns
     if (common_start && Clock::now() < t_start) {
       // Announce step 0 ahead of the start: the first write to a newly matched reader is the slow
       // one (it maps the reader's shared-memory port), and it should not fall in the loop. (A
       // process that joins a swarm in flight, --rejoin, does not: step 0 is long past.)
       publish(last_health_);
     }
-    auto next = Clock::now();
     if (common_start) {
       while (!shutdown_requested() && Clock::now() < t_start - std::chrono::milliseconds(100)) {
+        // (A leader agent's pair with the leader process may still be silent.)
+        note_slow_pairs();
+        if (mend_silent_pair(t_start)) publish(last_health_);  // step 0 ahead of the start, again
         maybe_status();  // the common start may be seconds away: keep saying this process is alive
         std::this_thread::sleep_for(std::chrono::milliseconds(20));
       }
+    }
+    // (After the waiting: a participant made anew must not be torn down or made at real-time
+    // priority, LoopScheduling.)
+    const LoopScheduling scheduling(opt_.rt_priority, "agent " + std::to_string(opt_.id));  // until this returns
+    auto next = Clock::now();
+    if (common_start) {
       const GridStart g = join_common_start("agent " + std::to_string(opt_.id), t_start, period);
       k_ = g.k;
       k_now_.store(k_, std::memory_order_relaxed);
@@ -898,11 +989,12 @@ class AgentNode {
   Options opt_;
   const Scenario& s_;
   AgentRuntime rt_;
+  int index_;                    // this agent's in the scenario
   bool lockstep_;
   std::string name_;             // the participant's: bsw_agent_<id>
   long long started_ns_;         // this process's start [ns since the Unix epoch], announced
   std::set<std::string> warned_;  // claimants of this id already logged
-  std::uint64_t peers_seen_ = 0;  // dds_.peers_changes() when the peers were last read
+  std::uint64_t peers_seen_ = 0;  // dds_->peers_changes() when the peers were last read
   Writer<v1::AgentState> state_w_;
   Writer<v1::SimTruth> truth_w_;
   Writer<v1::Measurements> meas_w_;
@@ -974,8 +1066,12 @@ class AgentNode {
   };
   Samples arrival_, use_, lateness_;
   std::vector<double> last_used_stamp_;
+  Clock::time_point opened_{};  // when the participant in use was made
+  int reopened_ = 0;            // participants made anew (mend_silent_pair)
+  std::vector<WatchedPeer> watched_;  // silent_pair()'s
+  std::vector<bool> pair_matched_;  // note_slow_pairs(): per neighbour, an endpoint of it matched
   // Last member: destroyed first, so that no DDS listener thread outlives the state it uses.
-  Participant dds_;
+  std::unique_ptr<Participant> dds_;
 };
 
 }  // namespace

@@ -53,62 +53,13 @@ class MonitorNode {
       : opt_(opt), s_(s), n_(s.agents.size()), lockstep_(opt.timing() == Timing::lockstep),
         ticks_(s, opt.duration > 0 ? opt.duration : s.duration_s, opt.log_hz > 0 ? opt.log_hz : s.rates.log_hz),
         tracker_(s, ticks_, lockstep_), loop_rate_(n_, -1.0),
-        dds_(opt.participant("bsw_monitor")) {
+        dds_(std::make_unique<Participant>(opt.participant("bsw_monitor"))) {
     if (!opt.out.empty()) writer_.emplace(opt.out, s);
     recorder_.emplace(s, ticks_, "dds", writer_ ? &*writer_ : nullptr);
     // A quadrotor's actuators.csv: a tick waits for every agent's sample up to 1 s of steps.
     if (writer_ && s.dynamics == Dynamics::quadrotor) actuator_rows_.emplace(ticks_, n_, std::llround(s.rates.control_hz));
-    for (size_t i = 0; i < n_; ++i) {
-      const int id = s.agents[i].id;
-      truth_r_.push_back(dds_.reader<Topic::truth>(id, [this, i, id](const Reader<v1::SimTruth>& r) {
-        const double now = steady_s();
-        std::lock_guard<std::mutex> lock(m_);
-        r.take_each([&](const v1::SimTruth& t) {
-          const RigidBodyState x = from_truth(t);
-          if (!gate_.accept(Topic::truth, id, header(t.agent_id(), t.step(), t.stamp_s(), id, newest_truth_[i]), check_value(x))) return;
-          newest_truth_[i] = std::max(newest_truth_[i], static_cast<std::int64_t>(t.step()));
-          tracker_.on_truth(i, static_cast<std::int64_t>(t.step()), x, now);
-        });
-      }, Endpoint::monitor));
-      status_r_.push_back(dds_.reader<Topic::status>(id, [this, i, id](const Reader<v1::AgentStatus>& r) {
-        const double now = steady_s();
-        std::lock_guard<std::mutex> lock(m_);
-        r.take_each([&](const v1::AgentStatus& st) {
-          if (!gate_.accept(Topic::status, id, header(st.agent_id(), st.step(), st.stamp_s(), id, newest_status_[i]), check_status(st))) return;
-          newest_status_[i] = std::max(newest_status_[i], static_cast<std::int64_t>(st.step()));
-          tracker_.on_status(i, static_cast<std::int64_t>(st.step()), to_report(st.health()), now);
-          loop_rate_[i] = st.loop_rate_hz();
-          missed_[i] = std::max(missed_[i], st.missed_deadlines());
-          status_step_[i] = std::max(status_step_[i], st.step());
-          if (st.health() == v1::HEALTH_STOPPED || st.health() == v1::HEALTH_LANDED) final_seen_[i] = true;
-        });
-      }));
-      if (!actuator_rows_) continue;
-      actuators_r_.push_back(dds_.reader<Topic::actuators>(id, [this, i, id](const Reader<v1::ActuatorReport>& r) {
-        std::lock_guard<std::mutex> lock(m_);
-        r.take_each([&](const v1::ActuatorReport& a) {
-          const ActuatorSample sample = from_actuators(a);
-          if (!gate_.accept(Topic::actuators, id, header(a.agent_id(), a.step(), a.stamp_s(), id, newest_actuators_[i]), check_value(sample))) return;
-          newest_actuators_[i] = std::max(newest_actuators_[i], static_cast<std::int64_t>(a.step()));
-          actuator_rows_->add(i, static_cast<std::int64_t>(a.step()), sample);
-        });
-      }, Endpoint::monitor));
-    }
-    const int anchor_id = s.agents[static_cast<size_t>(s.anchor)].id;
-    ref_r_ = dds_.reader<Topic::reference>(anchor_id, [this, anchor_id](const Reader<v1::LeaderReference>& r) {
-      std::lock_guard<std::mutex> lock(m_);
-      r.take_each([&](const v1::LeaderReference& ref) {
-        if (!gate_.accept(Topic::reference, anchor_id, header(ref.leader_id(), ref.step(), ref.stamp_s(), anchor_id, newest_ref_),
-                    check_value(from_reference(ref), ref.scale()))) {
-          return;
-        }
-        newest_ref_ = std::max(newest_ref_, static_cast<std::int64_t>(ref.step()));
-        tracker_.on_reference(static_cast<std::int64_t>(ref.step()), from_idl(ref.attitude_WD()), steady_s());
-        phase_ = ref.phase_index();
-      });
-    }, Endpoint::monitor);
-    summary_w_ = dds_.writer<Topic::summary>(kSwarmWide);
     created_ = Clock::now();
+    open_endpoints();
   }
 
   int run() {
@@ -121,6 +72,7 @@ class MonitorNode {
       const auto t_start = steady_at(opt_.start_at);
       while (!shutdown_requested() && Clock::now() < t_start - std::chrono::milliseconds(100)) {
         note_discovery();  // the common start may be seconds away
+        if (Clock::now() + std::chrono::duration<double>(kReopenLead_s) < t_start) mend_silent_pair();
         std::this_thread::sleep_for(std::chrono::milliseconds(20));
       }
       const std::int64_t k0 = join_common_start("monitor", t_start, period).k;
@@ -165,6 +117,92 @@ class MonitorNode {
   }
 
  private:
+  /// The monitor's readers and its summary writer on its participant dds_ (made anew by
+  /// mend_silent_pair()). The listeners feed the tracker, which outlives the participant.
+  void open_endpoints() {
+    opened_ = Clock::now();
+    truth_r_.clear();
+    status_r_.clear();
+    actuators_r_.clear();
+    for (size_t i = 0; i < n_; ++i) {
+      const int id = s_.agents[i].id;
+      truth_r_.push_back(dds_->reader<Topic::truth>(id, [this, i, id](const Reader<v1::SimTruth>& r) {
+        const double now = steady_s();
+        std::lock_guard<std::mutex> lock(m_);
+        r.take_each([&](const v1::SimTruth& t) {
+          const RigidBodyState x = from_truth(t);
+          if (!gate_.accept(Topic::truth, id, header(t.agent_id(), t.step(), t.stamp_s(), id, newest_truth_[i]), check_value(x))) return;
+          newest_truth_[i] = std::max(newest_truth_[i], static_cast<std::int64_t>(t.step()));
+          tracker_.on_truth(i, static_cast<std::int64_t>(t.step()), x, now);
+        });
+      }, Endpoint::monitor));
+      status_r_.push_back(dds_->reader<Topic::status>(id, [this, i, id](const Reader<v1::AgentStatus>& r) {
+        const double now = steady_s();
+        std::lock_guard<std::mutex> lock(m_);
+        r.take_each([&](const v1::AgentStatus& st) {
+          if (!gate_.accept(Topic::status, id, header(st.agent_id(), st.step(), st.stamp_s(), id, newest_status_[i]), check_status(st))) return;
+          newest_status_[i] = std::max(newest_status_[i], static_cast<std::int64_t>(st.step()));
+          tracker_.on_status(i, static_cast<std::int64_t>(st.step()), to_report(st.health()), now);
+          loop_rate_[i] = st.loop_rate_hz();
+          missed_[i] = std::max(missed_[i], st.missed_deadlines());
+          status_step_[i] = std::max(status_step_[i], st.step());
+          if (st.health() == v1::HEALTH_STOPPED || st.health() == v1::HEALTH_LANDED) final_seen_[i] = true;
+        });
+      }));
+      if (!actuator_rows_) continue;
+      actuators_r_.push_back(dds_->reader<Topic::actuators>(id, [this, i, id](const Reader<v1::ActuatorReport>& r) {
+        std::lock_guard<std::mutex> lock(m_);
+        r.take_each([&](const v1::ActuatorReport& a) {
+          const ActuatorSample sample = from_actuators(a);
+          if (!gate_.accept(Topic::actuators, id, header(a.agent_id(), a.step(), a.stamp_s(), id, newest_actuators_[i]), check_value(sample))) return;
+          newest_actuators_[i] = std::max(newest_actuators_[i], static_cast<std::int64_t>(a.step()));
+          actuator_rows_->add(i, static_cast<std::int64_t>(a.step()), sample);
+        });
+      }, Endpoint::monitor));
+    }
+    const int anchor_id = s_.agents[static_cast<size_t>(s_.anchor)].id;
+    ref_r_ = dds_->reader<Topic::reference>(anchor_id, [this, anchor_id](const Reader<v1::LeaderReference>& r) {
+      std::lock_guard<std::mutex> lock(m_);
+      r.take_each([&](const v1::LeaderReference& ref) {
+        if (!gate_.accept(Topic::reference, anchor_id, header(ref.leader_id(), ref.step(), ref.stamp_s(), anchor_id, newest_ref_),
+                    check_value(from_reference(ref), ref.scale()))) {
+          return;
+        }
+        newest_ref_ = std::max(newest_ref_, static_cast<std::int64_t>(ref.step()));
+        tracker_.on_reference(static_cast<std::int64_t>(ref.step()), from_idl(ref.attitude_WD()), steady_s());
+        phase_ = ref.phase_index();
+      });
+    }, Endpoint::monitor);
+    summary_w_ = dds_->writer<Topic::summary>(kSwarmWide);
+  }
+
+  /// DDS-Security, before the first sample: an agent whose participant has been known for long
+  /// with neither its truth nor its status writer matched is a silent pair (participant.hpp,
+  /// silent_pair_to_mend; the monitor's rank comes after every agent's), which the monitor mends
+  /// by making its participant anew (at most kMaxReopen times; the agents mend their pairs with
+  /// each other and with the leader process). Returns whether it did. Call without m_ held.
+  bool mend_silent_pair() {
+    if (opt_.secure.empty() || reopened_ >= kMaxReopen) return false;
+    watched_.clear();
+    for (size_t i = 0; i < n_; ++i) {
+      const std::string name = "bsw_agent_" + std::to_string(s_.agents[i].id);
+      watched_.push_back({"agent " + std::to_string(s_.agents[i].id), dds_->peers_named(name),
+                          truth_r_[i].matched() + status_r_[i].matched() > 0});
+    }
+    double waited = 0.0;
+    const WatchedPeer* w = silent_pair_to_mend(watched_, static_cast<int>(n_), opened_, Clock::now(), &waited);
+    if (w == nullptr) return false;
+    ++reopened_;
+    spdlog::warn("monitor: {}'s participant has been known for {:.2f} s and none of its writers matched the monitor's readers (a "
+                 "DDS-Security handshake that never completed: a Fast DDS 2.9 defect); making the monitor's participant anew ({} "
+                 "of at most {})",
+                 w->what, waited, reopened_, kMaxReopen);
+    dds_.reset();
+    dds_ = std::make_unique<Participant>(opt_.participant("bsw_monitor"));
+    open_endpoints();
+    return true;
+  }
+
   /// The header check of a sample (an agent's truth or status, the leader process's reference) on
   /// a stream whose newest accepted step is `newest` (gate_). In lockstep a process that replaced
   /// a lost one (bsw_agent --rejoin, bsw_leader --restart) comes back far ahead of its stream's
@@ -226,6 +264,7 @@ class MonitorNode {
       }
       if (ended) return *ended;
       note_discovery();
+      if (lockstep_ && taken < 0) mend_silent_pair();  // a lockstep's first sample waits for every agent
       if (Clock::now() - last_progress > std::chrono::duration<double>(opt_.timeout)) {
         std::lock_guard<std::mutex> lock(m_);
         spdlog::error("monitor: no sample for {} s (next tick {}, last {})", opt_.timeout, tracker_.next_tick(), taken);
@@ -395,8 +434,11 @@ class MonitorNode {
   std::vector<Reader<v1::ActuatorReport>> actuators_r_;
   Reader<v1::LeaderReference> ref_r_;
   Writer<v1::MonitorSummary> summary_w_;
+  Clock::time_point opened_;     // when the participant in use was made
+  int reopened_ = 0;             // participants made anew (mend_silent_pair)
+  std::vector<WatchedPeer> watched_;  // mend_silent_pair()'s
   // Last member: destroyed first, so that no DDS listener thread outlives the state it uses.
-  Participant dds_;
+  std::unique_ptr<Participant> dds_;
 };
 
 }  // namespace

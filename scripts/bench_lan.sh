@@ -6,8 +6,8 @@
 # flies a short real-time run (3 s; 15 s secured); the figure is the agents' own log line, at the
 # common start or, for an agent that had not found every neighbour by then, in flight
 # ("incomplete": runs in which an agent never did, left out of the figures; their logs are kept in
-# /tmp/bench_lan_incomplete_*). Runs as root. Quoted in
-# BENCHMARKS.md.
+# /tmp/bench_lan_incomplete_*; "mended": participants made anew for a silent pair, over all the
+# runs). Runs as root. Quoted in BENCHMARKS.md.
 #   scripts/bench_lan.sh [RUNS] [--modes "multicast server"] [--secure]
 #   (default 3 runs per case, both modes; --secure: every process under DDS-Security, with
 #   credentials made for each scenario, simple discovery only)
@@ -36,18 +36,20 @@ if [ "$secure" = 1 ]; then
   done
 fi
 echo "discovery on the namespace LAN: seconds from each agent's participant creation until its neighbours matched"
-printf '%-10s %-8s %5s %10s %8s %8s %8s\n' mode uavs runs incomplete median max worst_run
+printf '%-10s %-8s %5s %10s %8s %8s %8s %s\n' mode uavs runs incomplete median max mended worst_run
 for mode in $modes; do
   for n in 4 16; do
     scenario=$tmp/square4.yaml
     [ "$n" -eq 16 ] && scenario=$tmp/lattice16.yaml
     [ "$secure" = 1 ] && secure_opts=(--secure "$tmp/creds_$(basename "$scenario" .yaml)")
-    all=() worst=() incomplete=0
+    all=() worst=() incomplete=0 mended=0
     for r in $(seq "$runs"); do
       out=$tmp/$mode-$n-$r
       "$root/scripts/run_lan.sh" --no-build --discovery "$mode" --scenario "$scenario" --clock real --duration "$seconds" \
         --domain $((60 + r)) --out "$out" --no-report "${secure_opts[@]}" > "$tmp/run.log" 2>&1 || true
       times=$(cat "$out"/logs/agent_*.log | awk '/discovery took/ { print $(NF - 5) }')
+      # Participants made anew for a silent pair (secured: bsw_agent's and bsw_monitor's mend).
+      mended=$((mended + $(cat "$out"/logs/agent_*.log "$out"/logs/monitor.log | grep -c "participant anew" || true)))
       if [ "$(echo "$times" | grep -c .)" -ne "$n" ]; then
         # An agent that never found every neighbour (it says so at the start and flies on).
         keep=/tmp/bench_lan_incomplete_${mode}_${n}_$r
@@ -61,6 +63,6 @@ for mode in $modes; do
     done
     median=$(printf '%s\n' "${all[@]:-}" | sort -g | awk 'NF { a[++n] = $1 } END { print n ? a[int((n + 1) / 2)] : "nan" }')
     max=$(printf '%s\n' "${all[@]:-}" | sort -g | tail -1)
-    printf '%-10s %-8s %5s %10s %8.3f %8.3f %8s\n' "$mode" "$n" "$runs" "$incomplete" "$median" "${max:-nan}" "$(printf '%s,' "${worst[@]:-}" | sed 's/,$//')"
+    printf '%-10s %-8s %5s %10s %8.3f %8.3f %8s %s\n' "$mode" "$n" "$runs" "$incomplete" "$median" "${max:-nan}" "$mended" "$(printf '%s,' "${worst[@]:-}" | sed 's/,$//')"
   done
 done

@@ -100,9 +100,9 @@ done
 # that the cuts know when the flight starts.
 if [ "$clock" = real ]; then
   n_agents=$(echo "$ids" | wc -w)
-  # run_square.sh's default, with its 0.7 s between secured processes' launches, and P/2 s more
-  # under --loss P (discovery's resends).
-  [ -n "$start_delay" ] || start_delay=$(echo "$(( 4 + n_agents * n_agents / 40 )) + $([ -n "$secure" ] && echo 0.7 || echo 0) * ($n_agents + 2) + $loss / 2" | bc -l)
+  # run_square.sh's default, with its 0.7 s between secured processes' launches and 20 s for the
+  # silent pairs' mend, and P/2 s more under --loss P (discovery's resends).
+  [ -n "$start_delay" ] || start_delay=$(echo "$(( 4 + n_agents * n_agents / 40 )) + $([ -n "$secure" ] && echo "0.7 * ($n_agents + 2) + 20" || echo 0) + $loss / 2" | bc -l)
   pass+=(--start-delay "$start_delay")
 fi
 [ -n "$out" ] || out=$root/runs/lan-$discovery-$(date +%Y%m%d-%H%M%S)

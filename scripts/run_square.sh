@@ -41,7 +41,9 @@
 #                    directory DIR (scripts/make_credentials.sh; README, "Credentials"); the
 #                    processes are launched 0.7 s apart (started together, some pairs never
 #                    completed the security handshake), and real time's default start delay
-#                    grows by as much
+#                    grows by as much, and by 20 s more: a pair still silent 8-18 s after
+#                    discovery is mended before the start by a participant made anew (README,
+#                    "Credentials")
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 build=${BUILD_DIR:-$root/build}
@@ -121,14 +123,16 @@ common=(--scenario "$scenario" --clock "$clock" --domain "$domain")
 # participants never completed DDS-Security's handshake and exchanged nothing for the whole run
 # (measured on the namespace LAN: 1 of 4 runs with a pair that never did, 3 of 5 in another series;
 # 0.7 s apart, 0 of 4; README, "Credentials").
-stagger=0
-[ -n "$secure" ] && stagger=0.7
+# What is still silent is mended before the start (bsw_agent, bsw_monitor: a pair known 8-18 s
+# with nothing matched makes a participant anew, at least 6 s before the start): 20 s more for it.
+stagger=0 mend=0
+[ -n "$secure" ] && stagger=0.7 mend=20
 [ -n "$duration" ] && common+=(--duration "$duration")
 common+=("${link[@]}")
 if [ "$clock" = real ]; then
   # One common start for every process, after they have had time to discover each other.
   n_agents=$(echo "$ids" | wc -w)
-  [ -n "$start_delay" ] || start_delay=$(echo "$(( 4 + n_agents * n_agents / 40 )) + $stagger * ($n_agents + 2)" | bc -l)
+  [ -n "$start_delay" ] || start_delay=$(echo "$(( 4 + n_agents * n_agents / 40 )) + $stagger * ($n_agents + 2) + $mend" | bc -l)
   common+=(--start-at "$(echo "$(date +%s.%N) + $start_delay" | bc -l)")
 fi
 

@@ -72,7 +72,9 @@ class Participant::Discovery : public DomainParticipantListener {
     changes_.fetch_add(1, std::memory_order_release);
     if (info.status == Status::DISCOVERED_PARTICIPANT || info.status == Status::CHANGED_QOS_PARTICIPANT) {
       const auto& data = info.info.m_userData;
-      peers_[guid.str()] = Peer{info.info.m_participantName.to_string(), std::string(data.begin(), data.end()), guid.str()};
+      const auto known = peers_.find(guid.str());
+      const auto since = known != peers_.end() ? known->second.discovered : std::chrono::steady_clock::now();
+      peers_[guid.str()] = Peer{info.info.m_participantName.to_string(), std::string(data.begin(), data.end()), guid.str(), since};
     } else {
       peers_.erase(guid.str());  // removed, dropped (lease expired) or ignored
     }
@@ -144,6 +146,34 @@ Participant::~Participant() {
 std::vector<Peer> Participant::peers_named(const std::string& name) const { return discovery_->named(name); }
 
 std::uint64_t Participant::peers_changes() const { return discovery_->changes(); }
+
+bool silent_peer(const std::vector<Peer>& instances, bool matched_any, std::chrono::steady_clock::time_point now,
+                 std::chrono::steady_clock::duration after) {
+  if (matched_any || instances.empty()) return false;
+  auto newest = instances.front().discovered;
+  for (const Peer& p : instances) newest = std::max(newest, p.discovered);
+  return now - newest >= after;
+}
+
+const WatchedPeer* silent_pair_to_mend(const std::vector<WatchedPeer>& watched, int rank, std::chrono::steady_clock::time_point opened,
+                                       std::chrono::steady_clock::time_point now, double* wait_s) {
+  using Duration = std::chrono::steady_clock::duration;
+  const auto seconds = [](double s) { return std::chrono::duration_cast<Duration>(std::chrono::duration<double>(s)); };
+  if (watched.empty()) return nullptr;
+  size_t silent = 0;
+  for (const WatchedPeer& w : watched) silent += silent_peer(w.instances, w.matched, now, seconds(kSilentPair_s)) ? 1 : 0;
+  if (silent == 0) return nullptr;
+  const double fraction = static_cast<double>(silent) / static_cast<double>(watched.size());
+  const double wait = kSilentPair_s + kSilentPairSpread_s * (1.0 - fraction) + kSilentPairStep_s * rank;
+  if (now - opened < seconds(wait)) return nullptr;
+  for (const WatchedPeer& w : watched) {
+    if (silent_peer(w.instances, w.matched, now, seconds(wait))) {
+      *wait_s = wait;
+      return &w;
+    }
+  }
+  return nullptr;
+}
 
 std::string Participant::guid() const {
   std::ostringstream g;

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <atomic>
+#include <chrono>
 #include <cstdint>
 #include <functional>
 #include <map>
@@ -60,7 +61,51 @@ struct Peer {
   std::string name;       ///< its participant name
   std::string user_data;  ///< its USER_DATA, as text
   std::string guid;       ///< its GUID prefix, printed
+  std::chrono::steady_clock::time_point discovered;  ///< when discovery first announced it
 };
+
+/// DDS-Security under Fast DDS 2.9.1: two secured participants created close together sometimes
+/// never complete their handshake. Neither logs an error; each keeps announcing itself (its SPDP
+/// announcements are not protected), and no endpoint of one ever matches the other's (a "silent
+/// pair": 4 UAVs launched together, 4 of 9 runs; 16 UAVs launched 0.7 s apart, 5 of 5 runs). A
+/// fresh participant (a new GUID) starts a fresh handshake: a process that finds a silent pair
+/// before its flight makes its participant anew. Whether the newest of the peers `instances`
+/// (one process's participants, as peers_named() lists them) has been known for `after` without
+/// any of its endpoints matched to this participant's (`matched_any`).
+bool silent_peer(const std::vector<Peer>& instances, bool matched_any, std::chrono::steady_clock::time_point now,
+                 std::chrono::steady_clock::duration after);
+/// A peer known this long with none of its endpoints matched is a silent pair. A secured pair's
+/// endpoints match 1-2 s after discovery here, and later when many participants handshake at once:
+/// in a 16-UAV swarm launched 0.7 s apart, 92 of its agents' pairs took more than 1 s, the slowest
+/// 5.3 s (BENCHMARKS.md, "DDS-Security"). A participant made anew for a pair that was merely slow
+/// costs all its pairs a handshake again, and set off others: at 4 s here, it did.
+constexpr double kSilentPair_s = 8.0;
+/// A participant can also be silent with most of its peers at once (16 UAVs: one agent's with 6
+/// of its 7); its peers then each see one silent pair. The process that watches it waits the
+/// longer, up to kSilentPairSpread_s more, the fewer of the peers it watches are silent, so that
+/// the participant silent with most is the one made anew, and first: a peer made anew restarts
+/// the others' count (its new participant is discovered anew); several made at once (as when
+/// each waited the same) paired silently again. Each process waits kSilentPairStep_s more per
+/// rank (agents by their index in the scenario, the monitor after every agent).
+constexpr double kSilentPairSpread_s = 6.0;
+constexpr double kSilentPairStep_s = 0.25;
+/// A silent pair is mended by making the participant anew at most this often per process, and in
+/// real time only while the common start is at least kReopenLead_s away (a fresh participant
+/// needs its handshakes, with every peer at once).
+constexpr int kMaxReopen = 4;
+constexpr double kReopenLead_s = 6.0;
+
+/// One peer a process watches for a silent pair: what it is ("neighbour 3"), its participants
+/// (peers_named) and whether any of its endpoints matched this process's.
+struct WatchedPeer {
+  std::string what;
+  std::vector<Peer> instances;
+  bool matched = false;
+};
+/// Which of the `watched` peers, if any, a process of rank `rank` whose participant was made at
+/// `opened` mends now, by the waits above (its wait in *wait_s); nullptr when none.
+const WatchedPeer* silent_pair_to_mend(const std::vector<WatchedPeer>& watched, int rank, std::chrono::steady_clock::time_point opened,
+                                       std::chrono::steady_clock::time_point now, double* wait_s);
 
 template <class T> class Writer;
 template <class T> class Reader;

@@ -392,9 +392,9 @@ class TestLanSecurity:
     holding agent 3's identity, on agent 3's host, is refused a writer of the command, of leader
     1's reference and of agent 4's state, while its own status writer is created and matched; and
     a third-party subscriber (a plain Fast DDS participant given the monitor's identity by an XML
-    profile) reads every topic of the swarm. Every agent must hear each neighbour; when Fast DDS
-    2.9's silent-pair defect strikes (README, "Credentials"), the cases that need the whole
-    formation are expected failures naming the pair."""
+    profile) reads every topic of the swarm. Every agent must hear each neighbour: Fast DDS 2.9's
+    silent pairs (README, "Credentials") are mended before the start, or this fails naming the
+    pair."""
 
     SECONDS = 30
     TOPICS = 19   # 4 agents x (state, measurements, truth, status), 2 references, the summary
@@ -491,14 +491,6 @@ class TestLanSecurity:
             counts[i] = {int(j): int(n) for j, n in (item.split(": ") for item in line.group(1).split(", "))}
         return sorted({tuple(sorted((i, j))) for i, c in counts.items() for j, n in c.items() if n == 0}), counts
 
-    def xfail_if_a_pair_is_silent(self, runs):
-        silent, _ = self.silent_pairs(runs)
-        if silent:
-            # A defect of Fast DDS 2.9.1, measured and not mended here: participants created
-            # close together sometimes never complete DDS-Security's handshake, and the pair
-            # exchanges nothing for the whole run, with no error (README, "Credentials").
-            pytest.xfail(f"Fast DDS 2.9: the pairs {silent} never completed the security handshake")
-
     def test_on_the_secured_lan_a_strangers_land_reaches_nobody(self, runs):
         land = runs["secured", "land"]
         # It matched no reader and exits 1; once in five runs here it did not exit within its
@@ -506,7 +498,6 @@ class TestLanSecurity:
         assert (land.returncode == 1 and "to 0 readers" in land.output()) or (land.returncode == -9 and "sent" not in land.output()), \
             (land.returncode, land.output())
         assert read_summary(runs["dir"] / "secured")["outcome"] != "landed"
-        self.xfail_if_a_pair_is_silent(runs)   # the formation below needs every edge
         assert runs["secured"] == 0
         s = read_summary(runs["dir"] / "secured")
         # 30 s: inside the acquisition phase (0-40 s), judged by the run's final threshold
@@ -514,8 +505,10 @@ class TestLanSecurity:
         assert s["final"]["max_bearing_error_end"] < 1e-2
 
     def test_on_the_secured_lan_every_agent_heard_every_neighbour(self, runs):
-        self.xfail_if_a_pair_is_silent(runs)
-        _, counts = self.silent_pairs(runs)
+        silent, counts = self.silent_pairs(runs)
+        # A silent pair that the processes did not mend before the start (README, "Credentials").
+        assert not silent, f"the pairs {silent} never completed the security handshake"
+
         for i, c in counts.items():
             # state and truth each step from each of its 3 neighbours: 2 x 6000, most of them
             assert sorted(c) == sorted({1, 2, 3, 4} - {i}) and all(n > 9000 for n in c.values()), (i, c)
