@@ -23,7 +23,7 @@
 #                          time the default common start is then P/2 s later: discovery's lost
 #                          datagrams are resent only once a second (Fast DDS), and at 20 % the
 #                          monitor took up to 4.1 s to match every agent, an agent up to 9 s
-#                          to match its neighbours (10 runs: BENCHMARKS.md, "LAN faults")
+#                          to match its neighbours (10 runs: BENCHMARKS.md, "Discovery under loss")
 #   --cut HOST:AT:FOR      takes HOST's LAN interface down AT seconds into the flight (after the
 #                          common start in real time, after the launch under the simulated clock)
 #                          and up again FOR seconds later; HOST is g (the ground station) or u<id>;

@@ -41,9 +41,9 @@
 #                    directory DIR (scripts/make_credentials.sh; README, "Credentials"); the
 #                    processes are launched 0.7 s apart (started together, some pairs never
 #                    completed the security handshake), and real time's default start delay
-#                    grows by as much, and by 20 s more: a pair still silent 8-18 s after
-#                    discovery is mended before the start by a participant made anew (README,
-#                    "Credentials")
+#                    grows by as much, and by 20 s more: a pair still silent 8 s or more
+#                    after discovery is mended before the start by a participant made anew
+#                    (README, "Credentials")
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 build=${BUILD_DIR:-$root/build}
@@ -123,8 +123,9 @@ common=(--scenario "$scenario" --clock "$clock" --domain "$domain")
 # participants never completed DDS-Security's handshake and exchanged nothing for the whole run
 # (measured on the namespace LAN: 1 of 4 runs with a pair that never did, 3 of 5 in another series;
 # 0.7 s apart, 0 of 4; README, "Credentials").
-# What is still silent is mended before the start (bsw_agent, bsw_monitor: a pair known 8-18 s
-# with nothing matched makes a participant anew, at least 6 s before the start): 20 s more for it.
+# What is still silent is mended before the start (bsw_agent, bsw_monitor: a pair known 8 s to
+# 14 s, plus 0.25 s per rank, with nothing matched makes a participant anew, at least 6 s before
+# the start): 20 s more for it.
 stagger=0 mend=0
 [ -n "$secure" ] && stagger=0.7 mend=20
 [ -n "$duration" ] && common+=(--duration "$duration")
