@@ -233,8 +233,8 @@ class TestLanLoss:
     square at 200 Hz. It still passes every phase: the bound on its errors is the square's own
     thresholds, 1e-3 at the end of each phase and 1e-2 at the end of the rotation and of the run
     (measured at 20 %: 5.3e-5 at 40 s, 1.8e-3 at 210 s). Discovery's lost datagrams are resent
-    once a second, so run_lan.sh starts the flight P/2 s later under --loss P (at 20 % with the
-    4 s of no loss, the monitor once missed an agent for the flight's first 1.1 s)."""
+    once a second, so run_lan.sh starts the flight P/2 s later under --loss P (at 20 %, with the
+    4 s start of a lossless LAN, the monitor once missed an agent for the flight's first 1.1 s)."""
 
     @pytest.fixture(scope="class")
     def runs(self, launcher, build_dir, domain, workdir):
