@@ -77,7 +77,7 @@ bool silent_peer(const std::vector<Peer>& instances, bool matched_any, std::chro
 /// A peer known this long with none of its endpoints matched is a silent pair. A secured pair's
 /// endpoints match 1-2 s after discovery here, and later when many participants handshake at once:
 /// in a 16-UAV swarm launched 0.7 s apart, 92 of its agents' pairs took more than 1 s, the slowest
-/// 5.3 s (BENCHMARKS.md, "DDS-Security"). A participant made anew for a pair that was merely slow
+/// at most 5.3 s (BENCHMARKS.md, "DDS-Security"). A participant made anew for a pair that was merely slow
 /// costs all its pairs a handshake again, and set off others: at 4 s here, it did.
 constexpr double kSilentPair_s = 8.0;
 /// A participant can also be silent with most of its peers at once (16 UAVs: one agent's with 6
