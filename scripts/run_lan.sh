@@ -33,11 +33,12 @@
 #   --no-report, --no-build, and --qos-file (here: the QoS file the hosts' files are made from).
 #
 # Besides the run folder, OUT/logs/lan.txt says what crossed the wire, one line per host:
-#   HOST ADDRESS eth0_tx_packets eth0_rx_packets eth1_tx_packets eth1_rx_packets multicast_dropped loss_out loss_in
+#   HOST ADDRESS eth0_tx_packets eth0_rx_packets eth1_tx_packets eth1_rx_packets multicast_dropped loss_out loss_in overflow
 # (eth1 is the second, unused interface; multicast_dropped counts the UDP datagrams to a
 # multicast address that the nftables rule dropped, - when multicast is allowed; loss_out and
 # loss_in the datagrams --loss dropped on their way out and in, - without it; eth0_tx counts the
-# datagrams that left, eth0_rx those that arrived, before the input rule), and
+# datagrams that left, eth0_rx those that arrived, before the input rule; overflow the UDP
+# datagrams that arrived to a full socket receive buffer and were dropped), and
 # OUT/logs/lan_qos/HOST.xml keeps each host's QoS file (discovery_server.xml the server's).
 # Exit status: run_square.sh's (0 every phase passed, 1 a phase failed, 4 lost, 130 interrupted),
 # 2 when the LAN cannot be made here.
@@ -129,6 +130,11 @@ trap 'exit 130' INT TERM   # while the LAN is being made; replaced below
 # Host k (0: the ground station, then the agents in the scenario's order) is 10.213.A.B on eth0
 # and 10.214.A.B on eth1, A = k / 250 and B = k % 250 + 1: the ground station is 10.213.0.1.
 address() { echo "$1.$(( $2 / 250 )).$(( $2 % 250 + 1 ))"; }
+# Every host's UDP sockets may hold 4 MiB of datagrams (Fast DDS's receiveBufferSize; see the
+# QoS files below). The kernel grants at most net.core.rmem_max.
+rcvbuf=4194304
+rmem_max=$(cat /proc/sys/net/core/rmem_max)
+[ "$rmem_max" -ge "$rcvbuf" ] || echo "run_lan.sh: warning: net.core.rmem_max is $rmem_max bytes, so each socket gets that much, not $rcvbuf: a host back from a cut may lose part of the burst its peers send it (sysctl -w net.core.rmem_max=$rcvbuf)" >&2
 bridge() {
   ip link add "$1" type bridge
   made_links+=("$1")
@@ -141,6 +147,7 @@ bridge "$name-br"
 bridge "$name-b2"
 hosts=(g) k=0
 for id in $ids; do hosts+=("u$id"); done
+host_index() { local i; for i in "${!hosts[@]}"; do [ "${hosts[$i]}" = "$1" ] && echo "$i" && return; done; }
 for h in "${hosts[@]}"; do
   ns=$name-$h
   ip netns add "$ns"
@@ -182,9 +189,9 @@ EOF
   fi
   # The host's QoS file: the project's, with a UDPv4 transport on this host's LAN address only,
   # no built-in transport, and in server mode the discovery server as the only discovery peer.
-  /usr/bin/python3 - "$qos_file" "$out/logs/lan_qos/$h.xml" "$(address 10.213 "$k")" "$discovery" "$(address 10.213 0)" <<'EOF'
+  /usr/bin/python3 - "$qos_file" "$out/logs/lan_qos/$h.xml" "$(address 10.213 "$k")" "$discovery" "$(address 10.213 0)" "$rcvbuf" <<'EOF'
 import sys
-src, dst, addr, discovery, server = sys.argv[1:]
+src, dst, addr, discovery, server, rcvbuf = sys.argv[1:]
 text = open(src).read()
 def insert(after, block):
     global text
@@ -198,6 +205,11 @@ insert("<profiles>", f"""
         <transport_id>bsw_lan_udp</transport_id>
         <type>UDPv4</type>
         <interfaceWhiteList><address>{addr}</address></interfaceWhiteList>
+        <!-- A host back on the LAN gets, in one burst, the datagrams its peers' kernels queued
+             while they looked its address up again (ARP): at the default 208 KiB the ground
+             station's socket overflowed on the return of a 5 s cut. The kernel caps this at
+             net.core.rmem_max. -->
+        <receiveBufferSize>{rcvbuf}</receiveBufferSize>
       </transport_descriptor>
     </transport_descriptors>""")
 insert('<participant profile_name="bsw.participant">\n      <rtps>', """
@@ -269,6 +281,13 @@ for c in "${cuts[@]}"; do
     sleep "$(echo "$t_flight + $at - $(date +%s.%N)" | bc -l | sed 's/^-.*/0/')" & wait $!
     ip -n "$name-$h" link set eth0 down
     echo "$h down $(echo "$(date +%s.%N) - $t_flight" | bc -l)" >> "$out/logs/lan_events.txt"
+    # The other hosts forget its hardware address, as they do over a longer outage (or over a
+    # short one, depending on where their ARP entry was in its cycle): they queue what they send
+    # it while they look it up again, and send the queue in one burst when it is back. Every cut
+    # ends with that burst, the worst case of a real LAN, instead of by chance.
+    for o in "${hosts[@]}"; do
+      [ "$o" = "$h" ] || ip -n "$name-$o" neigh flush to "$(address 10.213 "$(host_index "$h")")" 2> /dev/null || true
+    done
     sleep "$for" & wait $!
     ip -n "$name-$h" link set eth0 up
     echo "$h up $(echo "$(date +%s.%N) - $t_flight" | bc -l)" >> "$out/logs/lan_events.txt"
@@ -303,8 +322,10 @@ for h in "${hosts[@]}"; do
   else
     lost="- -"
   fi
-  echo "$h $(address 10.213 "$k") ${stats[*]} $dropped $lost"
+  # Datagrams the kernel dropped because a socket's receive buffer was full (/proc/net/snmp).
+  overflow=$(ip netns exec "$ns" awk '/^Udp:/ { if (!n) { for (i = 1; i <= NF; i++) col[$i] = i; n = 1 } else print $col["RcvbufErrors"] }' /proc/net/snmp)
+  echo "$h $(address 10.213 "$k") ${stats[*]} $dropped $lost $overflow"
   k=$((k + 1))
 done > "$out/logs/lan.txt"
-echo "run_lan.sh: packets per host (eth0 tx rx, the unused eth1 tx rx, multicast dropped): $out/logs/lan.txt"
+echo "run_lan.sh: packets per host (eth0 tx rx, the unused eth1 tx rx, multicast dropped, lost to --loss out and in, socket overflows): $out/logs/lan.txt"
 exit "$rc"

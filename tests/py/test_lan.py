@@ -47,12 +47,12 @@ def lan_leftovers(name):
 
 def lan_traffic(out):
     """OUT/logs/lan.txt as {host: {eth0_tx, eth0_rx, eth1_tx, eth1_rx, multicast_dropped, loss_out,
-    loss_in}} (None where the run had no such rule)."""
+    loss_in, overflow}} (None where the run had no such rule)."""
     rows = {}
     for line in text_of(Path(out) / "logs" / "lan.txt").splitlines():
         host, _addr, *counts = line.split()
         rows[host] = dict(zip(("eth0_tx", "eth0_rx", "eth1_tx", "eth1_rx"), map(int, counts[:4])),
-                          **{k: None if v == "-" else int(v) for k, v in zip(("multicast_dropped", "loss_out", "loss_in"), counts[4:])})
+                          **{k: None if v == "-" else int(v) for k, v in zip(("multicast_dropped", "loss_out", "loss_in", "overflow"), counts[4:])})
     return rows
 
 
@@ -348,6 +348,18 @@ class TestLanCuts:
                 assert back is not None and t < back / 200 < t + 10, (agent, gaps)
         rows = (run["out"] / "agents.csv").read_text().splitlines()
         assert float(rows[-1].split(",")[0]) == self.SECONDS
+
+    def test_the_ground_took_in_the_burst_of_its_return(self, run):
+        # run_lan.sh makes the other hosts forget a cut host's hardware address, so they queue
+        # what they send it and deliver the queue when it is back: the monitor gets agents' truths
+        # of before the link came up (a CI run, before the flush made it certain: 168 steps' worth
+        # from one agent). With the default 208 KiB socket buffer the burst overflowed the ground
+        # station's socket (313 datagrams dropped, a second gap of 0.3 s for one agent, measured);
+        # its 4 MiB buffer takes it all.
+        up = events(run["out"])[("g", "up")]
+        backs = [loss["step_back"] / 200 for loss in read_summary(run["out"])["losses"] if round(loss["t"]) == 40]
+        assert len(backs) == 4 and min(backs) < up - 0.2, (backs, up)
+        assert {h: t["overflow"] for h, t in lan_traffic(run["out"]).items()} == {h: 0 for h in ("g", "u1", "u2", "u3", "u4")}
 
     def test_the_formation_reconverged(self, run):
         s = read_summary(run["out"])
