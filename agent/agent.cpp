@@ -371,9 +371,11 @@ class AgentNode {
 
   std::optional<Peer> claimant(bool wait) {
     if (wait) {
-      // Discovery goes on meanwhile: note when every neighbour has matched (bench_lan.sh's figure).
+      // Discovery goes on meanwhile: note when every neighbour has matched (bench_lan.sh's figure)
+      // and how long each pair took.
       for (const auto until = Clock::now() + std::chrono::milliseconds(kClaimWait_ms); Clock::now() < until && !shutdown_requested();) {
         note_discovery();
+        note_slow_pairs();
         std::this_thread::sleep_for(std::chrono::milliseconds(5));
       }
     }
