@@ -273,6 +273,7 @@ class MonitorNode {
       if (Clock::now() - last_show > std::chrono::milliseconds(500)) {
         show();
         publish_summary();
+        if (writer_) writer_->flush();  // what was recorded is in the CSVs within 0.5 s
         last_show = Clock::now();
       }
       std::this_thread::sleep_for(std::chrono::milliseconds(lockstep_ ? 5 : 10));

@@ -4,12 +4,17 @@
 
 #include <unistd.h>
 
+#include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <sstream>
+#include <thread>
 
+#include "bsw/run_folder.hpp"
 #include "bsw/run_policy.hpp"
 #include "bsw/simulator.hpp"
 
@@ -172,6 +177,49 @@ TEST_CASE("Run folder: columns, sample counts, full-precision numbers, summary",
   copy << std::ifstream(dir / "scenario.yaml").rdbuf();
   CHECK(copy.str() == s.source_text);
   fs::remove_all(dir);
+}
+
+TEST_CASE("Run folder: flush() puts every row logged so far in the CSVs, and the files end the same as without it", "[simulation][runfolder]") {
+  const Scenario s = load_scenario(kDir + "square.yaml");
+  const fs::path base = fs::temp_directory_path() / ("bsw_flush_" + std::to_string(::getpid()));
+  fs::remove_all(base);
+  const auto lines = [](const fs::path& f) {
+    std::ifstream in(f);
+    return static_cast<int>(std::count(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>(), '\n'));
+  };
+  const auto text = [](const fs::path& f) {
+    std::stringstream ss;
+    ss << std::ifstream(f).rdbuf();
+    return ss.str();
+  };
+  const std::vector<EdgeError> errors(s.graph.edges().size(), EdgeError{1e-3, 2e-3});
+  std::vector<RigidBodyState> x(4);
+  const RunSummary summary = make_summary(s, "test", 1.0, 100.0);
+  for (const bool flushed : {false, true}) {
+    const fs::path dir = base / (flushed ? "flushed" : "plain");
+    RunFolderWriter w(dir.string(), s);
+    for (int k = 0; k < 50; ++k) {
+      for (size_t i = 0; i < 4; ++i) x[i].p_W = Vec3(static_cast<double>(i), 0.01 * k, 1.0);
+      w.log(0.01 * k, x, Quat::Identity(), errors);
+    }
+    // 50 samples are far from the 1 MiB a file keeps in memory: at most the header is out.
+    CHECK(lines(dir / "agents.csv") <= 1);
+    if (flushed) {
+      w.flush();
+      // The background thread writes them soon (at most 10 s here, on a loaded machine).
+      for (int wait = 0; wait < 1000 && (lines(dir / "agents.csv") < 201 || lines(dir / "edges.csv") < 301); ++wait) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(10));
+      }
+      CHECK(lines(dir / "agents.csv") == 1 + 50 * 4);
+      CHECK(lines(dir / "edges.csv") == 1 + 50 * 6);
+    }
+    for (int k = 50; k <= 100; ++k) w.log(0.01 * k, x, Quat::Identity(), errors);
+    w.finish(summary);
+  }
+  CHECK(lines(base / "plain" / "agents.csv") == 1 + 101 * 4);
+  CHECK(text(base / "flushed" / "agents.csv") == text(base / "plain" / "agents.csv"));
+  CHECK(text(base / "flushed" / "edges.csv") == text(base / "plain" / "edges.csv"));
+  fs::remove_all(base);
 }
 
 TEST_CASE("A diverged (NaN) error fails its phase instead of reading as zero", "[simulation][runfolder]") {

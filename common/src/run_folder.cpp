@@ -391,10 +391,42 @@ void RunFolderWriter::hand_over() {
   cv_.notify_all();
 }
 
+void RunFolderWriter::flush() {
+  hand_over();
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (error_) std::rethrow_exception(error_);
+    flush_requested_ = true;
+  }
+  cv_.notify_all();
+  // actuators.csv is the caller's own.
+  if (actuators_ && !cbuf_.empty()) {
+    write_all(actuators_, cbuf_, dir_ + "/actuators.csv");
+    if (std::fflush(actuators_) != 0 || std::ferror(actuators_)) throw std::runtime_error(dir_ + "/actuators.csv: write failed");
+  }
+}
+
 void RunFolderWriter::worker() {
   for (;;) {
     std::unique_lock<std::mutex> lock(mutex_);
-    cv_.wait(lock, [&] { return !queue_.empty() || closing_; });
+    cv_.wait(lock, [&] { return !queue_.empty() || closing_ || flush_requested_; });
+    if (queue_.empty() && flush_requested_) {
+      flush_requested_ = false;
+      lock.unlock();
+      try {
+        write_all(agents_, abuf_, dir_ + "/agents.csv");
+        write_all(edges_, ebuf_, dir_ + "/edges.csv");
+        if (std::fflush(agents_) != 0 || std::ferror(agents_)) throw std::runtime_error(dir_ + "/agents.csv: write failed");
+        if (std::fflush(edges_) != 0 || std::ferror(edges_)) throw std::runtime_error(dir_ + "/edges.csv: write failed");
+      } catch (...) {
+        lock.lock();
+        error_ = std::current_exception();
+        queue_.clear();
+        cv_.notify_all();
+        return;
+      }
+      continue;
+    }
     if (queue_.empty()) return;
     Batch batch = std::move(queue_.front());
     queue_.pop_front();

@@ -163,13 +163,18 @@ class TestRealtimeConverges:
                        "--clock", "real", "--duration", 45, "--out", d / "rt", "--no-report")
         lossy = run_square(launcher, "realtime_lossy", build_dir, spare_domain, "--scenario", d / "square200.yaml",
                            "--clock", "real", "--duration", 45, "--out", d / "lossy", "--no-report", "--link-drop", 0.3)
+        # The run folder as it flies: what the monitor has recorded is in agents.csv within 0.5 s.
+        # (11 s of flight are 0.7 MiB of rows, under the 1 MiB it would otherwise keep in memory.)
+        wait_until(lambda: flown(d / "rt", 11.0), timeout=120, what="the square to fly 11 s", process=p, interval=0.1)
+        live = (d / "rt" / "agents.csv").read_bytes()
+        live_t = float(live[:live.rfind(b"\n")].rsplit(b"\n", 1)[-1].split(b",")[0]) if live.count(b"\n") > 1 else None
         rc, lossy_rc = p.wait(timeout=400), lossy.wait(timeout=400)
         for run in (p, lossy):
             print("\n".join(run.output().rstrip("\n").split("\n")[-9:]))
         for i in (1, 2, 3, 4):
             print(f"  agent {i}:", *re.findall(r".*stopped at step.*", text_of(d / "rt" / "logs" / f"agent_{i}.log")))
         killed, shm = stop_and_check_shared_memory(launcher, domain)
-        return dict(rc=rc, out=d / "rt", lossy_rc=lossy_rc, lossy=d / "lossy",
+        return dict(rc=rc, out=d / "rt", lossy_rc=lossy_rc, lossy=d / "lossy", live_t=live_t,
                     leftovers=(killed, shm + shared_memory_files(spare_domain)))
 
     def test_the_real_time_square_passes_its_phases(self, rt):
@@ -192,6 +197,10 @@ class TestRealtimeConverges:
         # The live view shows what the report shows later: agents alive, loop rates, errors, phase.
         assert re.search(r"alive 4/4  loop Hz \[[0-9]+ [0-9]+ [0-9]+ [0-9]+\]  max bearing [0-9.e+-]+  "
                          r"max attitude [0-9.e+-]+  phase [a-z_]+", text_of(rt["out"] / "logs" / "monitor.err"))
+
+    def test_agents_csv_was_written_while_it_flew(self, rt):
+        # Read when the live status said t = 11 s: the rows up to then (at least 10 s) were in it.
+        assert rt["live_t"] is not None and rt["live_t"] >= 10.0, rt["live_t"]
 
     def test_no_process_killed_no_shared_memory_left(self, rt):
         assert_no_leftovers(rt["leftovers"])

@@ -484,7 +484,7 @@ class TestLanSecurity:
     def test_on_the_open_lan_a_stranger_reads_and_lands_the_swarm(self, runs):
         seen = self.probe(runs["open", "stranger"])
         assert seen["writers"] >= self.TOPICS and seen["topics_read"] >= self.TOPICS - 2 and seen["samples"] > 100, seen
-        assert runs["open", "land"].returncode == 0 and "to 5 readers" in runs["open", "land"].output()
+        assert runs["open", "land"].returncode == 0 and "to 5 readers\n" in runs["open", "land"].output()   # all acknowledged
         assert runs["open"] == 5 and read_summary(runs["dir"] / "open")["outcome"] == "landed"
 
     def test_on_the_secured_lan_a_stranger_discovers_and_reads_nothing(self, runs):

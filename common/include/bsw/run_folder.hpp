@@ -114,6 +114,11 @@ class RunFolderWriter {
   /// `a` is indexed by agent; a null entry (an agent whose sample never came) leaves a gap.
   /// Written by the caller's thread.
   void log_actuators(double t, const std::vector<const ActuatorSample*>& a);
+  /// Has every sample logged so far written to the CSVs soon (by the background thread; this call
+  /// does not wait for it). Between two calls the files keep whole rows in memory, up to 1 MiB
+  /// each: a live run (the monitor, every 0.5 s) calls it so that its files lag behind the run by
+  /// no more than that, for whoever reads them meanwhile and if the process is killed.
+  void flush();
   /// Writes every queued sample, closes the CSVs and writes summary.json. Throws on I/O errors.
   void finish(const RunSummary& summary);
   const std::string& dir() const { return dir_; }
@@ -149,6 +154,7 @@ class RunFolderWriter {
   std::deque<Batch> queue_;
   std::vector<Batch> spare_;  // recycled buffers
   bool closing_ = false;
+  bool flush_requested_ = false;  // flush(): the worker writes its buffers once the queue is empty
   std::exception_ptr error_;
   std::thread thread_;
 };
