@@ -26,8 +26,8 @@ if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
   find_program(BSW_CLANGXX NAMES clang++ clang++-14)
   add_test(NAME core.clang_build COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/clang_build.sh
            ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR}/clang-core ${BSW_CLANGXX})
-  # It uses both cores for minutes on a first run: alone, and with room on a loaded machine.
-  set_tests_properties(core.clang_build PROPERTIES TIMEOUT 1800 RUN_SERIAL TRUE
+  # It uses both cores for a minute on a first run: the CPU lock (below, "Scheduling").
+  set_tests_properties(core.clang_build PROPERTIES TIMEOUT 1800 RESOURCE_LOCK bsw_cpu COST 76
                        PASS_REGULAR_EXPRESSION "golden initial states pass under clang")
 endif()
 
@@ -37,7 +37,7 @@ find_program(BSW_FUZZ_CLANGXX NAMES clang++ clang++-14)
 set(BSW_FUZZ_SECONDS 30 CACHE STRING "How long core.fuzz_scenario fuzzes the scenario loader [s]")
 add_test(NAME core.fuzz_scenario COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/fuzz.sh
          ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR}/fuzz-core ${BSW_FUZZ_CLANGXX} ${BSW_FUZZ_SECONDS})
-set_tests_properties(core.fuzz_scenario PROPERTIES TIMEOUT 1800 RUN_SERIAL TRUE PASS_REGULAR_EXPRESSION "fuzz: no finding")
+set_tests_properties(core.fuzz_scenario PROPERTIES TIMEOUT 1800 RESOURCE_LOCK bsw_cpu COST 85 PASS_REGULAR_EXPRESSION "fuzz: no finding")
 
 # The executables, the report and the multi-process runs: a Python harness (tests/py) on Debian's
 # python3-pytest, run by Debian's interpreter (the one with matplotlib, numpy and PIL; another
@@ -62,7 +62,7 @@ set_tests_properties(runfolder.format PROPERTIES TIMEOUT 300)
 
 # The plots and the report of a run folder (scripts/report.py).
 add_test(NAME report.figures_and_errors COMMAND ${bsw_pytest} ${bsw_py}/test_report.py --build-dir ${PROJECT_BINARY_DIR})
-set_tests_properties(report.figures_and_errors PROPERTIES TIMEOUT 300)
+set_tests_properties(report.figures_and_errors PROPERTIES TIMEOUT 300 RESOURCE_LOCK bsw_cpu)
 
 # The installed package works for a project that builds on the core.
 add_test(NAME package.find_package COMMAND ${bsw_pytest} ${bsw_py}/test_package.py --build-dir ${PROJECT_BINARY_DIR})
@@ -103,10 +103,46 @@ if(BSW_WITH_DDS)
       test_lan.py::TestLanLoss test_lan.py::TestLanCuts
       test_security.py::TestCredentials test_security.py::TestSecurityRefusals
       test_lan.py::TestLanSecurity)
+  # Scheduling. CTest runs two tests at once on two cores (scripts/test.sh: -j nproc), and each DDS
+  # case has domains, ports, LAN and namespaces of its own, so any two could share the machine;
+  # what they must not share is what their assertions need. A real-time flight mostly sleeps (the
+  # whole real-time square on two 4-UAV LANs at once: 0.7 of a core) and its loops run under
+  # SCHED_FIFO, above any normal process: dds.overload shows the 200 Hz square passing every
+  # phase beside two CPU hogs. A lockstep flight, a build or the plots keep both cores busy and
+  # merely take longer beside another. So a case that flies in real time takes the lock
+  # bsw_realtime, and a CPU-bound one bsw_cpu: at most one of each at a time, a real-time flight
+  # beside a CPU-bound case. The LAN cases take bsw_realtime whatever their clock: tearing down a
+  # LAN stalled a real-time flight beside it for 100 ms. Alone (RUN_SERIAL): dds.overload (it
+  # loads the machine on purpose and asserts what that does), dds.tsan_agent (its instrumented
+  # agents run at normal priority and need the cores) and dds.lan_security (the secured
+  # handshakes cost CPU, and the silent-pair mend waits in real time). COST (seconds measured
+  # here) starts the longest first on a fresh build folder; CTest keeps its own figures after.
+  set(bsw_realtime_cases realtime_converges signals third_party_participant discovery_server transport rogue_samples
+      stale_shared_memory agent_killed leader_killed leader_restarted lan_lockstep lan_discovery_server lan_interrupted
+      lan_loss lan_cuts credentials security_refusals)
+  set(bsw_cpu_cases lockstep_equals_inprocess neighbours_only commands cyclone_subscriber lossy_lockstep quadrotor_lockstep
+      host_stalled)
+  set(bsw_serial_cases overload lan_security)
+  set(bsw_costs lan_loss 228 lockstep_equals_inprocess 167 lan_cuts 77 agent_killed 70 signals 66 leader_restarted 55)
   foreach(case class IN ZIP_LISTS bsw_cases bsw_classes)
     add_test(NAME dds.${case} COMMAND ${bsw_pytest} ${bsw_py}/${class}
              --build-dir ${PROJECT_BINARY_DIR} --domain ${bsw_dds_domain})
-    set_tests_properties(dds.${case} PROPERTIES TIMEOUT 900 RUN_SERIAL TRUE)
+    set_tests_properties(dds.${case} PROPERTIES TIMEOUT 900)
+    if(case IN_LIST bsw_realtime_cases)
+      set_tests_properties(dds.${case} PROPERTIES RESOURCE_LOCK bsw_realtime)
+    elseif(case IN_LIST bsw_cpu_cases)
+      set_tests_properties(dds.${case} PROPERTIES RESOURCE_LOCK bsw_cpu)
+    elseif(case IN_LIST bsw_serial_cases)
+      set_tests_properties(dds.${case} PROPERTIES RUN_SERIAL TRUE)
+    else()
+      message(FATAL_ERROR "tests/CMakeLists.txt: DDS case ${case} has no scheduling class")
+    endif()
+    list(FIND bsw_costs ${case} bsw_at)
+    if(bsw_at GREATER -1)
+      math(EXPR bsw_at "${bsw_at} + 1")
+      list(GET bsw_costs ${bsw_at} bsw_cost)
+      set_tests_properties(dds.${case} PROPERTIES COST ${bsw_cost})
+    endif()
     math(EXPR bsw_dds_domain "${bsw_dds_domain} + 1")
   endforeach()
   # The agent process built with ThreadSanitizer flies the real-time square (tests/tsan.sh; into

@@ -60,8 +60,9 @@ def domain(request):
 
 @pytest.fixture(scope="session")
 def spare_domain(domain):
-    """A second domain for a case that flies two swarms at once: its domain + 50 (CTest's cases
-    are serial, so the spare of one never meets another's)."""
+    """A second domain for a case that flies two swarms at once: its domain + 50 (the cases'
+    domains are consecutive from 101, fewer than 50 of them, so no spare is another's domain or
+    spare, and cases that run at the same time never meet)."""
     value = domain + 50
     if value > 232:
         pytest.fail(f"--domain {domain}: its spare, {value}, is beyond Fast DDS's 232")
