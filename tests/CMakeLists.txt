@@ -147,9 +147,15 @@ if(BSW_WITH_DDS)
   endforeach()
   # The agent process built with ThreadSanitizer flies the real-time square (tests/tsan.sh; into
   # tsan/ of this build folder): no race between its DDS listener threads and its control loop.
+  # Its build is a case of its own, CPU-bound like the other builds; the flight runs alone.
   if(NOT BSW_TSAN)
+    add_test(NAME dds.tsan_build COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tsan.sh --build-only ${PROJECT_SOURCE_DIR}
+             ${PROJECT_BINARY_DIR} ${PROJECT_BINARY_DIR}/tsan ${bsw_dds_domain})
+    set_tests_properties(dds.tsan_build PROPERTIES TIMEOUT 1800 RESOURCE_LOCK bsw_cpu COST 70 FIXTURES_SETUP bsw_tsan_agent
+                         PASS_REGULAR_EXPRESSION "tsan: bsw_agent built with ThreadSanitizer")
     add_test(NAME dds.tsan_agent COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tsan.sh ${PROJECT_SOURCE_DIR}
              ${PROJECT_BINARY_DIR} ${PROJECT_BINARY_DIR}/tsan ${bsw_dds_domain})
-    set_tests_properties(dds.tsan_agent PROPERTIES TIMEOUT 1800 RUN_SERIAL TRUE PASS_REGULAR_EXPRESSION "tsan: no race")
+    set_tests_properties(dds.tsan_agent PROPERTIES TIMEOUT 1800 RUN_SERIAL TRUE FIXTURES_REQUIRED bsw_tsan_agent
+                         PASS_REGULAR_EXPRESSION "tsan: no race")
   endif()
 endif()

@@ -8,8 +8,12 @@
 # is several times slower, and SCHED_FIFO would let it starve the others. Any TSan report, or a
 # run that does not complete with every agent, fails. The executables are checked to be what
 # they should be: the agent instrumented, the others not rebuilt (run_square.sh --no-build).
-# Usage: tsan.sh SOURCE_DIR MAIN_BUILD_DIR OUT_DIR DOMAIN [SECONDS]
+# Usage: tsan.sh [--build-only] SOURCE_DIR MAIN_BUILD_DIR OUT_DIR DOMAIN [SECONDS]
+# --build-only: only the build (CTest's dds.tsan_build, which may run beside other cases; the
+# flight, dds.tsan_agent, runs alone and finds the agent built).
 set -euo pipefail
+build_only=0
+if [ "${1:-}" = --build-only ]; then build_only=1; shift; fi
 src=$1
 main=$2
 out=$3
@@ -32,6 +36,7 @@ if ! cmake --build "$build" --target bsw_agent -j"$(nproc)" > "$build/build.log"
   exit 1
 fi
 echo "tsan: bsw_agent built with ThreadSanitizer in $(( $(date +%s) - start )) s"
+[ "$build_only" -eq 0 ] || exit 0
 
 # run_square.sh takes its executables from one build folder: this one has the TSan agent and the
 # main build's other executables.
