@@ -462,6 +462,14 @@ class TestLanSecurity:
         for name, q in started.items():
             q.wait(timeout=60)
             found["secured", name] = q
+        # A third party meets Fast DDS 2.9's silent pairs as the swarm's processes do (README,
+        # "Credentials"): a CI run's monitor-identity probe never matched agent 1 (15 topics of
+        # 19 in 8 s). It then does what they do, a participant made anew: once.
+        if self.probe(found["secured", "monitor"])["topics_read"] < self.TOPICS:
+            found["secured", "monitor_first"] = found["secured", "monitor"]
+            q = on("secured", "g", "monitor_again", [probe, "--domain", domain, "--seconds", 8, "--read-all"], identity="monitor")
+            q.wait(timeout=60)
+            found["secured", "monitor"] = q
         found["secured", "land"] = land("secured")
         found["secured"] = p.wait(timeout=300)
         p = fly("open", 30)
@@ -536,6 +544,9 @@ class TestLanSecurity:
         assert matched and int(matched.group(1)) >= 4, out[-500:]
 
     def test_the_monitors_identity_reads_every_topic(self, runs):
+        # (the second participant's, when the first had a silent pair: the fixture says why)
+        if ("secured", "monitor_first") in runs:
+            print("the first monitor-identity probe: " + re.search(r"^probe: .*$", runs["secured", "monitor_first"].output(), re.M).group(0))
         out = runs["secured", "monitor"].output()
         seen = self.probe(runs["secured", "monitor"])
         assert seen["topics_read"] == self.TOPICS, out
