@@ -27,7 +27,10 @@
 #   --cut HOST:AT:FOR      takes HOST's LAN interface down AT seconds into the flight (after the
 #                          common start in real time, after the launch under the simulated clock)
 #                          and up again FOR seconds later; HOST is g (the ground station) or u<id>;
-#                          repeatable. What happened when: OUT/logs/lan_events.txt
+#                          repeatable. The other hosts forget its hardware address when it goes,
+#                          so its return comes with the burst of what they queued for it (README,
+#                          "A host's return comes in a burst"). What happened when:
+#                          OUT/logs/lan_events.txt
 #   and run_square.sh's options, which go to it: --scenario, --clock, --duration, --out,
 #   --domain, --rt-priority, --start-delay, --link-drop, --link-burst, --link-delay, --secure,
 #   --no-report, --no-build, and --qos-file (here: the QoS file the hosts' files are made from).
