@@ -463,7 +463,7 @@ class TestLanSecurity:
             q.wait(timeout=60)
             found["secured", name] = q
         # A third party meets Fast DDS 2.9's silent pairs as the swarm's processes do (README,
-        # "Credentials"): a CI run's monitor-identity probe never matched agent 1 (15 topics of
+        # "Credentials"): in one run of the suite the monitor-identity probe never matched agent 1 (15 topics of
         # 19 in 8 s). It then does what they do, a participant made anew: once.
         if self.probe(found["secured", "monitor"])["topics_read"] < self.TOPICS:
             found["secured", "monitor_first"] = found["secured", "monitor"]
