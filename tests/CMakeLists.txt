@@ -117,9 +117,13 @@ if(BSW_WITH_DDS)
   # agents run at normal priority and need the cores) and dds.lan_security (the secured
   # handshakes cost CPU, and the silent-pair mend waits in real time). COST (seconds measured
   # here) starts the longest first on a fresh build folder; CTest keeps its own figures after.
-  set(bsw_realtime_cases realtime_converges signals third_party_participant discovery_server transport rogue_samples
-      stale_shared_memory agent_killed leader_killed leader_restarted lan_lockstep lan_discovery_server lan_interrupted
-      lan_loss lan_cuts credentials security_refusals)
+  # The cases that fly both clocks at once take both locks: beside another CPU-bound case their
+  # lockstep half starved, and an agent stopped and continued under the simulated clock took a
+  # status queued before its stop for its neighbours' newest step (dds.signals, in a run of the
+  # suite here).
+  set(bsw_realtime_cases realtime_converges third_party_participant discovery_server transport leader_killed
+      lan_lockstep lan_discovery_server lan_interrupted lan_loss lan_cuts credentials security_refusals)
+  set(bsw_both_cases signals rogue_samples stale_shared_memory agent_killed leader_restarted)
   set(bsw_cpu_cases lockstep_equals_inprocess neighbours_only commands cyclone_subscriber lossy_lockstep quadrotor_lockstep
       host_stalled)
   set(bsw_serial_cases overload lan_security)
@@ -132,6 +136,8 @@ if(BSW_WITH_DDS)
       set_tests_properties(dds.${case} PROPERTIES RESOURCE_LOCK bsw_realtime)
     elseif(case IN_LIST bsw_cpu_cases)
       set_tests_properties(dds.${case} PROPERTIES RESOURCE_LOCK bsw_cpu)
+    elseif(case IN_LIST bsw_both_cases)
+      set_tests_properties(dds.${case} PROPERTIES RESOURCE_LOCK "bsw_realtime;bsw_cpu")
     elseif(case IN_LIST bsw_serial_cases)
       set_tests_properties(dds.${case} PROPERTIES RUN_SERIAL TRUE)
     else()
