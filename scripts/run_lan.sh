@@ -291,7 +291,9 @@ for c in "${cuts[@]}"; do
     for o in "${hosts[@]}"; do
       [ "$o" = "$h" ] || ip -n "$name-$o" neigh flush to "$(address 10.213 "$(host_index "$h")")" 2> /dev/null || true
     done
-    sleep "$for" & wait $!
+    # Up FOR seconds after the planned down, however long the flush took (on a loaded machine,
+    # a third of a second).
+    sleep "$(echo "$t_flight + $at + $for - $(date +%s.%N)" | bc -l | sed 's/^-.*/0/')" & wait $!
     ip -n "$name-$h" link set eth0 up
     echo "$h up $(echo "$(date +%s.%N) - $t_flight" | bc -l)" >> "$out/logs/lan_events.txt"
   ) &
