@@ -38,6 +38,12 @@ void write_all(std::FILE* f, std::string& buf, const std::string& what) {
   buf.clear();
 }
 
+/// write_all, then out of the stdio buffer too: the file holds everything so far.
+void write_out(std::FILE* f, std::string& buf, const std::string& what) {
+  write_all(f, buf, what);
+  if (std::fflush(f) != 0 || std::ferror(f)) throw std::runtime_error(what + ": write failed");
+}
+
 std::string json_string(const std::string& s) {
   std::string o = "\"";
   for (const char c : s) {
@@ -399,41 +405,31 @@ void RunFolderWriter::flush() {
     flush_requested_ = true;
   }
   cv_.notify_all();
-  // actuators.csv is the caller's own.
-  if (actuators_ && !cbuf_.empty()) {
-    write_all(actuators_, cbuf_, dir_ + "/actuators.csv");
-    if (std::fflush(actuators_) != 0 || std::ferror(actuators_)) throw std::runtime_error(dir_ + "/actuators.csv: write failed");
-  }
+  if (actuators_) write_out(actuators_, cbuf_, dir_ + "/actuators.csv");  // the caller's own
 }
 
 void RunFolderWriter::worker() {
   for (;;) {
     std::unique_lock<std::mutex> lock(mutex_);
     cv_.wait(lock, [&] { return !queue_.empty() || closing_ || flush_requested_; });
-    if (queue_.empty() && flush_requested_) {
+    if (queue_.empty() && !flush_requested_) return;  // closing, and nothing is left
+    // The queued batches first; a flush once they are formatted.
+    const bool flush = queue_.empty();
+    Batch batch;
+    if (flush) {
       flush_requested_ = false;
-      lock.unlock();
-      try {
-        write_all(agents_, abuf_, dir_ + "/agents.csv");
-        write_all(edges_, ebuf_, dir_ + "/edges.csv");
-        if (std::fflush(agents_) != 0 || std::ferror(agents_)) throw std::runtime_error(dir_ + "/agents.csv: write failed");
-        if (std::fflush(edges_) != 0 || std::ferror(edges_)) throw std::runtime_error(dir_ + "/edges.csv: write failed");
-      } catch (...) {
-        lock.lock();
-        error_ = std::current_exception();
-        queue_.clear();
-        cv_.notify_all();
-        return;
-      }
-      continue;
+    } else {
+      batch = std::move(queue_.front());
+      queue_.pop_front();
     }
-    if (queue_.empty()) return;
-    Batch batch = std::move(queue_.front());
-    queue_.pop_front();
     lock.unlock();
     cv_.notify_all();
     try {
       for (const Sample& sample : batch) format(sample);
+      if (flush) {
+        write_out(agents_, abuf_, dir_ + "/agents.csv");
+        write_out(edges_, ebuf_, dir_ + "/edges.csv");
+      }
     } catch (...) {
       lock.lock();
       error_ = std::current_exception();
@@ -441,8 +437,9 @@ void RunFolderWriter::worker() {
       cv_.notify_all();
       return;
     }
+    if (flush) continue;
     lock.lock();
-    spare_.push_back(std::move(batch));
+    spare_.push_back(std::move(batch));  // recycled by hand_over()
   }
 }
 
@@ -505,14 +502,9 @@ void RunFolderWriter::flush_if_large() {
 void RunFolderWriter::finish(const RunSummary& r) {
   stop_worker();
   if (error_) std::rethrow_exception(error_);
-  write_all(agents_, abuf_, dir_ + "/agents.csv");
-  write_all(edges_, ebuf_, dir_ + "/edges.csv");
-  if (std::fflush(agents_) != 0 || std::ferror(agents_)) throw std::runtime_error(dir_ + "/agents.csv: write failed");
-  if (std::fflush(edges_) != 0 || std::ferror(edges_)) throw std::runtime_error(dir_ + "/edges.csv: write failed");
-  if (actuators_) {
-    write_all(actuators_, cbuf_, dir_ + "/actuators.csv");
-    if (std::fflush(actuators_) != 0 || std::ferror(actuators_)) throw std::runtime_error(dir_ + "/actuators.csv: write failed");
-  }
+  write_out(agents_, abuf_, dir_ + "/agents.csv");
+  write_out(edges_, ebuf_, dir_ + "/edges.csv");
+  if (actuators_) write_out(actuators_, cbuf_, dir_ + "/actuators.csv");
   const ScenarioChecks& c = s_.checks;
   std::string j = "{\n";
   j += "  \"format_version\": " + std::to_string(kRunFolderFormatVersion) + ",\n";
