@@ -17,7 +17,7 @@
 #include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
 
-#include "bsw/agent_runtime.hpp"
+#include "bsw/agent_loop.hpp"
 #include "bsw/airframe_record.hpp"
 #include "bsw/reference.hpp"
 #include "bsw/rng.hpp"
@@ -37,8 +37,6 @@ using Clock = std::chrono::steady_clock;
 /// period of the participant profile, 1 s, and half of one more).
 constexpr int kClaimWait_ms = 1500;
 
-/// Lockstep, --rejoin: neighbours further ahead than this have not waited for this agent.
-constexpr std::int64_t kRejoinBehind = 64;
 /// Lockstep: how long a process that was stopped (SIGSTOP) or starved listens for its neighbours
 /// before it rejoins ahead of them (their statuses come every kStatusPeriod_s).
 constexpr double kStalledListen_s = 3.0;
@@ -46,11 +44,6 @@ constexpr double kStalledListen_s = 3.0;
 /// period (and one whose status was sent before the stall says it at once). Until then this
 /// process sends nothing of a step its neighbours may have left behind their step window.
 constexpr double kStalledQuiet_s = 1.5 * kStatusPeriod_s;
-/// Lockstep, --rejoin: how far ahead of the newest step heard a replacement joins (at most 3/4 of
-/// the neighbours' step window): its readers take no history, so the newest step heard is live
-/// (the neighbours' truth and state), and its first data reaches them within milliseconds, while
-/// the lockstep goes about a step a millisecond.
-constexpr std::int64_t kRejoinAhead = 128;
 
 struct Options : NodeOptions {
   int id = 0;
@@ -94,7 +87,9 @@ ParticipantOptions participant_options(const Options& opt, const std::string& na
 class AgentNode {
  public:
   AgentNode(const Options& opt, const Scenario& s, int index, const RigidBodyState& initial)
-      : opt_(opt), s_(s), rt_(s, index, initial), index_(index),
+      : opt_(opt), s_(s), loop_(s, index, initial, end_step(opt.duration > 0 ? opt.duration : s.duration_s, s.rates.control_hz),
+                                 opt.land_settle_s),
+        rt_(loop_.runtime()), index_(index),
         lockstep_(opt.timing() == Timing::lockstep), name_("bsw_agent_" + std::to_string(opt.id)),
         started_ns_(std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch()).count()),
         gate_("agent " + std::to_string(opt.id), opt, s),
@@ -102,16 +97,15 @@ class AgentNode {
     created_ = Clock::now();
     inbox_.slots.resize(rt_.neighbors().size());
     inbox_.peers = PeerWatch(rt_.neighbors().size(), lockstep_);
-    // A leader agent that has had no reference yet (a replacement whose leader process is lost
-    // too) holds where its airframe is.
-    last_ref_.p_W = initial.p_W;
-    last_ref_.q_WD = initial.q_WB;
     received_.assign(rt_.neighbors().size(), 0);
     last_used_stamp_.assign(rt_.neighbors().size(), 0.0);
     open_endpoints();
   }
 
  private:
+  /// The step at hand.
+  std::int64_t k() const { return loop_.k(); }
+
   /// This agent's writers and readers on its participant dds_ (made anew by reopen()). The
   /// listeners fill the inbox, which outlives the participant.
   void open_endpoints() {
@@ -292,10 +286,10 @@ class AgentNode {
     const std::int64_t k_end = gate_.k_end();
     spdlog::info("agent {} ({}), {} neighbours, {} clock, {} steps at {} Hz", opt_.id,
                  rt_.role() == Role::leader ? "leader" : "follower", rt_.neighbors().size(), opt_.clock, k_end, hz);
-    const int rc = lockstep_ ? run_lockstep(k_end) : run_realtime(k_end);
+    const int rc = lockstep_ ? run_lockstep(k_end) : run_realtime();
     if (rc == kExitRefused) return rc;  // it never flew (--rejoin with nothing to rejoin)
     // The last status says how the loop ended: at rest after a LAND, or stopped.
-    publish(last_health_ = land_seen_ ? v1::HEALTH_LANDED : v1::HEALTH_STOPPED, true);
+    publish(last_health_ = to_idl(loop_.final_health()), true);
     keep_record();
     // Let reliable readers (the monitor) receive the last samples before the writers go away. A
     // lockstep never waits for the monitor, which may be thousands of steps behind on a loaded
@@ -306,7 +300,8 @@ class AgentNode {
       acked = truth_w_.flush(0.1) && state_w_.flush(0.1) && (s_.dynamics != Dynamics::quadrotor || actuators_w_.flush(0.1));
     }
     if (!acked) spdlog::warn("agent {}: a reliable reader had not acknowledged the last samples within {:.0f} s", opt_.id, linger_s);
-    spdlog::info("agent {}: stopped at step {} ({} missed deadlines)", opt_.id, k_, missed_);
+    const LoopCounters& n = loop_.counters();
+    spdlog::info("agent {}: stopped at step {} ({} missed deadlines)", opt_.id, loop_.k(), n.missed);
     {
       // What arrived from whom (the listeners count it under the inbox lock): tests check that
       // only neighbours were heard from.
@@ -326,12 +321,12 @@ class AgentNode {
       std::lock_guard<std::mutex> lock(inbox_.m);
       std::printf("neighbours lost %s\n", neighbour_events_.empty() ? "none" : neighbour_events_.c_str());
       // Steps flown without every neighbour (degraded or held, StepStatus), and held.
-      std::printf("steps degraded %lld held %lld\n", static_cast<long long>(degraded_), static_cast<long long>(held_));
+      std::printf("steps degraded %lld held %lld\n", static_cast<long long>(n.degraded), static_cast<long long>(n.held));
       // How often it did not run for the liveness timeout and took off again (rejoin_after_stall,
-      // skip_to_grid).
-      std::printf("left behind %lld\n", static_cast<long long>(left_behind_));
+      // pace).
+      std::printf("left behind %lld\n", static_cast<long long>(n.left_behind));
       if (rt_.role() == Role::leader) {
-        std::printf("steps on a decelerated reference %lld\n", static_cast<long long>(ref_held_steps_));
+        std::printf("steps on a decelerated reference %lld\n", static_cast<long long>(n.reference_stale));
       }
     }
     // A failed write is data lost at the source: counted, and said.
@@ -344,7 +339,7 @@ class AgentNode {
       std::printf("latency publish->arrival p50 %.1f us p99 %.1f us, publish->use p50 %.1f us p99 %.1f us (%zu messages)\n",
                   arrival_.quantile(0.5) * 1e6, arrival_.quantile(0.99) * 1e6, use_.quantile(0.5) * 1e6,
                   use_.quantile(0.99) * 1e6, use_.count());
-      std::printf("missed deadlines %lld of %lld steps\n", static_cast<long long>(missed_), static_cast<long long>(k_));
+      std::printf("missed deadlines %lld of %lld steps\n", static_cast<long long>(n.missed), static_cast<long long>(loop_.k()));
       std::printf("step start lateness p50 %.1f us p99 %.1f us p99.9 %.1f us max %.1f us\n", lateness_.quantile(0.5) * 1e6,
                   lateness_.quantile(0.99) * 1e6, lateness_.quantile(0.999) * 1e6, lateness_.quantile(1.0) * 1e6);
     }
@@ -420,16 +415,16 @@ class AgentNode {
   /// its leader process by the same rule. Call with inbox_.m held, once a step and while waiting.
   void watch_neighbours() {
     const double now = steady_s();
-    const auto step = static_cast<std::uint64_t>(k_);
+    const auto step = static_cast<std::uint64_t>(k());
     if (rt_.role() == Role::leader && lockstep_) {
       inbox_.leader_process.poll(now);
       const auto ev = inbox_.leader_process.judge(0, now, inbox_.ref.count(step) > 0);
       if (ev == PeerWatch::Event::lost) {
         spdlog::warn("agent {}: no reference for {:.1f} s at step {}: the leader process is lost; decelerating to hover on "
                      "the last reference (step {})",
-                     opt_.id, now - inbox_.leader_process.liveness().last_heard(0), k_, last_ref_step_);
+                     opt_.id, now - inbox_.leader_process.liveness().last_heard(0), k(), loop_.reference().newest());
       } else if (ev == PeerWatch::Event::back) {
-        spdlog::info("agent {}: references again at step {}", opt_.id, k_);
+        spdlog::info("agent {}: references again at step {}", opt_.id, k());
       }
     }
     // Liveness counts no silence for the time this process itself did not run: that stall is
@@ -443,18 +438,18 @@ class AgentNode {
         case PeerWatch::Event::none:
           break;
         case PeerWatch::Event::stopped:
-          spdlog::warn("agent {}: neighbour {} stopped (its status) at step {} of this agent: flying on without it", opt_.id, jid, k_);
-          neighbour_events_ += fmt::format("{}{} stopped at step {}", neighbour_events_.empty() ? "" : ", ", jid, k_);
+          spdlog::warn("agent {}: neighbour {} stopped (its status) at step {} of this agent: flying on without it", opt_.id, jid, k());
+          neighbour_events_ += fmt::format("{}{} stopped at step {}", neighbour_events_.empty() ? "" : ", ", jid, k());
           break;
         case PeerWatch::Event::lost:
-          spdlog::warn("agent {}: neighbour {} lost at step {}: nothing heard for {:.1f} s; flying on without it", opt_.id, jid, k_,
+          spdlog::warn("agent {}: neighbour {} lost at step {}: nothing heard for {:.1f} s; flying on without it", opt_.id, jid, k(),
                        now - inbox_.peers.liveness().last_heard(n));
-          neighbour_events_ += fmt::format("{}{} lost at step {}", neighbour_events_.empty() ? "" : ", ", jid, k_);
+          neighbour_events_ += fmt::format("{}{} lost at step {}", neighbour_events_.empty() ? "" : ", ", jid, k());
           break;
         case PeerWatch::Event::back:
           spdlog::info("agent {}: neighbour {} is back at step {} (its newest step {}), {:.2f} s after it was found lost",
-                       opt_.id, jid, k_, slot.newest, now - inbox_.peers.lost_at(n));
-          neighbour_events_ += fmt::format(", {} back at step {}", jid, k_);
+                       opt_.id, jid, k(), slot.newest, now - inbox_.peers.lost_at(n));
+          neighbour_events_ += fmt::format(", {} back at step {}", jid, k());
           break;
       }
     }
@@ -486,10 +481,10 @@ class AgentNode {
     if (!lockstep_ || ready(waiting_for_.load(std::memory_order_relaxed))) inbox_.cv.notify_one();
   }
 
-  /// Step k_'s messages: its truth for the neighbours' sensors, its state for their controllers.
+  /// Step k()'s messages: its truth for the neighbours' sensors, its state for their controllers.
   void publish(v1::LoopHealth health, bool final_status = false) {
-    const double stamp = lockstep_ ? tick_time(k_, s_.rates.control_hz) : unix_now_s();
-    const auto step = static_cast<std::uint64_t>(k_);
+    const double stamp = lockstep_ ? tick_time(k(), s_.rates.control_hz) : unix_now_s();
+    const auto step = static_cast<std::uint64_t>(k());
     fill_truth(truth_msg_, opt_.id, step, stamp, rt_.truth());
     if (!truth_w_.write(truth_msg_)) ++write_failures_;
     fill_state(state_msg_, opt_.id, step, stamp, rt_.truth(), rt_.broadcast(), health);
@@ -497,24 +492,25 @@ class AgentNode {
     if (final_status) publish_status(health, stamp);
   }
 
-  void publish_measurements() {
+  /// What step k's controller measured (its inputs).
+  void publish_measurements(std::int64_t k) {
     v1::Measurements& m = meas_msg_;
     m.agent_id(static_cast<std::uint32_t>(opt_.id));
-    m.step(static_cast<std::uint64_t>(k_));
-    m.stamp_s(lockstep_ ? tick_time(k_, s_.rates.control_hz) : unix_now_s());
+    m.step(static_cast<std::uint64_t>(k));
+    m.stamp_s(lockstep_ ? tick_time(k, s_.rates.control_hz) : unix_now_s());
     const auto& in = rt_.last_inputs();
     m.items().resize(in.size());  // constructs the items once; later steps refill them
-    for (size_t k = 0; k < in.size(); ++k) {
-      fill_measurement(m.items()[k], s_.agents[static_cast<size_t>(rt_.neighbors()[k])].id, in[k]);
+    for (size_t n = 0; n < in.size(); ++n) {
+      fill_measurement(m.items()[n], s_.agents[static_cast<size_t>(rt_.neighbors()[n])].id, in[n]);
     }
     if (!meas_w_.write(m)) ++write_failures_;
   }
 
-  /// A quadrotor's demands and what its airframe applied over step k_ (actuators.csv).
-  void publish_actuators() {
+  /// A quadrotor's demands and what its airframe applied over step k (actuators.csv).
+  void publish_actuators(std::int64_t k) {
     const std::optional<ActuatorSample> a = rt_.actuators();
     if (!a) return;
-    fill_actuators(actuators_msg_, opt_.id, static_cast<std::uint64_t>(k_), lockstep_ ? tick_time(k_, s_.rates.control_hz) : unix_now_s(), *a);
+    fill_actuators(actuators_msg_, opt_.id, static_cast<std::uint64_t>(k), lockstep_ ? tick_time(k, s_.rates.control_hz) : unix_now_s(), *a);
     if (!actuators_w_.write(actuators_msg_)) ++write_failures_;
   }
 
@@ -523,16 +519,16 @@ class AgentNode {
     const double dt = std::chrono::duration<double>(now - status_t0_).count();
     v1::AgentStatus& st = status_msg_;
     st.agent_id(static_cast<std::uint32_t>(opt_.id));
-    st.step(static_cast<std::uint64_t>(k_));
+    st.step(static_cast<std::uint64_t>(k()));
     st.stamp_s(stamp);
     st.health(health);
-    st.loop_rate_hz(dt > 0 ? static_cast<double>(k_ - status_k0_) / dt : 0.0);
-    st.missed_deadlines(static_cast<std::uint64_t>(missed_));
-    st.steps_degraded(static_cast<std::uint64_t>(degraded_));
+    st.loop_rate_hz(dt > 0 ? static_cast<double>(k() - status_k0_) / dt : 0.0);
+    st.missed_deadlines(static_cast<std::uint64_t>(loop_.counters().missed));
+    st.steps_degraded(static_cast<std::uint64_t>(loop_.counters().degraded));
     st.max_data_age_s(max_age_);
     if (!status_w_.write(st)) ++write_failures_;
     status_t0_ = now;
-    status_k0_ = k_;
+    status_k0_ = k();
     max_age_ = 0.0;
   }
 
@@ -541,7 +537,7 @@ class AgentNode {
   void keep_record() {
     if (opt_.airframe_file.empty()) return;
     try {
-      write_record_file(opt_.airframe_file, AirframeRecord{opt_.id, k_, rt_.truth()});
+      write_record_file(opt_.airframe_file, AirframeRecord{opt_.id, k(), rt_.truth()});
     } catch (const std::exception& e) {
       if (!record_failed_) spdlog::warn("agent {}: {} (the flight goes on)", opt_.id, e.what());
       record_failed_ = true;
@@ -557,38 +553,38 @@ class AgentNode {
         peers_seen_ = c;
         claimant(false);
       }
-      publish_status(last_health_, lockstep_ ? tick_time(k_, s_.rates.control_hz) : unix_now_s());
+      publish_status(last_health_, lockstep_ ? tick_time(k(), s_.rates.control_hz) : unix_now_s());
     }
   }
 
-  /// The newest command, applied by agents only for LAND (HOLD and RESUME act through the
-  /// leader process's reference). Returns the step at which the loop ends after a LAND.
-  void take_command(std::int64_t* k_stop) {
+  /// Hands the newest operator command to the loop, and asks it whether it has ended.
+  bool done() {
     std::optional<v1::SwarmCommand> c;
     {
       std::lock_guard<std::mutex> lock(inbox_.m);
       c = inbox_.command;
     }
-    if (!c || c->kind() != v1::COMMAND_LAND || land_seen_) return;
-    const std::int64_t from = c->effective_step() > 0 ? static_cast<std::int64_t>(c->effective_step()) : k_;
-    if (from > k_) return;
-    land_seen_ = true;
-    *k_stop = std::min<std::int64_t>(*k_stop, from + std::llround(opt_.land_settle_s * s_.rates.control_hz));
-    spdlog::info("agent {}: LAND at step {}, stopping at step {}", opt_.id, from, *k_stop);
+    if (c) loop_.command(from_idl(c->kind()), c->effective_step() > 0 ? static_cast<std::int64_t>(c->effective_step()) : -1);
+    const bool was_landed = loop_.landed();
+    const bool end = loop_.done();
+    if (loop_.landed() && !was_landed) spdlog::info("agent {}: LAND, stopping at step {}", opt_.id, loop_.stop_step());
+    return end;
   }
 
-  void do_step(const LeaderReference* ref) {
-    rt_.step(k_, ref);
-    publish_measurements();
-    publish_actuators();
-    const StepStatus st = rt_.last_output().status;
-    if (st != StepStatus::ok) ++degraded_;
-    if (st == StepStatus::hold) ++held_;
-    if (ref_held_) ++ref_held_steps_;
-    // A leader flying its last reference to hover holds (README, "A lost leader process").
-    last_health_ = ref_held_ ? v1::HEALTH_HOLD : to_health(st);
-    ++k_;
-    k_now_.store(k_, std::memory_order_relaxed);
+  void do_step() {
+    const std::int64_t k = loop_.k();
+    loop_.step();
+    publish_measurements(k);
+    publish_actuators(k);
+    last_health_ = to_idl(loop_.health());
+    k_now_.store(loop_.k(), std::memory_order_relaxed);
+  }
+
+  /// The loop goes on at step k (jumping ahead, or skipping missed steps), its airframe taken off
+  /// again or not.
+  void jump_to(std::int64_t k, bool take_off_again) {
+    loop_.jump_to(k, take_off_again);
+    k_now_.store(loop_.k(), std::memory_order_relaxed);
   }
 
   /// Lockstep, --rejoin: the swarm flies on without the process this one replaces. Listens until
@@ -629,15 +625,14 @@ class AgentNode {
   /// neighbour (inside the neighbours' window). The airframe has not flown since it took off again
   /// (at rest), so the steps skipped change nothing of it. Call with inbox_.m held.
   void jump_ahead_of(std::int64_t newest, std::int64_t k_end) {
-    const std::int64_t from = k_;
-    k_ = std::min(k_end, newest + std::min(kRejoinAhead, step_window_half_width(s_.rates.control_hz) * 3 / 4));
-    k_now_.store(k_, std::memory_order_relaxed);
+    const std::int64_t from = k();
+    jump_to(rejoin_step(newest, k_end, s_.rates.control_hz), false);
     for (auto& slot : inbox_.slots) {
-      slot.truth.erase(slot.truth.begin(), slot.truth.lower_bound(static_cast<std::uint64_t>(k_)));
-      slot.msg.erase(slot.msg.begin(), slot.msg.lower_bound(static_cast<std::uint64_t>(k_)));
+      slot.truth.erase(slot.truth.begin(), slot.truth.lower_bound(static_cast<std::uint64_t>(k())));
+      slot.msg.erase(slot.msg.begin(), slot.msg.lower_bound(static_cast<std::uint64_t>(k())));
     }
     spdlog::info("agent {}: rejoining the lockstep at step {} (from step {}; the newest step heard from its neighbours: {})",
-                 opt_.id, k_, from, newest);
+                 opt_.id, k(), from, newest);
   }
 
   /// Lockstep, --rejoin (or rejoined after a stall): the neighbours flew on while this process
@@ -646,12 +641,12 @@ class AgentNode {
   /// neighbour that waits for it is never more than one step ahead, so this never fires once it
   /// has rejoined.
   void rejoin_if_left_behind(std::int64_t k_end) {
-    if (!opt_.rejoin && left_behind_ == 0) return;
+    if (!opt_.rejoin && loop_.counters().left_behind == 0) return;
     std::int64_t newest = -1;
     for (size_t n = 0; n < inbox_.slots.size(); ++n) {
       if (!inbox_.peers.lost(n)) newest = std::max(newest, inbox_.slots[n].newest);
     }
-    if (newest > k_ + kRejoinBehind) jump_ahead_of(newest, k_end);
+    if (left_behind(k(), newest)) jump_ahead_of(newest, k_end);
   }
 
   /// Lockstep: this process did not run for `stalled_s_` (stopped with SIGSTOP, or starved) of at
@@ -694,17 +689,16 @@ class AgentNode {
       watch_neighbours();  // time passes for the neighbours' silence while it listens
     }
     open_window_.store(false, std::memory_order_relaxed);
-    if (newest <= k_ + kRejoinBehind) {
+    if (!left_behind(k(), newest)) {
       spdlog::warn("agent {}: this process did not run for {:.1f} s at step {}; its neighbours are not ahead (newest step {}): "
-                   "flying on", opt_.id, stalled, k_, newest);
+                   "flying on", opt_.id, stalled, k(), newest);
       return;
     }
     const RigidBodyState& x = rt_.truth();
     spdlog::warn("agent {}: left behind at step {}: this process did not run for {:.1f} s and its neighbours flew on to step {}; "
                  "its airframe takes off again at rest at ({:.3f}, {:.3f}, {:.3f}) m",
-                 opt_.id, k_, stalled, newest, x.p_W.x(), x.p_W.y(), x.p_W.z());
-    rt_.take_off_again();
-    ++left_behind_;
+                 opt_.id, k(), stalled, newest, x.p_W.x(), x.p_W.y(), x.p_W.z());
+    jump_to(k(), true);
     jump_ahead_of(newest, k_end);
   }
 
@@ -718,8 +712,6 @@ class AgentNode {
   }
 
   int run_lockstep(std::int64_t k_end) {
-    std::int64_t k_stop = k_end;
-    LeaderReference ref;
     if (opt_.rejoin && !join_lockstep(k_end)) {
       if (shutdown_requested()) return 130;
       spdlog::error("agent {}: --rejoin: no neighbour heard within 30 s: there is no running swarm to rejoin", opt_.id);
@@ -727,15 +719,14 @@ class AgentNode {
     }
     for (;;) {
       publish(last_health_);
-      take_command(&k_stop);
-      if (k_ >= k_stop) break;
+      if (done()) break;
       // Wait for every neighbour's step-k truth and state (and the leader's reference k).
-      const auto step = static_cast<std::uint64_t>(k_);
+      const auto step = static_cast<std::uint64_t>(k());
       std::unique_lock<std::mutex> lock(inbox_.m);
       {
-        const std::int64_t before = k_;
+        const std::int64_t before = k();
         catch_up(lock, k_end);
-        if (k_ != before) continue;  // publish the new step first
+        if (k() != before) continue;  // publish the new step first
       }
       waiting_for_.store(step, std::memory_order_relaxed);
       auto waited = Clock::now();
@@ -746,18 +737,18 @@ class AgentNode {
         inbox_.cv.wait_for(lock, std::chrono::milliseconds(50));
         watch_neighbours();
         {  // a step its neighbours have passed never comes (to a replacement, whose readers take no history)
-          const std::int64_t before = k_;
+          const std::int64_t before = k();
           catch_up(lock, k_end);
-          jumped = k_ != before;
+          jumped = k() != before;
         }
         // Waiting is not silence: the status topic keeps saying this process is alive.
         lock.unlock();
         maybe_status();
         // Before step 0 is flown, a silent pair is mended; the new writers publish step 0 again.
-        if (k_ == 0 && !opt_.rejoin && mend_silent_pair(std::nullopt)) jumped = true;
+        if (k() == 0 && !opt_.rejoin && mend_silent_pair(std::nullopt)) jumped = true;
         lock.lock();
         if (!jumped && Clock::now() - waited > std::chrono::seconds(5)) {
-          spdlog::warn("agent {}: still waiting for step {} data from its neighbours{}", opt_.id, k_,
+          spdlog::warn("agent {}: still waiting for step {} data from its neighbours{}", opt_.id, k(),
                        rt_.role() == Role::leader ? " or the leader process" : "");
           waited = Clock::now();
         }
@@ -766,32 +757,23 @@ class AgentNode {
       // Step k's data through the links (ready() saw all of it arrive, but a lost neighbour's).
       for (size_t n = 0; n < inbox_.slots.size(); ++n) {
         auto& slot = inbox_.slots[n];
-        if (const auto t = slot.truth.find(step); t != slot.truth.end()) rt_.link(n).deliver_truth(k_, t->second);
-        if (const auto m = slot.msg.find(step); m != slot.msg.end()) rt_.link(n).deliver_broadcast(k_, m->second);
+        if (const auto t = slot.truth.find(step); t != slot.truth.end()) rt_.link(n).deliver_truth(k(), t->second);
+        if (const auto m = slot.msg.find(step); m != slot.msg.end()) rt_.link(n).deliver_broadcast(k(), m->second);
         slot.truth.erase(slot.truth.begin(), slot.truth.upper_bound(step));
         slot.msg.erase(slot.msg.begin(), slot.msg.upper_bound(step));
       }
-      if (rt_.role() == Role::leader) {
-        if (const auto r = inbox_.ref.find(step); r != inbox_.ref.end()) {
-          ref = r->second;
-          last_ref_ = ref;
-          last_ref_step_ = k_;
-          ref_held_ = false;
-        } else {  // the leader process is lost (ready): its last reference, decelerated
-          ref = decelerated(last_ref_, tick_time(k_ - last_ref_step_, s_.rates.control_hz));
-          ref_held_ = true;
-        }
-        inbox_.ref.erase(inbox_.ref.begin(), inbox_.ref.upper_bound(step));
-      }
+      // (Without it the leader process is lost, ready() found: the reference link's stale rule.)
+      if (const auto r = inbox_.ref.find(step); r != inbox_.ref.end()) loop_.reference().deliver(k(), r->second);
+      inbox_.ref.erase(inbox_.ref.begin(), inbox_.ref.upper_bound(step));
       lock.unlock();
-      do_step(&ref);
+      do_step();
       maybe_status();
       if (shutdown_requested()) return 130;
     }
     return 0;
   }
 
-  int run_realtime(std::int64_t k_end) {
+  int run_realtime() {
     const double hz = s_.rates.control_hz;
     const auto period = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / hz));
     const auto sync_wait = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(opt_.sync_wait / hz));
@@ -850,42 +832,23 @@ class AgentNode {
     auto next = Clock::now();
     if (common_start) {
       const GridStart g = join_common_start("agent " + std::to_string(opt_.id), t_start, period);
-      k_ = g.k;
-      k_now_.store(k_, std::memory_order_relaxed);
+      jump_to(g.k, false);
       next = g.at;
     }
-    std::int64_t k_stop = k_end;
     status_t0_ = next;
-    status_k0_ = k_;
-    const Clock::time_point loop_start = next;
-    LeaderReference ref;
-    bool have_ref = false;
+    status_k0_ = k();
     while (!shutdown_requested()) {
       const auto start = Clock::now();
-      if (start - next >= std::chrono::duration<double>(kLivenessTimeout_s)) skip_to_grid(start, period, k_end, &next);
-      const double late_s = std::chrono::duration<double>(start - next).count();
-      lateness_.add(late_s);
-      if (start - next > period) {  // started more than one period late
-        ++missed_;
-        worst_late_s_ = std::max(worst_late_s_, late_s);
-        if (start - last_miss_report_ > std::chrono::seconds(5)) {
-          spdlog::warn("agent {}: {} missed deadlines since the last report, step {} started {:.1f} ms late (worst {:.1f} ms)",
-                       opt_.id, missed_ - missed_reported_, k_, late_s * 1e3, worst_late_s_ * 1e3);
-          last_miss_report_ = start;
-          missed_reported_ = missed_;
-          worst_late_s_ = 0.0;
-        }
-      }
+      pace(start, period, &next);
       publish(last_health_);
-      take_command(&k_stop);
-      if (k_ >= k_stop) break;
-      if (discovered_at_ == Clock::time_point{} && k_ % static_cast<std::int64_t>(std::max(1.0, hz / 10)) == 0) {
+      if (done()) break;
+      if (discovered_at_ == Clock::time_point{} && k() % static_cast<std::int64_t>(std::max(1.0, hz / 10)) == 0) {
         // Started without every neighbour (DDS-Security's handshake can take seconds): say when
         // the last one matched, ten times a second at most.
         note_discovery();
         if (discovered_at_ != Clock::time_point{}) {
           spdlog::info("agent {}: every neighbour discovered in flight, at step {}: discovery took {:.3f} s from the participant's creation",
-                       opt_.id, k_, std::chrono::duration<double>(discovered_at_ - created_).count());
+                       opt_.id, k(), std::chrono::duration<double>(discovered_at_ - created_).count());
         }
       }
       {
@@ -893,71 +856,12 @@ class AgentNode {
         // sync_wait of a period to arrive, so that the controller runs on step-k data, as in
         // lockstep, rather than on step k-1's whenever they are a little behind.
         std::unique_lock<std::mutex> lock(inbox_.m);
-        inbox_.cv.wait_until(lock, start + sync_wait, [&] { return has_step(static_cast<std::uint64_t>(k_)) || shutdown_requested(); });
+        inbox_.cv.wait_until(lock, start + sync_wait, [&] { return has_step(static_cast<std::uint64_t>(k())) || shutdown_requested(); });
         watch_neighbours();
-        // Everything that arrived goes through the links, which decide what step k may use (the
-        // one stale rule, link.hpp). Under a common start every airframe's step k is the same
-        // instant, so a sample keeps its sender's step; otherwise its sender's stamp is placed on
-        // this agent's grid (same host: exact; across hosts: as good as the clock
-        // synchronization). The sensor carries a neighbour's truth forward by its age.
-        const double now_wall = unix_now_s();
-        const auto on_grid = [&](std::uint64_t sent, double stamp) {
-          return common_start ? static_cast<std::int64_t>(sent) : k_ - std::llround(std::max(0.0, now_wall - stamp) * hz);
-        };
-        for (size_t n = 0; n < inbox_.slots.size(); ++n) {
-          auto& slot = inbox_.slots[n];
-          for (const auto& [step, x] : slot.truth) rt_.link(n).deliver_truth(on_grid(step, slot.truth_stamp), x);
-          for (const auto& [step, m] : slot.msg) rt_.link(n).deliver_broadcast(on_grid(step, slot.msg_stamp), m);
-          if (!slot.msg.empty() && slot.msg_stamp > 0.0 && slot.msg_stamp != last_used_stamp_[n]) {
-            use_.add(now_wall - slot.msg_stamp);  // each message once, when it reaches the link
-            last_used_stamp_[n] = slot.msg_stamp;
-          }
-          if (!slot.truth.empty() || !slot.msg.empty()) {
-            max_age_ = std::max(max_age_, std::chrono::duration<double>(start - std::min(slot.truth_rx, slot.msg_rx)).count());
-          }
-          slot.truth.clear();
-          slot.msg.clear();
-        }
-        if (!inbox_.ref.empty()) {
-          last_ref_ = inbox_.ref.rbegin()->second;
-          last_ref_step_ = static_cast<std::int64_t>(inbox_.ref.rbegin()->first);
-          have_ref = true;
-          inbox_.ref.erase(inbox_.ref.begin(), std::prev(inbox_.ref.end()));
-        }
-        if (have_ref) {
-          // The newest reference as it is; one older than the link's stale limit is the leader
-          // process late or lost: decelerated to hover from the moment it went stale
-          // (reference.hpp), so that position, velocity and acceleration go on continuously from
-          // the reference flown the step before, and the agent says it holds. Under a common
-          // start its age is exact, in steps of the one grid; otherwise counted from its arrival
-          // (and from the loop's start at the earliest: step 0's reference comes ahead of it).
-          // (Carrying every late reference forward by its age was tried: the 32-agent 50 Hz case
-          // ended 3-4 times worse, for a reason not found.)
-          const double age = common_start
-              ? static_cast<double>(std::max<std::int64_t>(0, k_ - last_ref_step_)) / hz
-              : std::chrono::duration<double>(Clock::now() - std::max(inbox_.ref_rx, loop_start)).count();
-          ref_held_ = age * hz > s_.link.max_age_periods;
-          ref = ref_held_ ? decelerated(last_ref_, age - s_.link.max_age_periods / hz) : last_ref_;
-          // Said once it is the run policy's loss (kLivenessTimeout_s), not for every late one.
-          if (const bool lost = age > kLivenessTimeout_s; lost != ref_hold_said_) {
-            ref_hold_said_ = lost;
-            if (lost) {
-              spdlog::warn("agent {}: no reference for {:.1f} s at step {}: the leader process is lost; decelerating to hover "
-                           "on the last reference",
-                           opt_.id, age, k_);
-            } else {
-              spdlog::info("agent {}: references again at step {}", opt_.id, k_);
-            }
-          }
-        }
+        take_in(start, common_start);
       }
-      if (rt_.role() == Role::leader && !have_ref) {
-        // No reference yet: hold position where the airframe started.
-        ref = LeaderReference{};
-        ref.p_W = rt_.truth().p_W;
-        ref.q_WD = heading_of(rt_.truth().q_WB);
-      }
-      do_step(&ref);
+      say_reference_age();
+      do_step();
       maybe_status();
       next += period;
       sleep_until(next);
@@ -965,32 +869,90 @@ class AgentNode {
     return shutdown_requested() ? 130 : 0;
   }
 
-  /// Real time: this process did not run for kLivenessTimeout_s or more (stopped with SIGSTOP, or
-  /// starved), so its neighbours have found it lost and flown on. Rather than fly every missed
-  /// step in a burst on data that is gone, it skips them (each counts as a missed deadline): it
-  /// goes on at the grid's current step, its airframe taken off again at rest where it is (the
-  /// replacement's rule, AgentRuntime::take_off_again: nothing flew it meanwhile), and its
-  /// neighbours take it back when they hear it.
-  void skip_to_grid(Clock::time_point now, Clock::duration period, std::int64_t k_end, Clock::time_point* next) {
-    const std::int64_t behind = (now - *next) / period;
-    const double stalled = std::chrono::duration<double>(now - *next).count();
-    const std::int64_t from = k_;
-    k_ = std::min(k_end, k_ + behind);
-    *next += period * (k_ - from);
-    k_now_.store(k_, std::memory_order_relaxed);
-    missed_ += k_ - from;
-    const RigidBodyState& x = rt_.truth();
-    spdlog::warn("agent {}: this process did not run for {:.1f} s at step {}: its neighbours have found it lost; it goes on at "
-                 "step {} of the grid, its airframe taken off again at rest at ({:.3f}, {:.3f}, {:.3f}) m",
-                 opt_.id, stalled, from, k_, x.p_W.x(), x.p_W.y(), x.p_W.z());
-    rt_.take_off_again();
-    std::lock_guard<std::mutex> lock(inbox_.m);
-    ++left_behind_;
+  /// Real time: the step at hand starts at `start`, due at *next. The loop decides what lateness
+  /// does (AgentLoop::on_late_start): a missed deadline, or, after a stall of this process that
+  /// its neighbours saw as a loss, the missed steps skipped and the airframe taken off again.
+  void pace(Clock::time_point start, Clock::duration period, Clock::time_point* next) {
+    const std::int64_t from = k();
+    const std::int64_t missed_before = loop_.counters().missed;
+    const double late_s = std::chrono::duration<double>(start - *next).count();
+    if (const std::int64_t skipped = loop_.on_late_start(late_s); skipped > 0) {
+      *next += period * skipped;
+      k_now_.store(k(), std::memory_order_relaxed);
+      const RigidBodyState& x = rt_.truth();
+      spdlog::warn("agent {}: this process did not run for {:.1f} s at step {}: its neighbours have found it lost; it goes on at "
+                   "step {} of the grid, its airframe taken off again at rest at ({:.3f}, {:.3f}, {:.3f}) m",
+                   opt_.id, late_s, from, k(), x.p_W.x(), x.p_W.y(), x.p_W.z());
+      return;
+    }
+    lateness_.add(late_s);
+    if (loop_.counters().missed == missed_before) return;
+    worst_late_s_ = std::max(worst_late_s_, late_s);
+    if (start - last_miss_report_ > std::chrono::seconds(5)) {
+      const std::int64_t missed = loop_.counters().missed;
+      spdlog::warn("agent {}: {} missed deadlines since the last report, step {} started {:.1f} ms late (worst {:.1f} ms)",
+                   opt_.id, missed - missed_reported_, k(), late_s * 1e3, worst_late_s_ * 1e3);
+      last_miss_report_ = start;
+      missed_reported_ = missed;
+      worst_late_s_ = 0.0;
+    }
+  }
+
+  /// Real time: everything that arrived goes through the links, which decide what step k may use
+  /// (the one stale rule, link.hpp), and the newest reference through the reference link. Under
+  /// a common start every airframe's step k is the same instant, so a sample keeps its sender's
+  /// step; otherwise its sender's stamp is placed on this agent's grid (same host: exact; across
+  /// hosts: as good as the clock synchronization), and a reference is dated by its arrival. The
+  /// sensor carries a neighbour's truth forward by its age. Call with inbox_.m held.
+  void take_in(Clock::time_point start, bool common_start) {
+    const double hz = s_.rates.control_hz;
+    const double now_wall = unix_now_s();
+    const auto on_grid = [&](std::uint64_t sent, double stamp) {
+      return common_start ? static_cast<std::int64_t>(sent) : k() - std::llround(std::max(0.0, now_wall - stamp) * hz);
+    };
+    for (size_t n = 0; n < inbox_.slots.size(); ++n) {
+      auto& slot = inbox_.slots[n];
+      for (const auto& [step, x] : slot.truth) rt_.link(n).deliver_truth(on_grid(step, slot.truth_stamp), x);
+      for (const auto& [step, m] : slot.msg) rt_.link(n).deliver_broadcast(on_grid(step, slot.msg_stamp), m);
+      if (!slot.msg.empty() && slot.msg_stamp > 0.0 && slot.msg_stamp != last_used_stamp_[n]) {
+        use_.add(now_wall - slot.msg_stamp);  // each message once, when it reaches the link
+        last_used_stamp_[n] = slot.msg_stamp;
+      }
+      if (!slot.truth.empty() || !slot.msg.empty()) {
+        max_age_ = std::max(max_age_, std::chrono::duration<double>(start - std::min(slot.truth_rx, slot.msg_rx)).count());
+      }
+      slot.truth.clear();
+      slot.msg.clear();
+    }
+    if (!inbox_.ref.empty()) {
+      const auto& [step, ref] = *inbox_.ref.rbegin();
+      loop_.reference().deliver(common_start ? static_cast<std::int64_t>(step) : k(), ref);
+      inbox_.ref.clear();
+    }
+  }
+
+  /// Real time, a leader: says once when its reference has been missing for the run policy's
+  /// loss (kLivenessTimeout_s: the leader process is lost), and when references come again.
+  void say_reference_age() {
+    if (rt_.role() != Role::leader) return;
+    const auto use = loop_.reference().use(k());
+    const double age = use ? static_cast<double>(use->age) / s_.rates.control_hz : 0.0;
+    if (const bool lost = age > kLivenessTimeout_s; lost != ref_hold_said_) {
+      ref_hold_said_ = lost;
+      if (lost) {
+        spdlog::warn("agent {}: no reference for {:.1f} s at step {}: the leader process is lost; decelerating to hover "
+                     "on the last reference",
+                     opt_.id, age, k());
+      } else {
+        spdlog::info("agent {}: references again at step {}", opt_.id, k());
+      }
+    }
   }
 
   Options opt_;
   const Scenario& s_;
-  AgentRuntime rt_;
+  AgentLoop loop_;    // every decision of a step (agent_loop.hpp)
+  AgentRuntime& rt_;  // its airframe, links and controller
   int index_;                    // this agent's in the scenario
   bool lockstep_;
   std::string name_;             // the participant's: bsw_agent_<id>
@@ -1017,8 +979,6 @@ class AgentNode {
   v1::AgentStatus status_msg_;
   v1::ActuatorReport actuators_msg_;
   Clock::time_point created_{}, discovered_at_{};  // the participant's creation; every neighbour matched
-  std::int64_t k_ = 0;
-  std::int64_t missed_ = 0, degraded_ = 0, held_ = 0;
   std::int64_t missed_reported_ = 0;  // rate-limited warnings about missed deadlines
   double worst_late_s_ = 0.0;
   Clock::time_point last_miss_report_{};
@@ -1026,18 +986,12 @@ class AgentNode {
   Clock::time_point status_t0_ = Clock::now();
   std::int64_t status_k0_ = 0;
   v1::LoopHealth last_health_ = v1::HEALTH_OK;
-  bool land_seen_ = false;
-  LeaderReference last_ref_;          // leaders: the newest reference used, of step last_ref_step_
-  std::int64_t last_ref_step_ = 0;
-  bool ref_held_ = false;             // this step flies a reference past the stale limit, decelerated (HEALTH_HOLD)
   bool ref_hold_said_ = false;        // real time: the leader process's loss was logged
-  std::int64_t ref_held_steps_ = 0;
   bool record_failed_ = false;
   std::atomic<std::uint64_t> waiting_for_{0};
-  std::atomic<std::int64_t> k_now_{0};   // k_, for the listeners' step window
+  std::atomic<std::int64_t> k_now_{0};   // loop_.k(), for the listeners' step window
   std::vector<std::uint64_t> received_;  // accepted truth + state samples per neighbour
   std::string neighbour_events_;         // "3 lost at step 2040, 3 back at step 5100", under inbox_.m
-  std::int64_t left_behind_ = 0;         // take-offs after a stall (rejoin_after_stall, skip_to_grid), under inbox_.m
   double stalled_s_ = 0.0;               // a stall of this process not yet handled (watch_neighbours), under inbox_.m
   std::atomic<bool> open_window_{false}; // rejoin_after_stall listens to every step
   std::uint64_t write_failures_ = 0;

@@ -1,5 +1,6 @@
 # The core: laws, geometry, dynamics, scenarios, simulator. Pure C++17 + Eigen; no DDS header.
 add_library(bsw_core
+  src/agent_loop.cpp
   src/agent_runtime.cpp
   src/analysis.cpp
   src/airframe.cpp
@@ -7,6 +8,7 @@ add_library(bsw_core
   src/bearing.cpp
   src/control.cpp
   src/link.cpp
+  src/liveness.cpp
   src/quadrotor.cpp
   src/sample_check.cpp
   src/reference.cpp

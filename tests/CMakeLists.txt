@@ -3,6 +3,7 @@ include(Catch)
 
 add_executable(bsw_tests
   main.cpp
+  test_agent_loop.cpp
   test_airframe_record.cpp
   test_analysis.cpp
   test_quadrotor.cpp

@@ -208,12 +208,24 @@ void read_header(const Reader& rd, const YAML::Node& root, Scenario& s) {
 void read_link(const Reader& rd, const YAML::Node& root, Scenario& s) {
   if (!root["link"]) return;
   const YAML::Node l = root["link"];
-  rd.keys(l, "link", {"max_age_periods", "drop", "burst_length", "delay_periods", "edges"});
+  rd.keys(l, "link", {"max_age_periods", "drop", "burst_length", "delay_periods", "edges", "reference_outages"});
   if (l["max_age_periods"]) s.link.max_age_periods = rd.integer(l["max_age_periods"], "link.max_age_periods");
   if (l["drop"]) s.link.faults.drop = rd.number(l["drop"], "link.drop");
   if (l["burst_length"]) s.link.faults.burst_length = rd.number(l["burst_length"], "link.burst_length");
   if (l["delay_periods"]) s.link.faults.delay_periods = rd.integer(l["delay_periods"], "link.delay_periods");
   if (const auto problem = link_problem(s.link)) rd.fail(problem->field, problem->reason);
+  if (const YAML::Node o = l["reference_outages"]) {
+    if (!o.IsSequence()) rd.fail("link.reference_outages", "expected a list of {at: SECONDS, for: SECONDS}");
+    for (size_t k = 0; k < o.size(); ++k) {
+      const std::string f = "link.reference_outages[" + std::to_string(k) + "]";
+      rd.keys(o[k], f, {"at", "for"});
+      Outage out;
+      out.at_s = rd.number(o[k]["at"], f + ".at");
+      out.for_s = rd.positive(o[k]["for"], f + ".for");
+      if (out.at_s < 0.0) rd.fail(f + ".at", "must be at least 0");
+      s.reference_outages.push_back(out);
+    }
+  }
 }
 
 void read_rates(const Reader& rd, const YAML::Node& root, Scenario& s) {

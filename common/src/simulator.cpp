@@ -9,15 +9,19 @@
 
 namespace bsw {
 
-Simulation::Simulation(const Scenario& s, const std::vector<TimedCommand>& commands)
+Simulation::Simulation(const Scenario& s, const std::vector<TimedCommand>& commands, std::int64_t k_end)
     : s_(s), gen_(s.schedule, s.rates.control_hz) {
+  // The leader process takes the operator's commands for the references, every agent for its
+  // loop's end (LAND), as they do over DDS.
   for (const TimedCommand& c : commands) gen_.command(c);
   ref_ = gen_.next(0);
   const std::vector<RigidBodyState> x0 = initial_states(s);
   const size_t n = s.agents.size();
+  if (k_end < 0) k_end = end_step(s.duration_s, s.rates.control_hz);
   agents_.reserve(n);
   for (size_t i = 0; i < n; ++i) {
-    agents_.emplace_back(s, static_cast<int>(i), x0[i]);
+    agents_.emplace_back(s, static_cast<int>(i), x0[i], k_end);
+    for (const TimedCommand& c : commands) agents_.back().command(c.kind, c.step);
     leader_offsets_.push_back(leader_offset_F(s, static_cast<int>(i)));
   }
   x_ = x0;
@@ -31,31 +35,31 @@ __attribute__((flatten))
 void Simulation::step() {
   const size_t n = agents_.size();
   // Everything an agent publishes at tick k is fixed before anyone steps.
-  for (size_t i = 0; i < n; ++i) msgs_[i] = agents_[i].broadcast();
+  for (size_t i = 0; i < n; ++i) msgs_[i] = agents_[i].runtime().broadcast();
   // Each agent's links carry its neighbours' step-k data, as DDS does between processes: x_ and
   // msgs_ stay unchanged until every agent has stepped, so a perfect link needs no copy of them.
   for (size_t i = 0; i < n; ++i) {
-    const auto& nb = agents_[i].neighbors();
+    AgentRuntime& rt = agents_[i].runtime();
+    const auto& nb = rt.neighbors();
     for (size_t m = 0; m < nb.size(); ++m) {
       const auto j = static_cast<size_t>(nb[m]);
-      agents_[i].link(m).deliver_snapshot(k_, x_[j], msgs_[j]);
+      rt.link(m).deliver_snapshot(k_, x_[j], msgs_[j]);
     }
   }
+  // The leader process's step-k references, through each leader agent's reference link.
   for (size_t i = 0; i < n; ++i) {
-    if (agents_[i].role() == Role::leader) {
-      const LeaderReference ref = ref_.leader(leader_offsets_[i]);
-      agents_[i].step(k_, &ref);
-    } else {
-      agents_[i].step(k_, nullptr);
-    }
+    if (agents_[i].role() == Role::leader) agents_[i].reference().deliver(k_, ref_.leader(leader_offsets_[i]));
+    agents_[i].step();
   }
-  for (size_t i = 0; i < n; ++i) x_[i] = agents_[i].truth();
+  for (size_t i = 0; i < n; ++i) x_[i] = agents_[i].runtime().truth();
   ++k_;
   ref_ = gen_.next(k_);
 }
 
-std::int64_t Simulation::land_stop() const {
-  return gen_.landed_at() < 0 ? -1 : gen_.landed_at() + std::llround(kLandSettle_s * s_.rates.control_hz);
+bool Simulation::done() {
+  bool all = true;
+  for (AgentLoop& a : agents_) all = a.done() && all;  // every loop applies its commands due
+  return all;
 }
 
 const std::vector<EdgeError>& Simulation::errors() {
@@ -65,8 +69,8 @@ const std::vector<EdgeError>& Simulation::errors() {
 
 const std::vector<ActuatorSample>& Simulation::actuators() {
   actuators_.clear();
-  for (const AgentRuntime& a : agents_) {
-    if (const auto sample = a.actuators()) actuators_.push_back(*sample);
+  for (const AgentLoop& a : agents_) {
+    if (const auto sample = a.runtime().actuators()) actuators_.push_back(*sample);
   }
   return actuators_;
 }
@@ -79,20 +83,19 @@ RunSummary simulate(const Scenario& s, const SimOptions& opt) {
   std::optional<RunFolderWriter> writer;
   if (opt.out_dir) writer.emplace(*opt.out_dir, s);
   RunRecorder rec(s, ticks, "in-process", writer ? &*writer : nullptr);
-  Simulation sim(s, opt.commands);
+  Simulation sim(s, opt.commands, k_end);
   Outcome outcome = Outcome::completed;
   const bool log_actuators = writer && s.dynamics == Dynamics::quadrotor;
   std::vector<const ActuatorSample*> rows;
   for (std::int64_t k = 0;; ++k) {
-    // A LAND that took effect ends the run kLandSettle_s later, or at its end if that comes first.
-    const std::int64_t land_stop = sim.land_stop();
-    const bool stop_landed = land_stop >= 0 && k >= land_stop;
-    const bool stopping = k < k_end && !stop_landed && opt.stop && opt.stop->load(std::memory_order_relaxed);
-    const bool last = k == k_end || stop_landed || stopping;
+    // The loops end at the run's end, or kLandSettle_s after a LAND took effect (AgentLoop).
+    const bool ended = sim.done();
+    const bool stopping = !ended && opt.stop && opt.stop->load(std::memory_order_relaxed);
+    const bool last = ended || stopping;
     if (ticks.needed(k) || last) rec.record(k, sim.states(), sim.desired_orientation(), nullptr, last);
     if (opt.progress && (k % progress_every == 0 || last)) opt.progress(sim.time(), rec.last_max_bearing(), rec.last_max_attitude());
     if (last) {
-      outcome = stopping ? Outcome::interrupted : land_stop >= 0 ? Outcome::landed : Outcome::completed;
+      outcome = stopping ? Outcome::interrupted : sim.landed() ? Outcome::landed : Outcome::completed;
       break;
     }
     sim.step();

@@ -110,11 +110,13 @@ void fill_measurement(v1::NeighborMeasurement& m, int neighbor_id, const Neighbo
   fill(m.relative_attitude(), in.meas.q_ij);
 }
 
-v1::LoopHealth to_health(StepStatus s) {
-  switch (s) {
-    case StepStatus::ok: return v1::HEALTH_OK;
-    case StepStatus::degraded: return v1::HEALTH_DEGRADED;
-    case StepStatus::hold: return v1::HEALTH_HOLD;
+v1::LoopHealth to_idl(LoopHealth h) {
+  switch (h) {
+    case LoopHealth::ok: return v1::HEALTH_OK;
+    case LoopHealth::degraded: return v1::HEALTH_DEGRADED;
+    case LoopHealth::hold: return v1::HEALTH_HOLD;
+    case LoopHealth::landed: return v1::HEALTH_LANDED;
+    case LoopHealth::stopped: return v1::HEALTH_STOPPED;
   }
   return v1::HEALTH_OK;
 }

@@ -9,6 +9,7 @@
 #include <optional>
 
 #include "bearingswarm.h"
+#include "bsw/agent_loop.hpp"
 #include "bsw/agent_runtime.hpp"
 #include "bsw/control.hpp"
 #include "bsw/reference.hpp"
@@ -40,7 +41,7 @@ void fill_measurement(v1::NeighborMeasurement& m, int neighbor_id, const Neighbo
 void fill_actuators(v1::ActuatorReport& o, int id, std::uint64_t step, double stamp, const ActuatorSample& a);
 ActuatorSample from_actuators(const v1::ActuatorReport& r);
 
-v1::LoopHealth to_health(StepStatus s);
+v1::LoopHealth to_idl(LoopHealth h);
 OperatorCommand from_idl(v1::CommandKind k);
 v1::CommandKind to_idl(OperatorCommand c);
 

@@ -50,6 +50,19 @@ struct LinkParams {
   LinkFaults faults;
 };
 
+/// A window in which a stream loses everything sent: from at_s for for_s [s of the run's clock,
+/// t_k = k / control_hz]. The scenario's `link.reference_outages` put them on the leaders'
+/// reference (agent_loop.hpp, ReferenceLink): a leader process silent for a while, in the
+/// simulator and in the agent process alike.
+struct Outage {
+  double at_s = 0.0;
+  double for_s = 0.0;
+  bool covers(std::int64_t step, double control_hz) const {
+    const double t = static_cast<double>(step) / control_hz;
+    return t >= at_s && t < at_s + for_s;
+  }
+};
+
 /// A directed link whose faults are its own (the scenario's `link.edges`): agent `from`'s data,
 /// its broadcast and its truth, on the way to agent `to` (agent ids, not indices).
 struct EdgeLinkFaults {

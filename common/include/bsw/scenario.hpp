@@ -61,6 +61,7 @@ struct Scenario {
   Dynamics dynamics = Dynamics::double_integrator;  ///< every agent's airframe model
   LinkParams link;                 ///< every neighbour link: the stale limit and the faults
   std::vector<EdgeLinkFaults> link_edges;  ///< links with faults of their own, each directed pair at most once
+  std::vector<Outage> reference_outages;   ///< the leaders' reference lost in these windows (link.reference_outages)
   SensorParams sensor;             ///< every agent's sensor of each neighbour (exact by default)
   GyroParams gyro;                 ///< every agent's gyro (exact by default)
   Rates rates;

@@ -10,7 +10,7 @@
 #include <string>
 #include <vector>
 
-#include "bsw/agent_runtime.hpp"
+#include "bsw/agent_loop.hpp"
 #include "bsw/reference.hpp"
 #include "bsw/run_folder.hpp"
 #include "bsw/scenario.hpp"
@@ -19,7 +19,9 @@ namespace bsw {
 
 class Simulation {
  public:
-  explicit Simulation(const Scenario& s, const std::vector<TimedCommand>& commands = {});
+  /// Every agent's loop runs to step k_end (default: the scenario's duration), or its stop after
+  /// a LAND among `commands`.
+  explicit Simulation(const Scenario& s, const std::vector<TimedCommand>& commands = {}, std::int64_t k_end = -1);
   /// Advances every agent by one control period (from tick k to k + 1).
   void step();
   std::int64_t tick() const { return k_; }
@@ -30,13 +32,17 @@ class Simulation {
   const ReferenceGenerator::Step& reference() const { return ref_; }
   /// The desired formation orientation q_WD at the current tick.
   Quat desired_orientation() const { return ref_.f.orientation(); }
-  /// The tick at which the agents' loops stop after a LAND (as agents do: kLandSettle_s after
-  /// it took effect), or -1.
-  std::int64_t land_stop() const;
+  /// Whether every agent's loop has ended at the current tick (the run's end, or kLandSettle_s
+  /// after a LAND took effect: AgentLoop::done).
+  bool done();
+  /// Whether the loops ended by a LAND.
+  bool landed() const { return !agents_.empty() && agents_.front().landed(); }
   /// Per-edge errors at the current tick, against R_d of the current time.
   const std::vector<EdgeError>& errors();
   /// Agent i's runtime (its airframe, links, sensors and last step's inputs and output).
-  const AgentRuntime& agent(size_t i) const { return agents_[i]; }
+  const AgentRuntime& agent(size_t i) const { return agents_[i].runtime(); }
+  /// Agent i's loop (its health and counters).
+  const AgentLoop& loop(size_t i) const { return agents_[i]; }
   /// Every agent's actuator sample of the last step (quadrotor scenarios; empty otherwise).
   const std::vector<ActuatorSample>& actuators();
 
@@ -45,7 +51,7 @@ class Simulation {
   std::int64_t k_ = 0;
   ReferenceGenerator gen_;
   ReferenceGenerator::Step ref_;
-  std::vector<AgentRuntime> agents_;
+  std::vector<AgentLoop> agents_;
   std::vector<RigidBodyState> x_;           // snapshot of truths at tick k
   std::vector<NeighborBroadcast> msgs_;     // broadcasts of tick k
   std::vector<Vec3> leader_offsets_;
