@@ -265,10 +265,27 @@ class AgentNode {
 
  public:
   int run() {
-    // One process per agent: a second one started with an id already alive refuses to fly,
-    // before it publishes anything. A replacement (--rejoin) is started while discovery still
-    // remembers the dead participant (its lease is 20 s): it refuses only if the one it would
-    // replace is heard, its status (published every 0.5 s) arriving during the claim wait.
+    if (!claim()) return kExitRefused;
+    const double hz = s_.rates.control_hz;
+    const std::int64_t k_end = gate_.k_end();
+    spdlog::info("agent {} ({}), {} neighbours, {} clock, {} steps at {} Hz", opt_.id,
+                 rt_.role() == Role::leader ? "leader" : "follower", rt_.neighbors().size(), opt_.clock, k_end, hz);
+    const int rc = lockstep_ ? run_lockstep(k_end) : run_realtime();
+    if (rc == kExitRefused) return rc;  // it never flew (--rejoin with nothing to rejoin)
+    // The last status says how the loop ended: at rest after a LAND, or stopped.
+    publish(last_health_ = to_idl(loop_.final_health()), true);
+    keep_record();
+    linger();
+    report();
+    return rc;
+  }
+
+ private:
+  /// One process per agent: a second one started with an id already alive refuses to fly,
+  /// before it publishes anything. A replacement (--rejoin) is started while discovery still
+  /// remembers the dead participant (its lease is 20 s): it refuses only if the one it would
+  /// replace is heard, its status (published every 0.5 s) arriving during the claim wait.
+  bool claim() {
     std::optional<Peer> older = claimant(true);
     if (older && opt_.rejoin && own_status_heard_.load() == 0) {
       spdlog::warn("agent {}: participant {} still claims agent {} but nothing of it was heard for {:.1f} s: replacing it",
@@ -280,17 +297,12 @@ class AgentNode {
                     "process has died, start this one with --rejoin once its neighbours have found it lost (2 s), "
                     "or without it once discovery forgets it (20 s after its last announcement)",
                     opt_.id, opt_.id, older->guid, opt_.domain, older->user_data.empty() ? "no start time" : older->user_data);
-      return kExitRefused;
+      return false;
     }
-    const double hz = s_.rates.control_hz;
-    const std::int64_t k_end = gate_.k_end();
-    spdlog::info("agent {} ({}), {} neighbours, {} clock, {} steps at {} Hz", opt_.id,
-                 rt_.role() == Role::leader ? "leader" : "follower", rt_.neighbors().size(), opt_.clock, k_end, hz);
-    const int rc = lockstep_ ? run_lockstep(k_end) : run_realtime();
-    if (rc == kExitRefused) return rc;  // it never flew (--rejoin with nothing to rejoin)
-    // The last status says how the loop ended: at rest after a LAND, or stopped.
-    publish(last_health_ = to_idl(loop_.final_health()), true);
-    keep_record();
+    return true;
+  }
+
+  void linger() {
     // Let reliable readers (the monitor) receive the last samples before the writers go away. A
     // lockstep never waits for the monitor, which may be thousands of steps behind on a loaded
     // host when the agents finish: it gets 30 s (a Ctrl-C ends the wait), real time 2 s.
@@ -300,6 +312,11 @@ class AgentNode {
       acked = truth_w_.flush(0.1) && state_w_.flush(0.1) && (s_.dynamics != Dynamics::quadrotor || actuators_w_.flush(0.1));
     }
     if (!acked) spdlog::warn("agent {}: a reliable reader had not acknowledged the last samples within {:.0f} s", opt_.id, linger_s);
+  }
+
+  /// What the run was like, on stdout: what arrived from whom, what was refused, the
+  /// neighbours lost and back, the loop's counters, latency and lateness (tests read them).
+  void report() {
     const LoopCounters& n = loop_.counters();
     spdlog::info("agent {}: stopped at step {} ({} missed deadlines)", opt_.id, loop_.k(), n.missed);
     {
@@ -344,10 +361,8 @@ class AgentNode {
                   lateness_.quantile(0.99) * 1e6, lateness_.quantile(0.999) * 1e6, lateness_.quantile(1.0) * 1e6);
     }
     std::fflush(stdout);
-    return rc;
   }
 
- private:
   /// Another participant named like this agent's (bsw_agent_<id>) that started before it: its
   /// USER_DATA says when (started_ns=..., wall clock; an equal time goes to the smaller GUID; one
   /// that does not say counts as earlier). With `wait`, first gives discovery kClaimWait_ms to

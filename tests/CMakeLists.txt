@@ -166,3 +166,9 @@ if(BSW_WITH_DDS)
                          PASS_REGULAR_EXPRESSION "tsan: no race")
   endif()
 endif()
+
+# The laws' library alone flies a formation: linked with bearingswarm::laws and Catch2 only (no
+# yaml-cpp, no run folder, no simulator), so a dependency creeping into the laws fails its link.
+add_executable(bsw_laws_test laws/test_laws_alone.cpp)
+target_link_libraries(bsw_laws_test PRIVATE bearingswarm::laws Catch2::Catch2 bsw_flags)
+add_test(NAME core.laws_alone COMMAND bsw_laws_test)
