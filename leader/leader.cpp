@@ -151,15 +151,7 @@ class LeaderNode {
     for (std::int64_t k = k0; k <= k_end; ++k) {
       k_now_.store(k, std::memory_order_relaxed);
       if (lockstep_) {
-        // Stay at most `window` steps ahead of the slowest leader agent that is not lost.
-        std::unique_lock<std::mutex> lock(m_);
-        watch_leader_agents(k);
-        while (slowest() < k - opt_.window) {
-          if (shutdown_requested()) return 130;
-          if (stopped_.size() == leaders_.size()) return 0;
-          cv_.wait_for(lock, std::chrono::milliseconds(50));
-          watch_leader_agents(k);
-        }
+        if (const auto rc = await_leader_agents(k)) return *rc;
       } else {
         if (shutdown_requested()) return 130;
         sleep_until(next);
@@ -177,7 +169,13 @@ class LeaderNode {
         next_record = Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(kScheduleRecordPeriod_s));
       }
     }
-    // Wait (bounded) until the leader agents are done with the last reference.
+    linger(k_end);
+    return shutdown_requested() ? 130 : 0;
+  }
+
+  /// Waits (bounded) until the leader agents are done with the last reference, and lets reliable
+  /// readers take it before the writers go away.
+  void linger(std::int64_t k_end) {
     const auto t0 = Clock::now();
     while (!shutdown_requested() && Clock::now() - t0 < std::chrono::seconds(lockstep_ ? 30 : 2)) {
       {
@@ -187,7 +185,20 @@ class LeaderNode {
       std::this_thread::sleep_for(std::chrono::milliseconds(10));
     }
     for (auto& l : leaders_) l.writer.flush(2.0);
-    return shutdown_requested() ? 130 : 0;
+  }
+
+  /// Lockstep: stays at most `window` steps ahead of the slowest leader agent that is not lost.
+  /// An exit status when the process is to stop instead (a signal, or every leader agent stopped).
+  std::optional<int> await_leader_agents(std::int64_t k) {
+    std::unique_lock<std::mutex> lock(m_);
+    watch_leader_agents(k);
+    while (slowest() < k - opt_.window) {
+      if (shutdown_requested()) return 130;
+      if (stopped_.size() == leaders_.size()) return 0;
+      cv_.wait_for(lock, std::chrono::milliseconds(50));
+      watch_leader_agents(k);
+    }
+    return std::nullopt;
   }
 
   /// --restart: waits (30 s at most) until every leader agent's state has been heard, and a little

@@ -63,7 +63,7 @@ def test_the_reader_finds_functions_and_their_lengths():
 @pytest.mark.parametrize("folder", FOLDERS)
 def test_no_function_of_the_executables_is_longer_than_the_limit(folder):
     long = []
-    for path in sorted((ROOT / folder).glob("*.cpp")):
+    for path in sorted(p for p in (ROOT / folder).iterdir() if p.suffix in (".cpp", ".hpp")):
         for name, start, length in functions(path.read_text()):
             if length > MAX_FUNCTION_LINES:
                 long.append(f"{path.relative_to(ROOT)}:{start} {name}: {length} lines")
