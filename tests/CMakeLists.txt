@@ -45,6 +45,8 @@ set_tests_properties(core.fuzz_scenario PROPERTIES TIMEOUT 1800 RESOURCE_LOCK bs
 set(BSW_TEST_PYTHON /usr/bin/python3 CACHE FILEPATH "Debian's Python 3 with pytest, matplotlib, numpy and PIL")
 set(bsw_pytest ${BSW_TEST_PYTHON} -B -m pytest)
 set(bsw_py ${CMAKE_CURRENT_SOURCE_DIR}/py)
+# A pytest session whose every test skipped exits 77 (tests/py/conftest.py): CTest says "Skipped".
+set(bsw_skip_code 77)
 
 # The executables' own behaviour: exit codes, error messages, the generator, signals.
 add_test(NAME cli.executables COMMAND ${bsw_pytest} ${bsw_py}/test_cli.py --build-dir ${PROJECT_BINARY_DIR})
@@ -131,7 +133,7 @@ if(BSW_WITH_DDS)
   foreach(case class IN ZIP_LISTS bsw_cases bsw_classes)
     add_test(NAME dds.${case} COMMAND ${bsw_pytest} ${bsw_py}/${class}
              --build-dir ${PROJECT_BINARY_DIR} --domain ${bsw_dds_domain})
-    set_tests_properties(dds.${case} PROPERTIES TIMEOUT 900)
+    set_tests_properties(dds.${case} PROPERTIES TIMEOUT 900 SKIP_RETURN_CODE ${bsw_skip_code})
     if(case IN_LIST bsw_realtime_cases)
       set_tests_properties(dds.${case} PROPERTIES RESOURCE_LOCK bsw_realtime)
     elseif(case IN_LIST bsw_cpu_cases)

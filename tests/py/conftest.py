@@ -14,6 +14,11 @@ Every process a test starts (harness.Launcher) gets a process group of its own, 
 deadline; when the test module is done (or a DDS case, which stops its own), every group still
 alive gets SIGTERM, then SIGKILL after a grace period. Waiting is polling for a condition under
 a deadline, never a fixed sleep.
+
+A skip reads as a skip: a session whose tests all skipped exits with SKIP_EXIT_CODE (77), which
+CTest reports as "Skipped" (SKIP_RETURN_CODE, tests/CMakeLists.txt), each reason printed (-rA).
+With BSW_REQUIRE_ALL=1 (CI, as root: .ci/run) a skip is a failure instead: there every test must
+run, a case that lacks root, a namespace or a tool fails saying which.
 """
 import os
 import shutil
@@ -23,6 +28,48 @@ from pathlib import Path
 import pytest
 
 from harness import SOURCE_DIR, Launcher
+
+
+SKIP_EXIT_CODE = 77                  # CTest's SKIP_RETURN_CODE for the pytest cases
+REQUIRE_ALL = os.environ.get("BSW_REQUIRE_ALL") == "1"
+_outcomes = {"passed": 0, "failed": 0, "skipped": 0}
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item, call):
+    """Under BSW_REQUIRE_ALL=1, a skipped test (in its setup or its call) is reported failed,
+    with the skip's reason."""
+    report = (yield).get_result()
+    if REQUIRE_ALL and report.skipped and not hasattr(report, "wasxfail"):
+        reason = report.longrepr[2] if isinstance(report.longrepr, tuple) else str(report.longrepr)
+        reason = reason.removeprefix("Skipped: ")
+        report.outcome = "failed"
+        report.longrepr = f"BSW_REQUIRE_ALL=1: every test must run here, and this one skipped: {reason}"
+
+
+def pytest_runtest_logreport(report):
+    if report.failed:
+        _outcomes["failed"] += 1
+    elif report.skipped:
+        _outcomes["skipped"] += 1
+    elif report.passed and report.when == "call":
+        _outcomes["passed"] += 1
+
+
+def all_skipped():
+    return _outcomes["skipped"] > 0 and _outcomes["passed"] == 0 and _outcomes["failed"] == 0
+
+
+def pytest_sessionfinish(session, exitstatus):
+    """Every test skipped, none passed or failed: the session exits SKIP_EXIT_CODE, not 0."""
+    if exitstatus == pytest.ExitCode.OK and all_skipped():
+        session.exitstatus = SKIP_EXIT_CODE
+
+
+def pytest_terminal_summary(terminalreporter, exitstatus):
+    if exitstatus == pytest.ExitCode.OK and all_skipped():
+        terminalreporter.write_line(f"every test skipped (the reasons above): exit status {SKIP_EXIT_CODE}, "
+                                    "which CTest reports as skipped")
 
 
 def pytest_addoption(parser):
