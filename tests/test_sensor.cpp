@@ -3,9 +3,11 @@
 // dominates it, and its reproducibility.
 #include <catch2/catch.hpp>
 
+#include <array>
 #include <cmath>
 #include <fstream>
 #include <iterator>
+#include <string>
 
 #include "bsw/scenario.hpp"
 #include "bsw/sensor.hpp"
@@ -26,7 +28,7 @@ RigidBodyState at(const Vec3& p, const Vec3& v = Vec3::Zero()) {
 
 }  // namespace
 
-TEST_CASE("Sensor: the default is exact, every step, and draws nothing", "[sensor]") {
+TEST_CASE("Sensor: the default is exact at every step and draws nothing", "[sensor]") {
   Sensor s;
   const RigidBodyState self = at(Vec3(0, 0, 0)), other = at(Vec3(1, 2, 2), Vec3(0.5, 0, 0));
   for (int k = 0; k < 5; ++k) {
@@ -42,34 +44,136 @@ TEST_CASE("Sensor: the default is exact, every step, and draws nothing", "[senso
   CHECK(g.read(Vec3(0.1, 0.2, 0.3)) == Vec3(0.1, 0.2, 0.3));
 }
 
-TEST_CASE("Sensor: each noise has its sigma", "[sensor]") {
+namespace {
+// The mean and standard deviation of n draws (Welford's update: no cancellation).
+class Moments {
+ public:
+  void add(double x) {
+    ++n_;
+    const double d = x - mean_;
+    mean_ += d / n_;
+    m2_ += d * (x - mean_);
+  }
+  long n() const { return n_; }
+  double mean() const { return mean_; }
+  double sd() const { return std::sqrt(m2_ / (n_ - 1)); }
+
+ private:
+  long n_ = 0;
+  double mean_ = 0.0, m2_ = 0.0;
+};
+
+// The bounds for n draws of N(0, sigma^2). The sample mean is N(0, sigma^2 / n). The sample
+// variance s^2 has Var(s^2) = 2 sigma^4 / (n - 1), so s / sigma = 1 + (s^2 / sigma^2 - 1) / 2 has
+// the standard deviation 1 / sqrt(2 (n - 1)). Each bound is five of those standard deviations: a
+// right model fails one check with probability 6e-7 (and every stream is seeded: a pass is a pass
+// on every machine). What they refuse: an offset of c with |c| > 5 sigma / sqrt(n) (plus the
+// sample's own error), and a sigma off by more than 5 / sqrt(2 (n - 1)).
+bool mean_is_zero(const Moments& m, double sigma) { return std::abs(m.mean()) < 5.0 * sigma / std::sqrt(m.n()); }
+bool spread_is(const Moments& m, double sigma) {
+  return std::abs(m.sd() / sigma - 1.0) < 5.0 / std::sqrt(2.0 * (m.n() - 1));
+}
+
+// The noise of each quantity, per axis on which it is drawn: its mean and its spread are checked
+// apart, so that neither an offset nor a wrong sigma hides in a right RMS.
+constexpr double kBearingSigma = 0.01, kRangeSigma = 0.05, kVelocitySigma = 0.02, kAttitudeSigma = 0.02;
+SensorParams noisy_params(double scale = 1.0) {
   SensorParams p;
-  p.bearing_sigma_rad = 0.01;
-  p.range_sigma_m = 0.05;
-  p.velocity_sigma_m_s = 0.02;
-  p.attitude_sigma_rad = 0.02;
+  p.bearing_sigma_rad = kBearingSigma * scale;
+  p.range_sigma_m = kRangeSigma * scale;
+  p.velocity_sigma_m_s = kVelocitySigma * scale;
+  p.attitude_sigma_rad = kAttitudeSigma * scale;
+  return p;
+}
+
+struct NoiseSample {
+  std::array<Moments, 2> bearing;   // the bearing's rotation, on two axes perpendicular to it [rad]
+  Moments range;                    // [m]
+  std::array<Moments, 3> velocity;  // [m/s]
+  std::array<Moments, 3> attitude;  // Q_ij's rotation vector [rad]
+};
+
+// n measurements of a neighbour 5 m away, both at rest and level, their errors per axis;
+// range_offset_m is added to every range (a biased sensor, for the checks' own test).
+NoiseSample sample_noise(const SensorParams& p, int n, double range_offset_m = 0.0) {
   Sensor s(p, 3);
   const RigidBodyState self = at(Vec3(0, 0, 0)), other = at(Vec3(0, 3, 4));
-  const RelativeMeasurement e = sense(self, other);
-  double angle2 = 0.0, range2 = 0.0, vel2 = 0.0, att2 = 0.0;
-  const int n = 20000;
+  const Vec3 g = sense(self, other).bearing_B;  // (0, 0.6, 0.8)
+  const Vec3 u = Vec3::UnitX(), w = g.cross(u);  // two unit axes perpendicular to g, of the test's choosing
+  NoiseSample out;
   for (int k = 0; k < n; ++k) {
     const auto m = s.measure(k, self, other, 0.0);
     REQUIRE(m.has_value());
-    CHECK(std::abs(m->bearing_B.norm() - 1.0) < 1e-12);
-    angle2 += std::pow(std::acos(std::clamp(m->bearing_B.dot(e.bearing_B), -1.0, 1.0)), 2);
-    range2 += std::pow(m->range_m - 5.0, 2);
-    vel2 += m->rel_velocity_B.squaredNorm();
-    att2 += std::pow(2.0 * std::asin(std::min(1.0, m->q_ij.vec().norm())), 2);
+    REQUIRE(std::abs(m->bearing_B.norm() - 1.0) < 1e-12);
+    // The rotation that took g to the measured bearing, as the angle along the direction it moved:
+    // the rotation vector turned by 90 degrees about g, N(0, sigma^2) on every axis of the plane.
+    const Vec3 d = m->bearing_B - m->bearing_B.dot(g) * g;
+    const double angle = std::atan2(d.norm(), m->bearing_B.dot(g));
+    const Vec3 r = d.norm() > 0.0 ? Vec3(angle * d.normalized()) : Vec3::Zero();
+    out.bearing[0].add(r.dot(u));
+    out.bearing[1].add(r.dot(w));
+    out.range.add(m->range_m + range_offset_m - 5.0);
+    for (int i = 0; i < 3; ++i) out.velocity[i].add(m->rel_velocity_B[i]);
+    // Q_ij's rotation vector: the truth is the identity, and the canonical sign has w >= 0.
+    const double vn = m->q_ij.vec().norm();
+    const Vec3 phi = vn > 0.0 ? Vec3(2.0 * std::atan2(vn, m->q_ij.w()) / vn * m->q_ij.vec()) : Vec3::Zero();
+    for (int i = 0; i < 3; ++i) out.attitude[i].add(phi[i]);
   }
-  // Two perpendicular axes of sigma each: the angle's mean square is 2 sigma^2; three for the others.
-  CHECK(std::sqrt(angle2 / n) == Approx(std::sqrt(2.0) * 0.01).epsilon(0.03));
-  CHECK(std::sqrt(range2 / n) == Approx(0.05).epsilon(0.03));
-  CHECK(std::sqrt(vel2 / n) == Approx(std::sqrt(3.0) * 0.02).epsilon(0.03));
-  CHECK(std::sqrt(att2 / n) == Approx(std::sqrt(3.0) * 0.02).epsilon(0.03));
+  return out;
 }
 
-TEST_CASE("Sensor: field of view, rate, latency and dropout", "[sensor]") {
+// Every axis of the sample whose mean or spread is not that of N(0, sigma^2), as "NAME mean X; "
+// or "NAME sd X; " (empty: every axis passes both).
+std::string noise_problems(const NoiseSample& x) {
+  std::string out;
+  const auto judge = [&](const std::string& name, const Moments& m, double sigma) {
+    if (!mean_is_zero(m, sigma)) out += name + " mean " + std::to_string(m.mean()) + "; ";
+    if (!spread_is(m, sigma)) out += name + " sd " + std::to_string(m.sd()) + "; ";
+  };
+  for (int i = 0; i < 2; ++i) judge("bearing[" + std::to_string(i) + "]", x.bearing[i], kBearingSigma);
+  judge("range", x.range, kRangeSigma);
+  for (int i = 0; i < 3; ++i) judge("velocity[" + std::to_string(i) + "]", x.velocity[i], kVelocitySigma);
+  for (int i = 0; i < 3; ++i) judge("attitude[" + std::to_string(i) + "]", x.attitude[i], kAttitudeSigma);
+  return out;
+}
+
+// The biases of count agents' gyros (seeds 1..count as sensor_seed gives them), every axis.
+Moments gyro_biases(const GyroParams& p, int count) {
+  Moments m;
+  for (int id = 1; id <= count; ++id) {
+    const Gyro g(p, sensor_seed(1, id, -1));
+    for (int i = 0; i < 3; ++i) m.add(g.bias()[i]);
+  }
+  return m;
+}
+}  // namespace
+
+TEST_CASE("Sensor: each noise has zero mean and its sigma on every axis", "[sensor]") {
+  const NoiseSample x = sample_noise(noisy_params(), 20000);
+  INFO("range: mean " << x.range.mean() << ", sd " << x.range.sd() << "; bearing[0]: mean " << x.bearing[0].mean()
+                      << ", sd " << x.bearing[0].sd() << "; attitude[2]: mean " << x.attitude[2].mean() << ", sd "
+                      << x.attitude[2].sd());
+  CHECK(noise_problems(x) == "");
+}
+
+TEST_CASE("Sensor: the noise checks refuse an offset of 0.1 sigma and a sigma 20 % off", "[sensor]") {
+  // At n = 20000 the mean's bound is 5 / sqrt(20000) = 0.035 sigma and the spread's
+  // 5 / sqrt(39998) = 2.5 %: an offset of 0.1 sigma is 3 bounds out, a sigma 20 % off 8. (The RMS
+  // of the range with that offset, sqrt(1 + 0.1^2) = 1.005 sigma, is within the 3 % the RMS
+  // alone was allowed.)
+  const NoiseSample offset = sample_noise(noisy_params(), 20000, 0.1 * kRangeSigma);
+  CHECK(noise_problems(offset) == "range mean " + std::to_string(offset.range.mean()) + "; ");
+  const std::string high = noise_problems(sample_noise(noisy_params(1.2), 20000));
+  const std::string low = noise_problems(sample_noise(noisy_params(0.8), 20000));
+  INFO("sigma 1.2: " << high << "\nsigma 0.8: " << low);
+  for (const char* axis : {"bearing[0] sd", "bearing[1] sd", "range sd", "velocity[0] sd", "velocity[1] sd",
+                           "velocity[2] sd", "attitude[0] sd", "attitude[1] sd", "attitude[2] sd"}) {
+    CHECK(high.find(axis) != std::string::npos);
+    CHECK(low.find(axis) != std::string::npos);
+  }
+}
+
+TEST_CASE("Sensor: field of view and rate and latency and dropout", "[sensor]") {
   const RigidBodyState self = at(Vec3(0, 0, 0));
   SECTION("a neighbour behind is outside a 180 degree field of view, one ahead is seen") {
     SensorParams p;
@@ -106,28 +210,50 @@ TEST_CASE("Sensor: field of view, rate, latency and dropout", "[sensor]") {
   }
 }
 
-TEST_CASE("Gyro: a constant bias per agent beside white noise", "[sensor]") {
+TEST_CASE("Gyro: white noise of zero mean and its sigma per axis beside a constant bias per agent", "[sensor]") {
   GyroParams p;
   p.sigma_rad_s = 0.01;
   p.bias_sigma_rad_s = 0.002;
   Gyro g(p, sensor_seed(1, 3, -1));
-  Vec3 mean = Vec3::Zero();
-  double var = 0.0;
+  std::array<Moments, 3> noise;
   const int n = 40000;
   for (int k = 0; k < n; ++k) {
-    const Vec3 r = g.read(Vec3::Zero());
-    mean += r / n;
-    var += (r - g.bias()).squaredNorm() / n;
+    const Vec3 r = g.read(Vec3(0.1, -0.2, 0.3)) - Vec3(0.1, -0.2, 0.3) - g.bias();
+    for (int i = 0; i < 3; ++i) noise[i].add(r[i]);
   }
   CHECK(g.bias().norm() > 0.0);
-  CHECK((mean - g.bias()).norm() < 5.0 * 0.01 / std::sqrt(n) * std::sqrt(3.0));
-  CHECK(std::sqrt(var / 3.0) == Approx(0.01).epsilon(0.03));
+  for (int i = 0; i < 3; ++i) {
+    INFO("axis " << i << ": mean " << noise[i].mean() << ", sd " << noise[i].sd());
+    CHECK(mean_is_zero(noise[i], p.sigma_rad_s));  // the bias is constant: all of the offset is bias()
+    CHECK(spread_is(noise[i], p.sigma_rad_s));
+  }
   // Another agent's gyro has another bias.
   Gyro h(p, sensor_seed(1, 4, -1));
   CHECK((h.bias() - g.bias()).norm() > 1e-6);
 }
 
-TEST_CASE("square_sensors.yaml: every phase within the stated bound, the gyro bias sets the attitude's, the run is its seed's", "[sensor][simulation]") {
+TEST_CASE("Gyro: the biases of 2000 agents have zero mean and bias_sigma and refuse a sigma 20 % off", "[sensor]") {
+  // One bias per agent: its sigma shows only across agents. 2000 agents, 6000 axes: the mean's
+  // bound is 5 / sqrt(6000) = 0.065 bias_sigma, the spread's 5 / sqrt(11998) = 4.6 %, so a
+  // bias_sigma 20 % off is 4 bounds out.
+  GyroParams p;
+  p.sigma_rad_s = 0.01;
+  p.bias_sigma_rad_s = 0.002;
+  const Moments b = gyro_biases(p, 2000);
+  INFO("bias: mean " << b.mean() << ", sd " << b.sd() << " against bias_sigma " << p.bias_sigma_rad_s);
+  CHECK(b.n() == 6000);
+  CHECK(mean_is_zero(b, p.bias_sigma_rad_s));
+  CHECK(spread_is(b, p.bias_sigma_rad_s));
+  // Judged against a bias_sigma 20 % off either way, the same biases fail.
+  CHECK_FALSE(spread_is(b, 1.2 * p.bias_sigma_rad_s));
+  CHECK_FALSE(spread_is(b, 0.8 * p.bias_sigma_rad_s));
+  // The white noise does not enter the bias: drawn with another sigma, the same biases.
+  GyroParams quiet = p;
+  quiet.sigma_rad_s = 0.0;
+  CHECK(gyro_biases(quiet, 2000).sd() == b.sd());
+}
+
+TEST_CASE("square_sensors.yaml: every phase within the stated bound with the gyro bias setting the attitude's and the run its seed's", "[sensor][simulation]") {
   const Scenario s = load_scenario(kDir + "square_sensors.yaml");
   const RunSummary r = simulate(s, {});
   for (const auto& ph : r.phases) {
