@@ -18,7 +18,7 @@
 
 using namespace bsw;
 
-TEST_CASE("Airframe record: every number reads back exactly, and malformed lines are refused with the reason", "[record]") {
+TEST_CASE("Airframe record: every number reads back exactly and malformed lines are refused with the reason", "[record]") {
   AirframeRecord r;
   r.id = 3;
   r.step = 123456789012LL;
@@ -54,7 +54,7 @@ TEST_CASE("Airframe record: every number reads back exactly, and malformed lines
   }
 }
 
-TEST_CASE("Airframe record: the file is replaced whole, and the replacement takes off at rest, level, at its heading", "[record]") {
+TEST_CASE("Airframe record: the file is replaced whole and the replacement takes off at rest and level at its heading", "[record]") {
   const auto dir = std::filesystem::temp_directory_path() / ("bsw_record_" + std::to_string(::getpid()));
   std::filesystem::create_directories(dir);
   const std::string path = (dir / "agent_3.airframe").string();
@@ -84,7 +84,7 @@ TEST_CASE("Airframe record: the file is replaced whole, and the replacement take
   std::filesystem::remove_all(dir);
 }
 
-TEST_CASE("Schedule record: where the leader process's schedule is reads back exactly; malformed lines are refused", "[record]") {
+TEST_CASE("Schedule record: where the leader process's schedule is reads back exactly and malformed lines are refused", "[record]") {
   const ScheduleRecord r{123456789012LL, 98765, true, false, 4294967295u};
   std::string why;
   const auto back = parse_schedule_record(format_schedule_record(r), &why);
@@ -113,7 +113,7 @@ TEST_CASE("Schedule record: where the leader process's schedule is reads back ex
   }
 }
 
-TEST_CASE("ReferenceGenerator: the schedule step stops while held; a restart from a record continues it", "[record][reference]") {
+TEST_CASE("ReferenceGenerator: the schedule step stops while held and a restart from a record continues it", "[record][reference]") {
   const Scenario s = load_scenario(std::string(BSW_SOURCE_DIR) + "/scenarios/square.yaml");
   const double hz = s.rates.control_hz;
   ReferenceGenerator gen(s.schedule, hz);
@@ -158,7 +158,7 @@ TEST_CASE("restart_schedule_step: the held tick is where the decelerated referen
   CHECK(restart_schedule_step({10000, 7000, true, true}, hz) == 7000);
 }
 
-TEST_CASE("AgentRuntime::take_off_again: at rest and level where it is, heading kept, nothing held", "[record][runtime]") {
+TEST_CASE("AgentRuntime::take_off_again: at rest and level where it is with its heading and nothing held", "[record][runtime]") {
   // A follower of the square flown alone for 2 s from its seeded start (its neighbours' data never
   // arrive: it coasts, then holds), then taken off again, as a process that was stopped rejoins.
   const Scenario s = load_scenario(std::string(BSW_SOURCE_DIR) + "/scenarios/square.yaml");

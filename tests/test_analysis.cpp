@@ -68,7 +68,7 @@ double dense_nu_min(const Scenario& s) {
 
 }  // namespace
 
-TEST_CASE("analyse(square.yaml): the numbers, each against its own computation", "[analysis]") {
+TEST_CASE("analyse(square.yaml): the numbers each against its own computation", "[analysis]") {
   // GIVEN square.yaml as the loader alone reads it: no checks yet.
   const Scenario parsed = read_scenario(read(kSquare), "square.yaml");
   CHECK(parsed.shape_W0.empty());
@@ -116,7 +116,7 @@ TEST_CASE("analyse(square.yaml): the numbers, each against its own computation",
   CHECK(parsed.warnings.size() == 1);
 }
 
-TEST_CASE("load_scenario = the loader, then the analysis: the same checks and target", "[analysis]") {
+TEST_CASE("load_scenario = the loader then the analysis: the same checks and target", "[analysis]") {
   const Scenario loaded = load_scenario(kSquare);
   const Analysis a = analyse(read_scenario(read(kSquare), kSquare));
   CHECK(loaded.checks.ff_lag_s == a.checks.ff_lag_s);
@@ -165,7 +165,7 @@ TEST_CASE("feedforward_check and attitude_sync_check on their own", "[analysis]"
   CHECK(c.slow_rate == Approx(attitude_sync_slow_rate(1.0, 4.0, ev(0))).epsilon(1e-9));
 }
 
-TEST_CASE("Errors refuse, warnings do not: every error in check order, loading names the first", "[analysis]") {
+TEST_CASE("Errors refuse and warnings do not: every error in check order and loading names the first", "[analysis]") {
   // At 2 Hz with k_p = 2, k_v = 0.5 both the feed-forward lag (2 s > 0.25 s) and the held torque
   // (h k_w lambda_max = 0.5 * 10 * 5 = 25) diverge: two errors, the lag first.
   std::string t = square_with("rates: {control_hz: 1000, integration_hz: 1000, log_hz: 100}",

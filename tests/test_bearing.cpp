@@ -37,7 +37,7 @@ Eigen::VectorXd stack(const std::vector<Vec3>& p) {
 
 }  // namespace
 
-TEST_CASE("The paper's square (K4) is infinitesimally bearing rigid and unique given leaders 1, 2", "[bearing]") {
+TEST_CASE("The paper's square (K4) is infinitesimally bearing rigid and unique given leaders 1 and 2", "[bearing]") {
   const Graph g = complete(4);
   const std::vector<Vec3> b = bearings_of(g, kSquare);
   const RigidityResult r = bearing_rigidity(g, b);
@@ -79,7 +79,7 @@ TEST_CASE("Lemma 1: a follower whose bearings are collinear has a singular xi_i"
   CHECK(std::abs(xi_matrix(g, b, 2).determinant()) < 1e-15);
 }
 
-TEST_CASE("Bearing Laplacian: B (1 (x) I) = 0, B p* = 0, unchanged by translation and scaling", "[bearing]") {
+TEST_CASE("Bearing Laplacian: B (1 (x) I) = 0 and B p* = 0 unchanged by translation and scaling", "[bearing]") {
   SplitMix64 r(21);
   for (int trial = 0; trial < 20; ++trial) {
     const int n = 4 + trial % 5;

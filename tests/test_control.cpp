@@ -146,7 +146,7 @@ TEST_CASE("Law (22) in the formation frame equals the world-frame law for tilted
   }
 }
 
-TEST_CASE("Missing neighbours: (22) and (34) over the rest with xi_i recomputed, or the hold when their bearings are collinear", "[control]") {
+TEST_CASE("Missing neighbours: (22) and (34) over the rest with xi_i recomputed or the hold when their bearings are collinear", "[control]") {
   // GIVEN a follower with four neighbours whose desired bearings are +x, +y, -x, +z (in F), every
   // agent tilted and turned to a common heading psi, and nonzero relative positions, velocities,
   // accelerations, attitudes and rates for every neighbour, including the ones marked missing
@@ -286,7 +286,7 @@ TEST_CASE("Theorem 1: follower errors decay at the slow root of s^2 + k_v s + k_
   CHECK(e30 < 1e-3);
 }
 
-TEST_CASE("Theorem 2: synchronization alone makes attitudes and rates agree, V never increases", "[control][theorem2]") {
+TEST_CASE("Theorem 2: synchronization alone makes attitudes and rates agree and V never increases", "[control][theorem2]") {
   // GIVEN 5 heterogeneous rigid bodies on a weighted ring with chords, random attitudes and rates,
   // driven only by (34) (no leader tracking)
   SplitMix64 r(41);
@@ -575,7 +575,7 @@ TEST_CASE("A frozen reference keeps the pose and is at rest", "[reference]") {
   CHECK(z.domega_D == Vec3::Zero());
 }
 
-TEST_CASE("A leader with missing neighbours says degraded, and still tracks its reference", "[control]") {
+TEST_CASE("A leader with missing neighbours says degraded and still tracks its reference", "[control]") {
   // GIVEN a leader with two neighbours and a reference 1 m ahead
   const ControllerParams p = make_params(Role::leader, Mat3::Identity(), {0.5, 2.0, 1.0}, {1.0, 10.0}, {1.0, 10.0},
                                          {Vec3(1, 0, 0), Vec3(0, 1, 0)}, {1, 1});
@@ -598,7 +598,7 @@ TEST_CASE("A leader with missing neighbours says degraded, and still tracks its 
   }
 }
 
-TEST_CASE("Rotating-frame terms: a rigidly turning formation gets exactly its own acceleration, (22) does not", "[control][rotating]") {
+TEST_CASE("Rotating-frame terms: a rigidly turning formation gets exactly its own acceleration and (22) does not", "[control][rotating]") {
   // A follower and three neighbours on a formation turning about the world z axis through the
   // origin at Omega = 0.3 rad/s, speeding up at 0.05 rad/s^2; level agents, heading 0 (F = W).
   const Vec3 omega(0, 0, 0.3), omega_dot(0, 0, 0.05);
@@ -637,7 +637,7 @@ TEST_CASE("Rotating-frame terms: a rigidly turning formation gets exactly its ow
   CHECK(follower_accel_F(params, own, nbrs, HoldMode::coast, &status) == follower_accel_F(p22, own, nbrs, HoldMode::coast, &status));
 }
 
-TEST_CASE("Attitude feed-forward: a follower among neighbours that turn ever faster takes their angular acceleration, with no synchronization error", "[control][rotating]") {
+TEST_CASE("Attitude feed-forward: a follower among neighbours that turn ever faster takes their angular acceleration with no synchronization error", "[control][rotating]") {
   // Three neighbours at the follower's attitude and body rate, each accelerating at alpha: (34)
   // alone asks nothing (no error), the feed-forward asks alpha itself; a neighbour whose attitude
   // differs contributes its acceleration taken into B_i.
@@ -700,7 +700,7 @@ TEST_CASE("Attitude feed-forward: the runtime estimates a neighbour's angular ac
   }
 }
 
-TEST_CASE("Rotating-frame terms: the square's 90 degree turn keeps its bearings within about 1e-2, against 0.37 under (22)", "[simulation][rotating]") {
+TEST_CASE("Rotating-frame terms: the square's 90 degree turn keeps its bearings within about 1e-2 against 0.37 under (22)", "[simulation][rotating]") {
   Scenario s = load_scenario(std::string(BSW_SOURCE_DIR) + "/scenarios/square.yaml");
   const auto worst_in_turn = [](const Scenario& sc) { return fly_worst(sc, 150.0, 180.0).worst; };
   const double paper = worst_in_turn(s);
@@ -722,7 +722,7 @@ TEST_CASE("Rotating-frame terms: the square's 90 degree turn keeps its bearings 
   CHECK(r.phases[4].max_bearing_error_end < 2e-5);
 }
 
-TEST_CASE("Waypoints: the square flies a slalom through them and comes to rest at the last, its bearings within 2e-4 with both extensions", "[simulation][rotating][path]") {
+TEST_CASE("Waypoints: the square flies a slalom through them and comes to rest at the last with its bearings within 2e-4 under both extensions", "[simulation][rotating][path]") {
   Scenario s = load_scenario(std::string(BSW_SOURCE_DIR) + "/scenarios/waypoints.yaml");
   REQUIRE(s.schedule.path.shape == Path::Shape::waypoints);
   const RunSummary r = simulate(s, {});
@@ -767,7 +767,7 @@ TEST_CASE("Rotating-frame terms and the attitude feed-forward on the quadrotor: 
   for (const PhaseResult& ph : r.phases) CHECK(ph.max_bearing_error_end < 1e-3);
 }
 
-TEST_CASE("Rotating-frame terms on curved paths: the circle and the figure eight keep their bearings, (22) lags by 0.2-0.4", "[simulation][rotating][path]") {
+TEST_CASE("Rotating-frame terms on curved paths: the circle and the figure eight keep their bearings where (22) lags by 0.2-0.4", "[simulation][rotating][path]") {
   Scenario c = load_scenario(std::string(BSW_SOURCE_DIR) + "/scenarios/circle.yaml");
   const RunSummary rc = simulate(c, {});
   CHECK(rc.pass());

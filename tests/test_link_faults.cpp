@@ -65,7 +65,7 @@ const PhaseResult& phase(const RunSummary& r, const std::string& name) {
 }
 }  // namespace
 
-TEST_CASE("Independent losses: the rate asked for, no memory, the same from the same seed in any order", "[link][faults]") {
+TEST_CASE("Independent losses: the rate asked for with no memory and the same from the same seed in any order", "[link][faults]") {
   const LossStats st = stats(LossProcess(faults(0.3), 7), 200000);
   CHECK(st.fraction == Approx(0.3).margin(0.005));    // 5 sigma
   CHECK(st.after_loss == Approx(0.3).margin(0.01));   // independent of the step before
@@ -82,7 +82,7 @@ TEST_CASE("Independent losses: the rate asked for, no memory, the same from the 
   CHECK_FALSE(LossProcess(faults(0.0), 7).lost(3));
 }
 
-TEST_CASE("Bursts: the long-run rate asked for, in runs of the mean length asked for, decided by the step", "[link][faults]") {
+TEST_CASE("Bursts: the long-run rate asked for in runs of the mean length asked for and decided by the step", "[link][faults]") {
   const LossStats st = stats(LossProcess(faults(0.3, 5.0), 11), 400000);
   CHECK(st.fraction == Approx(0.3).margin(0.02));
   CHECK(st.mean_burst == Approx(5.0).margin(0.25));
@@ -103,7 +103,7 @@ TEST_CASE("Bursts: the long-run rate asked for, in runs of the mean length asked
   CHECK(jumping.lost(2999 - 100));
 }
 
-TEST_CASE("Delay: a sample is usable from delay_periods after it was sent, until max_age_periods", "[link][faults]") {
+TEST_CASE("Delay: a sample is usable from delay_periods after it was sent until max_age_periods", "[link][faults]") {
   LinkParams p;
   p.max_age_periods = 5;
   p.faults = faults(0.0, 0.0, 2);
@@ -127,7 +127,7 @@ TEST_CASE("Delay: a sample is usable from delay_periods after it was sent, until
   CHECK_FALSE(l.use(16).has_value());
 }
 
-TEST_CASE("A lossy link loses a sample of either stream on its own; the data used is the newest kept", "[link][faults]") {
+TEST_CASE("A lossy link loses a sample of either stream on its own and the data used is the newest kept", "[link][faults]") {
   LinkParams p;
   p.faults = faults(0.5);
   Link l(p, 99);
@@ -153,7 +153,7 @@ TEST_CASE("A lossy link loses a sample of either stream on its own; the data use
   CHECK(used / 2000.0 == Approx(0.25).margin(0.04));
 }
 
-TEST_CASE("Link faults are validated in the scenario and on the command line, and move the analysis", "[link][faults][scenario]") {
+TEST_CASE("Link faults are validated in the scenario and on the command line and move the analysis", "[link][faults][scenario]") {
   LinkParams p;
   CHECK_FALSE(link_problem(p).has_value());
   p.faults.drop = 1.0;
@@ -192,7 +192,7 @@ TEST_CASE("Link faults are validated in the scenario and on the command line, an
   CHECK(link_seed(1, 1, 2) != link_seed(2, 1, 2));
 }
 
-TEST_CASE("The square under link faults: every phase passes, converging more slowly within the bound stated", "[link][faults][simulation]") {
+TEST_CASE("The square under link faults: every phase passes and converges more slowly within the bound stated", "[link][faults][simulation]") {
   // README, "Faults on the links". The bound: with up to 30 % of the samples lost (independently,
   // or in bursts of up to 20 samples on average) or a delay of up to max_age_periods (5), every
   // phase passes; the rotation phase's end error (the turn's lag) stays within 1.35 times the
@@ -225,7 +225,7 @@ TEST_CASE("The square under link faults: every phase passes, converging more slo
   CHECK_FALSE(phase(heavy, "scale_up").pass());
 }
 
-TEST_CASE("The analysis warns of a link delay before it breaks a formation, and refuses at the break", "[link][faults][analysis]") {
+TEST_CASE("The analysis warns of a link delay before it breaks a formation and refuses at the break", "[link][faults][analysis]") {
   // A stiff square (k_p = 20, k_v = 0.4: k_v/k_p = 20 ms) whose link delay grows a period at a
   // time: the feed-forward lag (1 + d) h / nu_min = 4 ms (1 + d). Each delay flown 60 s, analysis
   // bypassed; "lost": the final bearing error above 0.1.
@@ -261,7 +261,7 @@ TEST_CASE("The analysis warns of a link delay before it breaks a formation, and 
   CHECK(first_refused <= first_lost);
 }
 
-TEST_CASE("In-process snapshots: a perfect link keeps the pointers, a faulty one copies and loses", "[link][faults]") {
+TEST_CASE("In-process snapshots: a perfect link keeps the pointers and a faulty one copies and loses", "[link][faults]") {
   std::vector<RigidBodyState> x(1);
   std::vector<NeighborBroadcast> m(1);
   Link perfect;
@@ -301,7 +301,7 @@ TEST_CASE("In-process snapshots: a perfect link keeps the pointers, a faulty one
   CHECK(kept / 400.0 == Approx(0.5).margin(0.08));  // the truth of step k itself survives half the time
 }
 
-TEST_CASE("A follower that hears nobody coasts for kCoastLimit_s, then brakes to hover", "[link][hold]") {
+TEST_CASE("A follower that hears nobody coasts for kCoastLimit_s then brakes to hover", "[link][hold]") {
   // GIVEN follower 3 of the square flying at 1 m/s along x, whose links deliver nothing at all
   const Scenario s = load_scenario(std::string(BSW_SOURCE_DIR) + "/scenarios/square.yaml");
   const int index = s.index_of(3);
@@ -349,7 +349,7 @@ std::string refusal(const std::string& scenario, const std::string& link_yaml) {
 }
 }  // namespace
 
-TEST_CASE("link.edges: a link's own faults, by direction, in every agent's runtime; refused when wrong", "[link][faults]") {
+TEST_CASE("link.edges: a link's own faults by direction in every agent's runtime and refused when wrong", "[link][faults]") {
   const std::string edges =
       "link:\n  drop: 0.1\n  edges:\n"
       "    - {between: [1, 3], drop: 0.6, burst_length: 8}\n"

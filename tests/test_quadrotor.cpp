@@ -77,7 +77,7 @@ struct Flight {
 
 }  // namespace
 
-TEST_CASE("Quadrotor: hover is an equilibrium, thrust m g and zero torque", "[quadrotor]") {
+TEST_CASE("Quadrotor: hover is an equilibrium with thrust m g and zero torque", "[quadrotor]") {
   const AirframeParams a = quad_params(0.02);
   const Vec3 f = limited_thrust_vector_F(a.quadrotor, a.mass_kg, Vec3::Zero());
   CHECK((f - Vec3(0, 0, -kMass * kGravity)).norm() < 1e-15);
@@ -117,7 +117,7 @@ TEST_CASE("Quadrotor: a step in the desired acceleration is tracked with its sig
   }
 }
 
-TEST_CASE("Quadrotor: the demand never exceeds the tilt limit or the thrust range, nor turns NaN", "[quadrotor]") {
+TEST_CASE("Quadrotor: the demand never exceeds the tilt limit or the thrust range nor turns NaN", "[quadrotor]") {
   const AirframeParams a = quad_params();
   const double inf = std::numeric_limits<double>::infinity(), nan = std::numeric_limits<double>::quiet_NaN();
   for (const Vec3& u : {Vec3(1e6, -1e6, 1e6), Vec3(1e6, 0, -1e6), Vec3(0, 0, 50.0), Vec3(30, 0, 0), Vec3(inf, 0, 0),
@@ -215,7 +215,7 @@ TEST_CASE("Quadrotor: Q and -Q give the same command", "[quadrotor]") {
   }
 }
 
-TEST_CASE("Quadrotor: heading_rate is the derivative of the heading, at any tilt and rate", "[quadrotor]") {
+TEST_CASE("Quadrotor: heading_rate is the derivative of the heading at any tilt and rate", "[quadrotor]") {
   SplitMix64 r(3);
   for (int trial = 0; trial < 50; ++trial) {
     const Quat q = random_quat(r, 1.2);
@@ -246,7 +246,7 @@ TEST_CASE("Quadrotor: the square flies every phase of the four cases below 1e-2"
   CHECK(r.pass());
 }
 
-TEST_CASE("Quadrotor: under tight limits the airframe stays within them, the demands saturate, nothing winds up", "[quadrotor][simulation][runfolder]") {
+TEST_CASE("Quadrotor: under tight limits the airframe stays within them and the demands saturate with nothing wound up", "[quadrotor][simulation][runfolder]") {
   // square_quadrotor.yaml with a 4 degree tilt, 7.7 to 8.0 N of thrust (hover: 7.85 N) and
   // 5 N m of torque: the acquisition's demands saturate the tilt and the torque for a second.
   std::string text = test::shipped_scenario("square_quadrotor.yaml");

@@ -31,7 +31,7 @@ Vec3 random_vec(SplitMix64& r) { return {r.normal(), r.normal(), r.normal()}; }
 constexpr int kTrials = 500;
 }  // namespace
 
-TEST_CASE("Hamilton product: Q (x) Q^-1 = identity, associativity, unit norm", "[quaternion]") {
+TEST_CASE("Hamilton product: Q (x) Q^-1 = identity with associativity and unit norm", "[quaternion]") {
   SplitMix64 r(11);
   for (int k = 0; k < kTrials; ++k) {
     const Quat a = random_quat(r), b = random_quat(r), c = random_quat(r);
@@ -48,7 +48,7 @@ TEST_CASE("Hamilton product: Q (x) Q^-1 = identity, associativity, unit norm", "
   }
 }
 
-TEST_CASE("R(Q) of eq. (5) is orthonormal, maps world to body, and R(Q_ij) = R(Q_i) R(Q_j)^T", "[quaternion]") {
+TEST_CASE("R(Q) of eq. (5) is orthonormal and maps world to body and R(Q_ij) = R(Q_i) R(Q_j)^T", "[quaternion]") {
   SplitMix64 r(12);
   for (int k = 0; k < kTrials; ++k) {
     const Quat qi = random_quat(r), qj = random_quat(r);
@@ -79,7 +79,7 @@ TEST_CASE("Canonical sign: Q and -Q give the same relative attitude", "[quaterni
   }
 }
 
-TEST_CASE("S(x) is the cross product, T(Q) gives the Hamilton kinematics 1/2 Q (x) (w, 0)", "[quaternion]") {
+TEST_CASE("S(x) is the cross product and T(Q) gives the Hamilton kinematics 1/2 Q (x) (w 0)", "[quaternion]") {
   SplitMix64 r(14);
   for (int k = 0; k < kTrials; ++k) {
     const Vec3 x = random_vec(r), y = random_vec(r);
@@ -116,7 +116,7 @@ TEST_CASE("Heading frame: q_WB = q_WF (x) q_FB with q_WF about z and a tilt with
   }
 }
 
-TEST_CASE("Roll, pitch, yaw round trip (ZYX)", "[quaternion]") {
+TEST_CASE("Roll pitch yaw round trip (ZYX)", "[quaternion]") {
   SplitMix64 r(16);
   for (int k = 0; k < kTrials; ++k) {
     const double roll = r.uniform(-3.0, 3.0), pitch = r.uniform(-1.5, 1.5), yaw = r.uniform(-3.0, 3.0);
@@ -126,7 +126,7 @@ TEST_CASE("Roll, pitch, yaw round trip (ZYX)", "[quaternion]") {
   }
 }
 
-TEST_CASE("Projection P_x: symmetric, idempotent, null space span{x}, eigenvalues {0, 1, 1}", "[bearing]") {
+TEST_CASE("Projection P_x: symmetric and idempotent with null space span{x} and eigenvalues {0 1 1}", "[bearing]") {
   SplitMix64 r(17);
   for (int k = 0; k < kTrials; ++k) {
     const Vec3 x = random_vec(r) * r.uniform(0.1, 10.0);
@@ -139,7 +139,7 @@ TEST_CASE("Projection P_x: symmetric, idempotent, null space span{x}, eigenvalue
   }
 }
 
-TEST_CASE("Group properties: identity, inverse of a product, R a homomorphism, Q and -Q one rotation", "[quaternion]") {
+TEST_CASE("Group properties: identity and inverse of a product with R a homomorphism and Q and -Q one rotation", "[quaternion]") {
   SplitMix64 r(18);
   for (int k = 0; k < kTrials; ++k) {
     const Quat a = random_quat(r), b = random_quat(r), c3 = random_quat(r);
@@ -173,7 +173,7 @@ TEST_CASE("Group properties: identity, inverse of a product, R a homomorphism, Q
   }
 }
 
-TEST_CASE("Exp is a one-parameter group, and extrapolate is its flow: x(a + b) = x(a) then b", "[quaternion][dynamics]") {
+TEST_CASE("Exp is a one-parameter group and extrapolate is its flow: x(a + b) = x(a) then b", "[quaternion][dynamics]") {
   // The core has no quaternion exp/log of its own; dynamics' extrapolate applies q (x) Exp(omega dt),
   // so the flow property stands in for manif's and Sophus' exp/log round trip.
   SplitMix64 r(19);
@@ -195,7 +195,7 @@ TEST_CASE("Exp is a one-parameter group, and extrapolate is its flow: x(a + b) =
   }
 }
 
-TEST_CASE("Quaternion rates against central finite differences: Q_dot, R(Q)_dot and the relative kinematics (9)-(10)", "[quaternion]") {
+TEST_CASE("Quaternion rates against central finite differences: Q_dot and R(Q)_dot and the relative kinematics (9)-(10)", "[quaternion]") {
   // Along Q(t) = Q_0 (x) Exp(omega t), the exact solution of Q_dot = 1/2 Q (x) (omega, 0) for a
   // constant body rate, at random times. Central differences with h = 1e-5: truncation
   // h^2/6 |d3Q/dt3| <= h^2/6 (|omega|/2)^3 < 2e-10 for |omega| < 5 (< 3e-9 for R, whose third

@@ -26,7 +26,7 @@ RigidBodyState honest_state() {
 }
 }  // namespace
 
-TEST_CASE("every field of a state, a broadcast and a reference is checked for NaN and infinity", "[sample_check]") {
+TEST_CASE("every field of a state and a broadcast and a reference is checked for NaN and infinity", "[sample_check]") {
   REQUIRE_FALSE(check_value(honest_state()).has_value());
   for (double bad : {kNaN, kInf, -kInf}) {
     for (int field = 0; field < 4; ++field) {
@@ -57,7 +57,7 @@ TEST_CASE("every field of a state, a broadcast and a reference is checked for Na
   REQUIRE_FALSE(check_value(NeighborBroadcast{}).has_value());
 }
 
-TEST_CASE("an actuator sample: finite numbers, a thrust not negative, a tilt from 0 to pi", "[sample_check]") {
+TEST_CASE("an actuator sample: finite numbers with a thrust not negative and a tilt from 0 to pi", "[sample_check]") {
   ActuatorSample a;
   a.applied.thrust_N = a.demand.thrust_N = 7.8;
   a.tilt_rad = 0.3;
@@ -84,7 +84,7 @@ TEST_CASE("an actuator sample: finite numbers, a thrust not negative, a tilt fro
   CHECK_FALSE(check_value(b).has_value());
 }
 
-TEST_CASE("a quaternion off unit norm by more than 1e-6 is rejected, one within it passes", "[sample_check]") {
+TEST_CASE("a quaternion off unit norm by more than 1e-6 is rejected and one within it passes", "[sample_check]") {
   RigidBodyState x = honest_state();
   x.q_WB.coeffs() *= 1.0 + 0.9e-6;
   REQUIRE_FALSE(check_value(x).has_value());
@@ -101,7 +101,7 @@ TEST_CASE("a quaternion off unit norm by more than 1e-6 is rejected, one within 
   REQUIRE(check_value(LeaderReference{}, -1.0) == Reject::invalid_value);
 }
 
-TEST_CASE("the header: sender, step window, stamp", "[sample_check]") {
+TEST_CASE("the header: sender and step window and stamp", "[sample_check]") {
   const double hz = 200.0;
   const StepWindow w = window_around(1000, hz, 42000);
   REQUIRE(w.first == 1000 - 200);
@@ -150,7 +150,7 @@ TEST_CASE("the header: sender, step window, stamp", "[sample_check]") {
   }
 }
 
-TEST_CASE("rejections are counted by cause, the first of each cause says so", "[sample_check]") {
+TEST_CASE("rejections are counted by cause and the first of each cause says so", "[sample_check]") {
   RejectCounts n;
   REQUIRE(n.describe() == "none");
   REQUIRE(n.add(Reject::stamp));
@@ -185,7 +185,7 @@ TEST_CASE("every sample the in-process square produces passes the check", "[samp
   REQUIRE(checked == 4 * k_end);
 }
 
-TEST_CASE("a receiver's window: its own step in lockstep, the common grid's in real time", "[sample_check]") {
+TEST_CASE("a receiver's window: its own step in lockstep and the common grid's in real time", "[sample_check]") {
   const double hz = 50.0;
   REQUIRE((receiver_window(true, 1000, hz, 7500, 0.0, 0.0).first == 936 && receiver_window(true, 1000, hz, 7500, 0.0, 0.0).last == 1064));
   REQUIRE((receiver_window(true, -1, hz, 7500, 0.0, 0.0).first == 0 && receiver_window(true, -1, hz, 7500, 0.0, 0.0).last == 7500));

@@ -102,7 +102,7 @@ TEST_CASE("square.yaml has Table 1's parameters and the times of Section 4", "[s
   }
 }
 
-TEST_CASE("square.yaml: the attitude synchronization check uses its graph (K4, leaders 1 and 2)", "[scenario][theorem2]") {
+TEST_CASE("square.yaml: the attitude synchronization check uses its graph (K4 with leaders 1 and 2)", "[scenario][theorem2]") {
   // L + D of K4 grounded at the two leaders with weight k_q(leaders) / k_q = 1: its smallest
   // eigenvalue is (5 - sqrt 17) / 2 (mode (a, a, b, b)); the slow root of s^2 + 10 mu s + mu / 2
   // is 0.050583581977586640538 1/s (mpmath), not the graph-free k_q / (2 k_w) = 0.05.
@@ -214,7 +214,7 @@ TEST_CASE("Refused: a follower with a singular xi_i (collinear bearings)", "[sce
   refused(t, {"agents[2]", "follower 3", "singular xi_i", "collinear"});
 }
 
-TEST_CASE("Refused: inertia not positive definite, mass not positive", "[scenario][refuse]") {
+TEST_CASE("Refused: inertia not positive definite or mass not positive", "[scenario][refuse]") {
   refused(square_with("  - {id: 3, role: follower}", "  - {id: 3, role: follower, inertia: [[1, 0, 0], [0, -1, 0], [0, 0, 1]]}"),
           {"agents[2].inertia", "not positive definite"});
   refused(square_with("  - {id: 3, role: follower}", "  - {id: 3, role: follower, inertia: [[1, 0.5, 0], [0, 1, 0], [0, 0, 1]]}"),
@@ -260,7 +260,7 @@ TEST_CASE("Refused: other malformed input", "[scenario][refuse]") {
   CHECK_THROWS_WITH(load_scenario("/nonexistent/x.yaml"), Catch::Contains("/nonexistent/x.yaml: cannot open"));
 }
 
-TEST_CASE("Refused with a message, not an escaped yaml-cpp exception: what the fuzzer found", "[scenario][refuse][fuzz]") {
+TEST_CASE("Refused with a message and not an escaped yaml-cpp exception: what the fuzzer found", "[scenario][refuse][fuzz]") {
   // core.fuzz_scenario's first two findings: a list as a mapping key, a seed that is an integer
   // but not a uint64 (yaml-cpp's bad conversion used to leave the loader).
   refused(square_with("  - {id: 1, role: leader, target: [0.0, 0.0, 0.0]}", "  - {id: 1, role: leader, [0.0, 0.0, 1.0]}"),
