@@ -105,6 +105,32 @@ def test_the_scripts_say_how_to_use_them(launcher, script):
     assert p.returncode == 0 and "scripts/" + script in p.output(), p.output()
 
 
+def test_simulate_sh_help_lists_no_build_and_the_simulators_options(launcher):
+    p = launcher.run("help_simulate_sh", [SOURCE_DIR / "scripts" / "simulate.sh", "--help"], timeout=30)
+    assert p.returncode == 0, p.output()
+    assert "scripts/simulate.sh SCENARIO" in p.output() and "--no-build" in p.output() and "--no-report" in p.output()
+    assert "--duration" in p.output(), p.output()   # bsw_simulate's own --help follows
+
+
+def test_simulate_sh_no_build_runs_the_simulator_as_it_is(launcher, build_dir, source_dir, workdir):
+    # A build folder with nothing but the simulator in it: building there would configure a new
+    # build (CMakeCache.txt, configure.log); --no-build runs the simulator and leaves it as it was.
+    fake = workdir / "prebuilt"
+    (fake / "sim").mkdir(parents=True)
+    (fake / "sim" / "bsw_simulate").symlink_to(build_dir / "sim" / "bsw_simulate")
+    p = launcher.run("simulate_sh_no_build", ["env", f"BUILD_DIR={fake}", SOURCE_DIR / "scripts" / "simulate.sh",
+                                              source_dir / "scenarios" / "square.yaml", "--no-build", "--no-report",
+                                              "--out", workdir / "nobuild", "--duration", 1, "-q"], timeout=60)
+    assert p.returncode == 1, p.output()   # 1 s: no phase reached, the final error fails
+    assert read_summary(workdir / "nobuild")["outcome"] == "completed"
+    assert sorted(x.name for x in fake.iterdir()) == ["sim"], "simulate.sh --no-build built"
+    missing = launcher.run("simulate_sh_no_build_missing", ["env", f"BUILD_DIR={workdir / 'empty'}",
+                                                            SOURCE_DIR / "scripts" / "simulate.sh",
+                                                            source_dir / "scenarios" / "square.yaml", "--no-build"],
+                           timeout=30)
+    assert missing.returncode == 2 and "--no-build" in missing.output() and "no such executable" in missing.output()
+
+
 @pytest.mark.parametrize("exe", sorted(DDS_EXECUTABLES))
 @pytest.mark.parametrize("qos", ["malformed", "without_a_profile"])
 def test_a_qos_file_that_does_not_load_or_lacks_a_profile_is_refused_with_exit_2(launcher, build_dir, source_dir, workdir,
