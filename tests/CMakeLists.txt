@@ -69,6 +69,11 @@ set_tests_properties(runfolder.format PROPERTIES TIMEOUT 300)
 add_test(NAME report.figures_and_errors COMMAND ${bsw_pytest} ${bsw_py}/test_report.py --build-dir ${PROJECT_BINARY_DIR})
 set_tests_properties(report.figures_and_errors PROPERTIES TIMEOUT 300 RESOURCE_LOCK bsw_cpu)
 
+# Every shipped scenario (scenarios/*.yaml) flown in process to its end, each phase judged.
+add_test(NAME scenarios.every_shipped_scenario COMMAND ${bsw_pytest} ${bsw_py}/test_scenarios.py
+         --build-dir ${PROJECT_BINARY_DIR})
+set_tests_properties(scenarios.every_shipped_scenario PROPERTIES TIMEOUT 600 LABELS quick)
+
 # The installed package works for a project that builds on the core.
 add_test(NAME package.find_package COMMAND ${bsw_pytest} ${bsw_py}/test_package.py --build-dir ${PROJECT_BINARY_DIR})
 set_tests_properties(package.find_package PROPERTIES TIMEOUT 300)
