@@ -53,7 +53,7 @@ set(bsw_skip_code 77)
 
 # The executables' own behaviour: exit codes, error messages, the generator, signals.
 add_test(NAME cli.executables COMMAND ${bsw_pytest} ${bsw_py}/test_cli.py --build-dir ${PROJECT_BINARY_DIR})
-set_tests_properties(cli.executables PROPERTIES TIMEOUT 300)
+set_tests_properties(cli.executables PROPERTIES TIMEOUT 300 LABELS quick)
 
 # Two bsw_simulate processes write the same run folder, byte for byte.
 add_test(NAME sim.determinism_across_processes COMMAND ${bsw_pytest} ${bsw_py}/test_determinism.py
@@ -63,7 +63,7 @@ set_tests_properties(sim.determinism_across_processes PROPERTIES TIMEOUT 300)
 # The run-folder format: the C++ writer's headers and version are the Python reader's
 # (scripts/bsw_runfolder.py) and README.md's.
 add_test(NAME runfolder.format COMMAND ${bsw_pytest} ${bsw_py}/test_runfolder.py --build-dir ${PROJECT_BINARY_DIR})
-set_tests_properties(runfolder.format PROPERTIES TIMEOUT 300)
+set_tests_properties(runfolder.format PROPERTIES TIMEOUT 300 LABELS quick)
 
 # The plots and the report of a run folder (scripts/report.py).
 add_test(NAME report.figures_and_errors COMMAND ${bsw_pytest} ${bsw_py}/test_report.py --build-dir ${PROJECT_BINARY_DIR})
@@ -91,7 +91,7 @@ if(BSW_WITH_DDS)
   add_subdirectory(rogue)
   # The topic registry against the QoS file, the IDL and README's table (no participant).
   add_test(NAME dds.registry COMMAND ${bsw_pytest} ${bsw_py}/test_registry.py --build-dir ${PROJECT_BINARY_DIR})
-  set_tests_properties(dds.registry PROPERTIES TIMEOUT 120)
+  set_tests_properties(dds.registry PROPERTIES TIMEOUT 120 LABELS quick)
   set(BSW_TEST_DOMAIN_BASE 101 CACHE STRING "DDS domain of the first DDS test case (the others follow it)")
   set(bsw_dds_domain ${BSW_TEST_DOMAIN_BASE})
   # Each case: its CTest name and the pytest class that flies it (test_dds.py, or, for third-party
@@ -137,6 +137,8 @@ if(BSW_WITH_DDS)
   set(bsw_cpu_cases lockstep_equals_inprocess neighbours_only commands cyclone_subscriber lossy_lockstep quadrotor_lockstep
       host_stalled)
   set(bsw_serial_cases overload lan_security)
+  # The quick tier's DDS case (scripts/test.sh --quick flies it over 20 s: BSW_LOCKSTEP_DURATION).
+  set(bsw_quick_cases lockstep_equals_inprocess)
   set(bsw_costs lan_loss 228 lockstep_equals_inprocess 167 lan_cuts 77 agent_killed 70 signals 66 leader_restarted 55)
   foreach(case class IN ZIP_LISTS bsw_cases bsw_classes)
     add_test(NAME dds.${case} COMMAND ${bsw_pytest} ${bsw_py}/${class}
@@ -152,6 +154,9 @@ if(BSW_WITH_DDS)
       set_tests_properties(dds.${case} PROPERTIES RUN_SERIAL TRUE)
     else()
       message(FATAL_ERROR "tests/CMakeLists.txt: DDS case ${case} has no scheduling class")
+    endif()
+    if(case IN_LIST bsw_quick_cases)
+      set_tests_properties(dds.${case} PROPERTIES LABELS quick)
     endif()
     list(FIND bsw_costs ${case} bsw_at)
     if(bsw_at GREATER -1)
