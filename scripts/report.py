@@ -69,7 +69,9 @@ LEADER, FOLLOWER = "tab:red", "tab:blue"
 
 FIGURES = (  # file, caption
     ("fig05_trajectories.png", "Fig. 5: 3D trajectories, the formation and its graph drawn at regular times "
-     "(altitude −z upwards, y axis reversed so that the view is not mirrored)"),
+     "(altitude −z upwards, y axis reversed so that the view is not mirrored); beside them the same snapshots "
+     "in the formation's own frame, centroid at 0 and turned by the leaders' heading, where snapshots that "
+     "coincide are a shape held"),
     ("fig06a_bearing_error.png", "Fig. 6a: bearing error ‖g_ij − R_d g*_ij‖ per edge, phases shaded, "
      "each phase's threshold dashed"),
     ("fig06b_position_error.png", "Fig. 6b: position error δ_i of each follower against its unique target"),
@@ -314,18 +316,42 @@ def label_3d(ax, title):
     ax.invert_yaxis()               # (x, reversed y, −z) is right-handed: the view is not mirrored
 
 
+def legend_handles(extra=()):
+    return [Line2D([], [], color=LEADER, marker="^", ls="", label="leader"),
+            Line2D([], [], color=FOLLOWER, marker="o", ls="", label="follower"),
+            Line2D([], [], color="0.45", lw=0.8, label="graph edge")] + list(extra)
+
+
 def legend_3d(ax, extra=()):
-    handles = [Line2D([], [], color=LEADER, marker="^", ls="", label="leader"),
-               Line2D([], [], color=FOLLOWER, marker="o", ls="", label="follower"),
-               Line2D([], [], color="0.45", lw=0.8, label="graph edge")] + list(extra)
-    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8)
+    ax.legend(handles=legend_handles(extra), loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8)
 
 
-def plot_trajectories(run, out):
+def heading_at(run, s, here):
+    """The formation's heading at sample s [rad]: the circular mean of the yaw of the leaders
+    present (they track the desired heading psi_d; every agent present when no leader is)."""
+    a = run.agents
+    who = here & a.leader if (here & a.leader).any() else here
+    qw, qx, qy, qz = (a.values[c][s][who] for c in ("qw", "qx", "qy", "qz"))
+    yaw = np.arctan2(2 * (qw * qz + qx * qy), 1 - 2 * (qy * qy + qz * qz))
+    return math.atan2(np.sin(yaw).mean(), np.cos(yaw).mean())
+
+
+def in_formation_frame(p, here, heading):
+    """Positions (x, y, altitude) relative to the centroid of the agents present, turned by
+    -heading about the vertical: x_F along the heading, y_F to its right, altitude up."""
+    d = p - p[here].mean(axis=0)
+    c, s = math.cos(heading), math.sin(heading)
+    return np.column_stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1], d[:, 2]])
+
+
+def trajectory_figure(run):
+    """Fig. 5: on the left the path in the world frame, the formation drawn at SNAPSHOTS regular
+    times; on the right the same snapshots in the formation's own frame (centroid at 0, turned by
+    the heading), where a formation metres across stays visible beside a flight of 100 m."""
     a = run.agents
     fig = plt.figure(figsize=FIG_SIZE_IN, dpi=FIG_DPI)
-    ax = fig.add_subplot(projection="3d")
-    fig.subplots_adjust(left=0.0, right=0.8, bottom=0.03, top=0.93)
+    ax = fig.add_axes((-0.04, 0.0, 0.54, 0.9), projection="3d")
+    axf = fig.add_axes((0.5, 0.0, 0.42, 0.88), projection="3d")
     _, (x, y, z) = decimate(a.times, [a.values["px"], a.values["py"], a.values["pz"]], MAX_PLOT_SAMPLES // 4)
     individual = len(a.keys) <= MAX_LEGEND_AGENTS
     extra = [] if individual else [Line2D([], [], color=c, lw=0.5, label=f"{role} trajectories")
@@ -337,16 +363,43 @@ def plot_trajectories(run, out):
             extra.append(Line2D([], [], color=line.get_color(), lw=0.9,
                                 label=f"agent {agent} ({'leader' if leader else 'follower'})"))
     snaps = np.unique(np.searchsorted(a.times, np.linspace(a.times[0], a.times[-1], SNAPSHOTS)))
-    for s in snaps:
+    colours = plt.get_cmap("viridis")(np.linspace(0.0, 0.9, len(snaps)))
+    index = {int(k): n for n, k in enumerate(a.keys)}
+    framed, times = [], []
+    for s, colour in zip(snaps, colours):
         p, here, segments = formation_at(run, s)
         draw_formation(ax, p, here, a.leader, segments, 18)
-        if here.any():
-            top = np.argmax(np.where(here, p[:, 2], -np.inf))
-            ax.text(p[top, 0], p[top, 1], p[top, 2], f"  t = {a.times[s]:g} s", fontsize=7, color="0.3")
-    label_3d(ax, f"Fig. 5: 3D trajectories of {run.name}, the formation at {len(snaps)} regular times "
+        if not here.any():
+            continue
+        top = np.argmax(np.where(here, p[:, 2], -np.inf))
+        ax.text(p[top, 0], p[top, 1], p[top, 2], f"  t = {a.times[s]:g} s", fontsize=7, color="0.3")
+        f = in_formation_frame(p, here, heading_at(run, s, here))
+        pairs = [(f[index[i]], f[index[j]]) for i, j in run.graph_pairs
+                 if i in index and j in index and here[index[i]] and here[index[j]]]
+        axf.add_collection3d(Line3DCollection(pairs, colors=[colour], linewidths=0.8, alpha=0.7))
+        for mask, marker in ((here & a.leader, "^"), (here & ~a.leader, "o")):
+            axf.scatter(f[mask, 0], f[mask, 1], f[mask, 2], color=colour, marker=marker, s=22, depthshade=False)
+        framed.append(f[here])
+        times.append(a.times[s])
+    label_3d(ax, "the path, world frame")
+    ax.legend(handles=legend_handles(extra), loc="upper left", bbox_to_anchor=(0.06, 1.0), fontsize=7)
+    equal_axes(axf, np.vstack(framed) if framed else np.zeros((1, 3)))
+    axf.set_title("the formation in its own frame: centroid at 0,\nturned by the leaders' heading", fontsize=10)
+    axf.set_xlabel("x_F (heading) [m]")
+    axf.set_ylabel("y_F (right) [m], reversed")
+    axf.set_zlabel("altitude [m]")
+    axf.invert_yaxis()
+    axf.legend(handles=[Line2D([], [], color=c, marker="o", lw=0.8, label=f"t = {t:g} s") for c, t in zip(colours, times)]
+               + [Line2D([], [], color="0.3", marker="^", ls="", label="leader"),
+                  Line2D([], [], color="0.3", marker="o", ls="", label="follower")],
+               loc="upper left", bbox_to_anchor=(1.0, 0.95), fontsize=7)
+    fig.suptitle(f"Fig. 5: 3D trajectories of {run.name}, the formation at {len(snaps)} regular times "
                  f"(altitude −z up)")
-    legend_3d(ax, extra)
-    save(fig, os.path.join(out, "fig05_trajectories.png"))
+    return fig
+
+
+def plot_trajectories(run, out):
+    save(trajectory_figure(run), os.path.join(out, "fig05_trajectories.png"))
 
 
 def equal_axes(ax, points):

@@ -148,6 +148,62 @@ def test_the_table_equals_summary_json_full_210_s_every_phase_reached(launcher, 
     table_equals_summary(full / "report.md", summary)
 
 
+# ------------------------------------------------------- Fig. 5: the path and the formation
+
+@pytest.fixture(scope="module")
+def flown(launcher, sim, source_dir, workdir):
+    """The whole square (210 s, about 106 m along x, a 1 m square turned by 90 degrees from 150 s)
+    at 10 Hz, and its Fig. 5 as report.py draws it."""
+    folder = workdir / "fig5"
+    simulated = launcher.run("sim_fig5", [sim, source_dir / "scenarios" / "square.yaml", "--out", folder,
+                                          "--log-hz", 10, "-q"], timeout=300)
+    assert simulated.returncode == 0, simulated.tail()
+    run = report.Run(str(folder))
+    fig = report.trajectory_figure(run)
+    yield run, fig
+    report.plt.close(fig)
+
+
+def test_fig5_has_two_panels_the_path_and_the_formation_in_its_own_frame(flown):
+    _, fig = flown
+    assert len(fig.axes) == 2
+    path, frame = fig.axes
+    assert path.get_title() == "the path, world frame"
+    assert frame.get_title().startswith("the formation in its own frame")
+
+
+def test_fig5s_path_panel_spans_the_flight_and_its_formation_panel_the_formation(flown):
+    _, fig = flown
+    path, frame = fig.axes
+    flight = abs(path.get_xlim()[1] - path.get_xlim()[0])
+    formation = max(abs(hi - lo) for lo, hi in (frame.get_xlim(), frame.get_ylim(), frame.get_zlim()))
+    # The flight's 106 m (117 m with the margins) against the widest snapshot, the random start's
+    # (3.6 m with the margins).
+    assert flight > 100 and formation < 6, (flight, formation)
+
+
+def test_fig5s_formation_frame_holds_the_square_through_its_90_degree_turn(flown):
+    run, _ = flown
+    a = run.agents
+
+    def framed(t):
+        s = int(np.searchsorted(a.times, t))
+        p, here, _ = report.formation_at(run, s)
+        return report.in_formation_frame(p, here, report.heading_at(run, s, here)), p
+
+    before, world_before = framed(140.0)
+    after, world_after = framed(210.0)
+    # The square is 1 m (scale 1 again after its scale manoeuvres), centred on 0 in its frame.
+    assert np.abs(before.mean(axis=0)).max() < 1e-9
+    assert np.linalg.norm(before[0] - before[1]) == pytest.approx(1.0, abs=1e-2)
+    # In the world the turn moved the agents about their centroid by 0.5 m along an axis (the 1 m
+    # square stands in the x-z plane, and turns into the y-z plane); in the formation's frame it is
+    # the same square (4e-4 m here), within 1e-2 m.
+    turned = (world_after - world_after.mean(axis=0)) - (world_before - world_before.mean(axis=0))
+    assert np.abs(turned).max() > 0.4
+    assert np.abs(after - before).max() < 1e-2
+
+
 # ---------------------------------------------------------------- malformed run folders
 
 def set_field(path, line, field, value):
