@@ -17,9 +17,9 @@ log=$build/Testing/Temporary/LastTest.log
 [ -f "$log" ] || { echo "suite_times.sh: $log: no CTest run in $build (run scripts/test.sh, or ctest there)" >&2; exit 2; }
 [[ "$top" =~ ^[0-9]+$ ]] || { echo "suite_times.sh: --top takes a number" >&2; exit 2; }
 # A test's block: "N/M Test: NAME", then its output, then "Test time = S sec".
-awk '/^[0-9]+\/[0-9]+ Test: / { name = $3 } /^Test time = / { print $4, name }' "$log" | sort -rn |
+awk '/^[0-9]+\/[0-9]+ Test: / { name = substr($0, index($0, "Test: ") + 6) } /^Test time = / { print $4, name }' "$log" | sort -rn |
   awk -v top="$top" '
-    { n++; sum += $1; if (n <= top) printf "%8.1f s  %s\n", $1, $2 }
+    { n++; sum += $1; if (n <= top) printf "%8.1f s  %s\n", $1, substr($0, index($0, " ") + 1) }
     END { printf "%d tests, %.0f s of test time in all\n", n, sum }'
 # The wall time: CTest's own line in the suite's output is not in the log; its start and end are.
 start=$(sed -n 's/^Start testing: //p' "$log" | head -1)
