@@ -19,8 +19,8 @@ add_executable(bsw_tests
 target_link_libraries(bsw_tests PRIVATE bearingswarm::core Catch2::Catch2 bsw_flags)
 target_compile_definitions(bsw_tests PRIVATE BSW_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 # Registered as core.NAME (ctest -R core.); in the quick tier (scripts/test.sh --quick: ctest -L quick).
-# A test's name has no comma and no semicolon: Catch2 reads commas in a name given on its command
-# line as "or", and CMake splits a list at semicolons.
+# Name a TEST_CASE without commas and semicolons: Catch2 reads a comma in a name given on its
+# command line as "or" (ctest -R and bsw_tests "NAME" then need escapes), CMake splits lists at ";".
 catch_discover_tests(bsw_tests TEST_PREFIX "core." PROPERTIES LABELS quick)
 
 # The core and its Catch2 tests built again with clang (into clang-core/ of this build folder) and
