@@ -20,8 +20,10 @@ target_link_libraries(bsw_tests PRIVATE bearingswarm::core Catch2::Catch2 bsw_fl
 target_compile_definitions(bsw_tests PRIVATE BSW_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 # Registered as core.NAME (ctest -R core.); in the quick tier (scripts/test.sh --quick: ctest -L quick).
 # Name a TEST_CASE without commas and semicolons: Catch2 reads a comma in a name given on its
-# command line as "or" (ctest -R and bsw_tests "NAME" then need escapes), CMake splits lists at ";".
-catch_discover_tests(bsw_tests TEST_PREFIX "core." PROPERTIES LABELS quick)
+# command line as "or" (ctest -R and bsw_tests "NAME" then need escapes), and discovery splits a
+# name at ";" into two CTest entries that match no case. -w NoTests: an entry that runs no case
+# fails (Catch2 exits 0 there otherwise, and CTest said "Passed").
+catch_discover_tests(bsw_tests TEST_PREFIX "core." EXTRA_ARGS -w NoTests PROPERTIES LABELS quick)
 
 # The core and its Catch2 tests built again with clang (into clang-core/ of this build folder) and
 # run there, the golden initial states included. Not registered when this build is clang already.
