@@ -28,6 +28,7 @@ cd "$build"
 junit=$build/Testing/test-results.xml
 rm -f "$junit"
 rc=0
+start=$SECONDS
 ctest --output-on-failure -j"$(nproc)" --timeout 600 --output-junit "$junit" "${quick[@]}" "$@" || rc=$?
 # The count, from CTest's JUnit file: status run (passed), fail, notrun or disabled (skipped).
 count=""
@@ -49,7 +50,7 @@ EOF
   ) || count=""
 fi
 if [ -n "$count" ]; then
-  echo "$count"
+  echo "$count, in $(( SECONDS - start )) s of CTest"
 else
   echo "test.sh: no count: CTest wrote no readable $junit (ctest exit $rc)" >&2
 fi
