@@ -3,7 +3,7 @@
 # of the tests that passed, failed and were skipped (each skipped and failed one named).
 #   scripts/test.sh [--quick] [CTEST_OPTIONS...]
 #   --quick   the quick tier, a few minutes: the tests labelled quick (ctest -L quick): every
-#             Catch2 case (core.*), cli.executables, runfolder.format, dds.registry,
+#             Catch2 case (core.*), harness.skips, cli.executables, runfolder.format, dds.registry,
 #             scenarios.every_shipped_scenario, and dds.lockstep_equals_inprocess over 20 s of the
 #             square instead of 210 (BSW_LOCKSTEP_DURATION)
 #   CTEST_OPTIONS go to ctest, e.g. -R '^dds\.commands$' or -L quick.

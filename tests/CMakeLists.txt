@@ -53,6 +53,10 @@ set(bsw_py ${CMAKE_CURRENT_SOURCE_DIR}/py)
 # A pytest session whose every test skipped exits 77 (tests/py/conftest.py): CTest says "Skipped".
 set(bsw_skip_code 77)
 
+# The harness's skip rule itself: all skipped exits 77, BSW_REQUIRE_ALL=1 makes a skip fail.
+add_test(NAME harness.skips COMMAND ${bsw_pytest} ${bsw_py}/test_skips.py --build-dir ${PROJECT_BINARY_DIR})
+set_tests_properties(harness.skips PROPERTIES TIMEOUT 300 LABELS quick)
+
 # The executables' own behaviour: exit codes, error messages, the generator, signals.
 add_test(NAME cli.executables COMMAND ${bsw_pytest} ${bsw_py}/test_cli.py --build-dir ${PROJECT_BINARY_DIR})
 set_tests_properties(cli.executables PROPERTIES TIMEOUT 300 LABELS quick)
