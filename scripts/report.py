@@ -366,7 +366,9 @@ def trajectory_figure(run):
     colours = plt.get_cmap("viridis")(np.linspace(0.0, 0.9, len(snaps)))
     index = {int(k): n for n, k in enumerate(a.keys)}
     framed, times = [], []
-    for s, colour in zip(snaps, colours):
+    # The later a snapshot, the stronger: a held shape ends drawn over the start's scatter.
+    strength = np.linspace(0.25, 1.0, len(snaps))
+    for s, colour, alpha in zip(snaps, colours, strength):
         p, here, segments = formation_at(run, s)
         draw_formation(ax, p, here, a.leader, segments, 18)
         if not here.any():
@@ -376,9 +378,10 @@ def trajectory_figure(run):
         f = in_formation_frame(p, here, heading_at(run, s, here))
         pairs = [(f[index[i]], f[index[j]]) for i, j in run.graph_pairs
                  if i in index and j in index and here[index[i]] and here[index[j]]]
-        axf.add_collection3d(Line3DCollection(pairs, colors=[colour], linewidths=0.8, alpha=0.7))
+        axf.add_collection3d(Line3DCollection(pairs, colors=[colour], linewidths=0.4 + 0.8 * alpha, alpha=alpha))
         for mask, marker in ((here & a.leader, "^"), (here & ~a.leader, "o")):
-            axf.scatter(f[mask, 0], f[mask, 1], f[mask, 2], color=colour, marker=marker, s=22, depthshade=False)
+            axf.scatter(f[mask, 0], f[mask, 1], f[mask, 2], color=colour, marker=marker, s=8 + 20 * alpha, alpha=alpha,
+                        depthshade=False)
         framed.append(f[here])
         times.append(a.times[s])
     label_3d(ax, "the path, world frame")
