@@ -19,7 +19,12 @@ add_executable(bsw_tests
   test_reference.cpp)
 target_link_libraries(bsw_tests PRIVATE bearingswarm::core Catch2::Catch2 bsw_flags)
 target_compile_definitions(bsw_tests PRIVATE BSW_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-catch_discover_tests(bsw_tests)
+# Registered as core.NAME (ctest -R core.); in the quick tier (scripts/test.sh --quick: ctest -L quick).
+# Name a TEST_CASE without commas and semicolons: Catch2 reads a comma in a name given on its
+# command line as "or" (ctest -R and bsw_tests "NAME" then need escapes), and discovery splits a
+# name at ";" into two CTest entries that match no case. -w NoTests: an entry that runs no case
+# fails (Catch2 exits 0 there otherwise, and CTest said "Passed").
+catch_discover_tests(bsw_tests TEST_PREFIX "core." EXTRA_ARGS -w NoTests PROPERTIES LABELS quick)
 
 # The core and its Catch2 tests built again with clang (into clang-core/ of this build folder) and
 # run there, the golden initial states included. Not registered when this build is clang already.
@@ -46,10 +51,16 @@ set_tests_properties(core.fuzz_scenario PROPERTIES TIMEOUT 1800 RESOURCE_LOCK bs
 set(BSW_TEST_PYTHON /usr/bin/python3 CACHE FILEPATH "Debian's Python 3 with pytest, matplotlib, numpy and PIL")
 set(bsw_pytest ${BSW_TEST_PYTHON} -B -m pytest)
 set(bsw_py ${CMAKE_CURRENT_SOURCE_DIR}/py)
+# A pytest session whose every test skipped exits 77 (tests/py/conftest.py): CTest says "Skipped".
+set(bsw_skip_code 77)
+
+# The harness's skip rule itself: all skipped exits 77, BSW_REQUIRE_ALL=1 makes a skip fail.
+add_test(NAME harness.skips COMMAND ${bsw_pytest} ${bsw_py}/test_skips.py --build-dir ${PROJECT_BINARY_DIR})
+set_tests_properties(harness.skips PROPERTIES TIMEOUT 300 LABELS quick)
 
 # The executables' own behaviour: exit codes, error messages, the generator, signals.
 add_test(NAME cli.executables COMMAND ${bsw_pytest} ${bsw_py}/test_cli.py --build-dir ${PROJECT_BINARY_DIR})
-set_tests_properties(cli.executables PROPERTIES TIMEOUT 300)
+set_tests_properties(cli.executables PROPERTIES TIMEOUT 300 LABELS quick)
 
 # Two bsw_simulate processes write the same run folder, byte for byte.
 add_test(NAME sim.determinism_across_processes COMMAND ${bsw_pytest} ${bsw_py}/test_determinism.py
@@ -59,11 +70,16 @@ set_tests_properties(sim.determinism_across_processes PROPERTIES TIMEOUT 300)
 # The run-folder format: the C++ writer's headers and version are the Python reader's
 # (scripts/bsw_runfolder.py) and README.md's.
 add_test(NAME runfolder.format COMMAND ${bsw_pytest} ${bsw_py}/test_runfolder.py --build-dir ${PROJECT_BINARY_DIR})
-set_tests_properties(runfolder.format PROPERTIES TIMEOUT 300)
+set_tests_properties(runfolder.format PROPERTIES TIMEOUT 300 LABELS quick)
 
 # The plots and the report of a run folder (scripts/report.py).
 add_test(NAME report.figures_and_errors COMMAND ${bsw_pytest} ${bsw_py}/test_report.py --build-dir ${PROJECT_BINARY_DIR})
 set_tests_properties(report.figures_and_errors PROPERTIES TIMEOUT 300 RESOURCE_LOCK bsw_cpu)
+
+# Every shipped scenario (scenarios/*.yaml) flown in process to its end, each phase judged.
+add_test(NAME scenarios.every_shipped_scenario COMMAND ${bsw_pytest} ${bsw_py}/test_scenarios.py
+         --build-dir ${PROJECT_BINARY_DIR})
+set_tests_properties(scenarios.every_shipped_scenario PROPERTIES TIMEOUT 600 LABELS quick)
 
 # The installed package works for a project that builds on the core.
 add_test(NAME package.find_package COMMAND ${bsw_pytest} ${bsw_py}/test_package.py --build-dir ${PROJECT_BINARY_DIR})
@@ -82,7 +98,7 @@ if(BSW_WITH_DDS)
   add_subdirectory(rogue)
   # The topic registry against the QoS file, the IDL and README's table (no participant).
   add_test(NAME dds.registry COMMAND ${bsw_pytest} ${bsw_py}/test_registry.py --build-dir ${PROJECT_BINARY_DIR})
-  set_tests_properties(dds.registry PROPERTIES TIMEOUT 120)
+  set_tests_properties(dds.registry PROPERTIES TIMEOUT 120 LABELS quick)
   set(BSW_TEST_DOMAIN_BASE 101 CACHE STRING "DDS domain of the first DDS test case (the others follow it)")
   set(bsw_dds_domain ${BSW_TEST_DOMAIN_BASE})
   # Each case: its CTest name and the pytest class that flies it (test_dds.py, or, for third-party
@@ -128,11 +144,13 @@ if(BSW_WITH_DDS)
   set(bsw_cpu_cases lockstep_equals_inprocess neighbours_only commands cyclone_subscriber lossy_lockstep quadrotor_lockstep
       host_stalled)
   set(bsw_serial_cases overload lan_security)
+  # The quick tier's DDS case (scripts/test.sh --quick flies it over 20 s: BSW_LOCKSTEP_DURATION).
+  set(bsw_quick_cases lockstep_equals_inprocess)
   set(bsw_costs lan_loss 228 lockstep_equals_inprocess 167 lan_cuts 77 agent_killed 70 signals 66 leader_restarted 55)
   foreach(case class IN ZIP_LISTS bsw_cases bsw_classes)
     add_test(NAME dds.${case} COMMAND ${bsw_pytest} ${bsw_py}/${class}
              --build-dir ${PROJECT_BINARY_DIR} --domain ${bsw_dds_domain})
-    set_tests_properties(dds.${case} PROPERTIES TIMEOUT 900)
+    set_tests_properties(dds.${case} PROPERTIES TIMEOUT 900 SKIP_RETURN_CODE ${bsw_skip_code})
     if(case IN_LIST bsw_realtime_cases)
       set_tests_properties(dds.${case} PROPERTIES RESOURCE_LOCK bsw_realtime)
     elseif(case IN_LIST bsw_cpu_cases)
@@ -143,6 +161,9 @@ if(BSW_WITH_DDS)
       set_tests_properties(dds.${case} PROPERTIES RUN_SERIAL TRUE)
     else()
       message(FATAL_ERROR "tests/CMakeLists.txt: DDS case ${case} has no scheduling class")
+    endif()
+    if(case IN_LIST bsw_quick_cases)
+      set_tests_properties(dds.${case} PROPERTIES LABELS quick)
     endif()
     list(FIND bsw_costs ${case} bsw_at)
     if(bsw_at GREATER -1)
