@@ -193,3 +193,8 @@ endif()
 add_executable(bsw_laws_test laws/test_laws_alone.cpp)
 target_link_libraries(bsw_laws_test PRIVATE bearingswarm::laws Catch2::Catch2 bsw_flags)
 add_test(NAME core.laws_alone COMMAND bsw_laws_test)
+
+# The executables stay thin: no function in agent/, leader/ or monitor/ over 60 lines, and
+# agent/agent.cpp under 500 (tests/py/test_shape.py).
+add_test(NAME shape.executables COMMAND ${bsw_pytest} ${bsw_py}/test_shape.py)
+set_tests_properties(shape.executables PROPERTIES TIMEOUT 60 LABELS quick)

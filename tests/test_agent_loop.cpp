@@ -33,7 +33,7 @@ Scenario square_with(const std::string& from, const std::string& to) {
 
 }  // namespace
 
-TEST_CASE("ReferenceLink: fresh within the stale limit, then decelerated from where it went stale", "[agent_loop]") {
+TEST_CASE("ReferenceLink: fresh within the stale limit and then decelerated from where it went stale", "[agent_loop]") {
   // GIVEN a link with a stale limit of 5 periods at 100 Hz, and a reference at step 10
   ReferenceLink link(5, 100.0);
   CHECK_FALSE(link.use(0).has_value());
@@ -67,7 +67,7 @@ TEST_CASE("ReferenceLink: fresh within the stale limit, then decelerated from wh
   CHECK(link.use(40)->ref.p_W.x() == 3.0);
 }
 
-TEST_CASE("ReferenceLink: an outage loses every reference sent in its window, and no other", "[agent_loop]") {
+TEST_CASE("ReferenceLink: an outage loses every reference sent in its window and no other", "[agent_loop]") {
   ReferenceLink link(5, 1000.0, {Outage{1.0, 0.5}});
   for (std::int64_t k = 0; k < 2000; ++k) link.deliver(k, moving(static_cast<double>(k), 0.0));
   // The last reference before the window (step 999) was the newest until step 1500 came.
@@ -79,7 +79,7 @@ TEST_CASE("ReferenceLink: an outage loses every reference sent in its window, an
   CHECK(probe.newest() == 1500);
 }
 
-TEST_CASE("AgentLoop: a LAND stops the loop land_settle_s after it took effect, and not before it is due", "[agent_loop]") {
+TEST_CASE("AgentLoop: a LAND stops the loop land_settle_s after it took effect and not before it is due", "[agent_loop]") {
   const Scenario s = load_scenario(std::string(BSW_SOURCE_DIR) + "/scenarios/square.yaml");
   const std::int64_t k_end = end_step(s.duration_s, s.rates.control_hz);
   AgentLoop loop(s, 2, initial_states(s)[2], k_end, 2.0);
@@ -111,7 +111,7 @@ TEST_CASE("AgentLoop: a LAND stops the loop land_settle_s after it took effect, 
   CHECK(short_run.final_health() == LoopHealth::stopped);
 }
 
-TEST_CASE("AgentLoop: lateness is a missed deadline past one period, and a skip to the grid past the liveness timeout", "[agent_loop]") {
+TEST_CASE("AgentLoop: lateness is a missed deadline past one period and a skip to the grid past the liveness timeout", "[agent_loop]") {
   const Scenario s = load_scenario(std::string(BSW_SOURCE_DIR) + "/scenarios/square.yaml");
   AgentLoop loop(s, 2, initial_states(s)[2], 100000);
   const double period = 1.0 / s.rates.control_hz;
@@ -130,7 +130,7 @@ TEST_CASE("AgentLoop: lateness is a missed deadline past one period, and a skip 
   CHECK(loop.runtime().truth().v_W.norm() == 0.0);
 }
 
-TEST_CASE("Rejoining: left behind beyond kRejoinBehind, rejoining ahead within the step window and the run", "[agent_loop]") {
+TEST_CASE("Rejoining: left behind beyond kRejoinBehind and rejoining ahead within the step window and the run", "[agent_loop]") {
   CHECK_FALSE(left_behind(1000, 1000 + kRejoinBehind));
   CHECK(left_behind(1000, 1001 + kRejoinBehind));
   const double hz = 1000.0;
@@ -141,7 +141,7 @@ TEST_CASE("Rejoining: left behind beyond kRejoinBehind, rejoining ahead within t
   CHECK(ahead < step_window_half_width(hz));  // inside the neighbours' window
 }
 
-TEST_CASE("In process: a silent leader process (link.reference_outages) decelerates the leaders to hover, then they fly on", "[agent_loop][simulation]") {
+TEST_CASE("In process: a silent leader process (link.reference_outages) decelerates the leaders to hover and then they fly on", "[agent_loop][simulation]") {
   // GIVEN the square whose leaders hear no reference sent in [60 s, 65 s), and the square itself
   const std::string outage = "link: {reference_outages: [{at: 60.0, for: 5.0}]}\nschedule:";
   const Scenario s = square_with("schedule:", outage);
@@ -185,7 +185,7 @@ TEST_CASE("In process: a silent leader process (link.reference_outages) decelera
   }
 }
 
-TEST_CASE("In process: a LAND stops every loop kLandSettle_s after it took effect, the outcome landed", "[agent_loop][simulation]") {
+TEST_CASE("In process: a LAND stops every loop kLandSettle_s after it took effect with the outcome landed", "[agent_loop][simulation]") {
   const Scenario s = load_scenario(std::string(BSW_SOURCE_DIR) + "/scenarios/square.yaml");
   SimOptions opt;
   opt.commands.push_back(parse_timed_command("land@30", s.rates.control_hz));

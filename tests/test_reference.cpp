@@ -78,7 +78,7 @@ double end_of(const Schedule& s) { return s.phases.back().t_end; }
 
 }  // namespace
 
-TEST_CASE("leader_reference: v, a, omega_d, omega_d_dot are the derivatives of p, v, Q_d, omega_d (finite differences)", "[reference]") {
+TEST_CASE("leader_reference: v a omega_d and omega_d_dot are the derivatives of p v Q_d and omega_d (finite differences)", "[reference]") {
   // Central differences with h = 1e-4 s. Truncation error h^2/6 sup|f'''|: with the ranges of
   // random_schedule, |p'''| < ~100 m/s^3 and |v'''| < ~500 m/s^4 (the smoothstep's third and
   // fourth derivatives are at most 60 and 360 over duration^3, duration^4, times the steps, and
@@ -134,7 +134,7 @@ TEST_CASE("leader_reference: v, a, omega_d, omega_d_dot are the derivatives of p
   CHECK(turning_and_scaling > 200);  // the cross terms 2 s_dot R_dot r and s R_ddot r were exercised
 }
 
-TEST_CASE("leader_reference: p = o + s R_d r_F, Q_d = R_d about z, and omega_d along z", "[reference]") {
+TEST_CASE("leader_reference: p = o + s R_d r_F with Q_d = R_d about z and omega_d along z", "[reference]") {
   // The shape: any two leaders are s R_z(psi) (r_2 - r_1) apart, with R_z written out here; the
   // anchor (r_F = 0) is the origin; the reference attitude and its rate are the heading's.
   SplitMix64 r(62);
@@ -173,7 +173,7 @@ TEST_CASE("leader_reference: p = o + s R_d r_F, Q_d = R_d about z, and omega_d a
   }
 }
 
-TEST_CASE("leader_reference: position, velocity, acceleration and the heading rates are continuous at every manoeuvre's start and end", "[reference]") {
+TEST_CASE("leader_reference: position velocity acceleration and the heading rates are continuous at every manoeuvre's start and end", "[reference]") {
   // The quintic smoothstep makes the acceleration and angular acceleration continuous. Across
   // tb - d, tb + d with d = 1e-7 s a continuous quantity changes by at most 2 d sup|f'|
   // (< 2e-7 m/s^2 for a, with |a'| < ~100); a cubic smoothstep would jump a by
@@ -199,7 +199,7 @@ TEST_CASE("leader_reference: position, velocity, acceleration and the heading ra
   CHECK(boundaries_seen > 500);
 }
 
-TEST_CASE("decelerated: the last reference brought to hover, continuous, its derivatives consistent", "[reference]") {
+TEST_CASE("decelerated: the last reference brought to hover continuously with consistent derivatives", "[reference]") {
   LeaderReference last;
   last.p_W = Vec3(1.0, -2.0, -3.0);
   last.v_W = Vec3(1.0, 0.5, -0.2);
@@ -243,7 +243,7 @@ TEST_CASE("decelerated: the last reference brought to hover, continuous, its der
   CHECK(end.q_WD.angularDistance(Quat(Eigen::AngleAxisd(0.4 + 0.1 * 2.0 * tau - 0.02 * tau * tau, Vec3::UnitZ()))) < 1e-12);
 }
 
-TEST_CASE("A base velocity in the formation frame turns with the heading, and the origin integrates it", "[reference][turn]") {
+TEST_CASE("A base velocity in the formation frame turns with the heading and the origin integrates it", "[reference][turn]") {
   Scenario s = load_scenario(std::string(BSW_SOURCE_DIR) + "/scenarios/square.yaml");
   s.schedule.velocity_turns_with_heading = true;
   // Derivatives consistent by central differences, across the turn (150-180 s) and outside it.
@@ -303,7 +303,7 @@ Schedule path_schedule(Path::Shape shape, bool left = false) {
 }
 }  // namespace
 
-TEST_CASE("A path: the circle and the figure eight start from rest, their derivatives are consistent, the heading is the tangent's", "[reference][path]") {
+TEST_CASE("A path: the circle and the figure eight start from rest with consistent derivatives and the tangent's heading", "[reference][path]") {
   for (const auto& [shape, left] : {std::pair{Path::Shape::circle, false}, std::pair{Path::Shape::circle, true},
                                     std::pair{Path::Shape::figure_eight, false}}) {
     const Schedule s = path_schedule(shape, left);
@@ -392,7 +392,7 @@ TEST_CASE("A path: the circle and the figure eight start from rest, their deriva
   }
 }
 
-TEST_CASE("A path through waypoints: through every one in order, its acceleration continuous, the heading the tangent's, at rest at the last", "[reference][path]") {
+TEST_CASE("A path through waypoints: through every one in order with a continuous acceleration and the tangent's heading and at rest at the last", "[reference][path]") {
   Schedule s;
   s.origin_W = Vec3(1.0, -2.0, -3.0);
   s.initial_heading = 0.3;

@@ -33,7 +33,7 @@ void references(SwarmTracker& tr, std::int64_t to) {
 }
 }  // namespace
 
-TEST_CASE("TickSchedule: log ticks, phase ends by tick and the last tick", "[policy]") {
+TEST_CASE("TickSchedule: log ticks and phase ends by tick and the last tick", "[policy]") {
   const Scenario s = load_scenario(kDir + "square.yaml");  // 1 kHz, phases ending at 40, 80, ... s
   const TickSchedule t(s, 45.0, 100.0);
   CHECK(t.end() == 45000);
@@ -52,7 +52,7 @@ TEST_CASE("TickSchedule: log ticks, phase ends by tick and the last tick", "[pol
   CHECK(end_step(210.0, 1000.0) == 210000);
 }
 
-TEST_CASE("Link: one stale rule, newest data at or before the step, in any order", "[link]") {
+TEST_CASE("Link: one stale rule: the newest data at or before the step in any order", "[link]") {
   CHECK(usable_at(10, 10, 5));
   CHECK(usable_at(5, 10, 5));
   CHECK_FALSE(usable_at(4, 10, 5));
@@ -129,7 +129,7 @@ TEST_CASE("Link: a stale limit beyond the slots' default still keeps every usabl
   CHECK(l.use(61)->truth.step == 61);
 }
 
-TEST_CASE("SwarmTracker: a whole run with every agent is completed, each agent present in each sample", "[policy]") {
+TEST_CASE("SwarmTracker: a whole run with every agent is completed with each agent present in each sample", "[policy]") {
   const Scenario s = load_scenario(kDir + "square.yaml");
   const TickSchedule ticks(s, 2.0, 100.0);
   for (const bool lockstep : {true, false}) {
@@ -189,7 +189,7 @@ TEST_CASE("SwarmTracker: an agent that falls silent in real time leaves a gap an
   CHECK(out.back().k == 6000);
 }
 
-TEST_CASE("SwarmTracker: a lost agent stalls a lockstep; the run ends lost after the stall timeout", "[policy]") {
+TEST_CASE("SwarmTracker: a lost agent stalls a lockstep and the run ends lost after the stall timeout", "[policy]") {
   const Scenario s = load_scenario(kDir + "square.yaml");
   const TickSchedule ticks(s, 60.0, 100.0);
   SwarmTracker tr(s, ticks, true);
@@ -220,7 +220,7 @@ TEST_CASE("SwarmTracker: a lost agent stalls a lockstep; the run ends lost after
   CHECK(out.back().k == 2600);
 }
 
-TEST_CASE("SwarmTracker: landed agents end the run at their last step, landed", "[policy]") {
+TEST_CASE("SwarmTracker: landed agents end the run at their last step as landed", "[policy]") {
   const Scenario s = load_scenario(kDir + "square.yaml");
   const TickSchedule ticks(s, 10.0, 100.0);
   for (const bool lockstep : {true, false}) {
@@ -281,7 +281,7 @@ TEST_CASE("SwarmTracker: a silent swarm ends the same way under both clocks: los
   }
 }
 
-TEST_CASE("SwarmTracker: a swarm silent for 5 s, as behind a cut of the judge's link, is sampled again when heard", "[policy]") {
+TEST_CASE("SwarmTracker: a swarm silent for 5 s as behind a cut of the judge's link is sampled again when heard", "[policy]") {
   const Scenario s = load_scenario(kDir + "square.yaml");
   const TickSchedule ticks(s, 12.0, 10.0);  // ticks every 100 steps
   SwarmTracker tr(s, ticks, false);
@@ -338,7 +338,7 @@ TEST_CASE("SwarmTracker: the judge's own stall is not the swarm's silence", "[po
   }
 }
 
-TEST_CASE("ReferenceGenerator: HOLD freezes the schedule, RESUME continues it, LAND is final", "[reference][commands]") {
+TEST_CASE("ReferenceGenerator: HOLD freezes the schedule and RESUME continues it and LAND is final", "[reference][commands]") {
   const Scenario s = load_scenario(kDir + "square.yaml");
   ReferenceGenerator g(s.schedule, 1000.0);
   g.command({OperatorCommand::hold, 1000});
@@ -369,7 +369,7 @@ TEST_CASE("ReferenceGenerator: HOLD freezes the schedule, RESUME continues it, L
   CHECK_THROWS_AS(parse_timed_command("hold", 1000.0), std::invalid_argument);
 }
 
-TEST_CASE("simulate: a LAND ends the run 20 s later, landed, never 'every phase passed'", "[simulation][commands]") {
+TEST_CASE("simulate: a LAND ends the run 20 s later as landed and never as 'every phase passed'", "[simulation][commands]") {
   const Scenario s = load_scenario(kDir + "square.yaml");
   SimOptions opt;
   opt.duration_s = 40.0;
@@ -395,7 +395,7 @@ TEST_CASE("simulate: a LAND ends the run 20 s later, landed, never 'every phase 
   CHECK(exit_status(c) == (c.pass() ? 0 : 1));
 }
 
-TEST_CASE("SwarmTracker: agents not yet heard hold a lockstep back, and real time for the join timeout", "[policy]") {
+TEST_CASE("SwarmTracker: agents not yet heard hold a lockstep back and real time for the join timeout", "[policy]") {
   const Scenario s = load_scenario(kDir + "square.yaml");
   const TickSchedule ticks(s, 2.0, 100.0);
   {
@@ -457,7 +457,7 @@ TEST_CASE("SwarmTracker: agents not yet heard hold a lockstep back, and real tim
   }
 }
 
-TEST_CASE("Liveness: silent for kLivenessTimeout_s is lost; the judge's own stall counts kStatusPeriod_s", "[policy]") {
+TEST_CASE("Liveness: silent for kLivenessTimeout_s is lost and the judge's own stall counts kStatusPeriod_s", "[policy]") {
   Liveness live(2);
   CHECK_FALSE(live.alive(0, 0.0));  // never heard: not yet alive
   live.heard(0, 1.0);
@@ -496,7 +496,7 @@ std::pair<PeerWatch::Event, double> watch(PeerWatch& w, double t0, double t1, bo
 }
 }  // namespace
 
-TEST_CASE("PeerWatch: lost after kLivenessTimeout_s of silence, or at a status that says stopped early; back when alive again", "[policy]") {
+TEST_CASE("PeerWatch: lost after kLivenessTimeout_s of silence or at a status that says stopped early and back when alive again", "[policy]") {
   using Ev = PeerWatch::Event;
   SECTION("real time: silence, then heard again") {
     PeerWatch w(2, false);
@@ -551,7 +551,7 @@ TEST_CASE("PeerWatch: lost after kLivenessTimeout_s of silence, or at a status t
   }
 }
 
-TEST_CASE("SwarmTracker: a lockstep flies on without a lost agent; it is back when a replacement joins", "[policy]") {
+TEST_CASE("SwarmTracker: a lockstep flies on without a lost agent and it is back when a replacement joins", "[policy]") {
   const Scenario s = load_scenario(kDir + "square.yaml");
   const TickSchedule ticks(s, 60.0, 100.0);
   SwarmTracker tr(s, ticks, true);
@@ -589,7 +589,7 @@ TEST_CASE("SwarmTracker: a lockstep flies on without a lost agent; it is back wh
   CHECK(l.edges == std::vector<std::pair<int, int>>{{1, 2}, {2, 3}, {2, 4}});
 }
 
-TEST_CASE("ActuatorRows: logged ticks in order, each once every agent sent it or once the recorder is patience ticks past it", "[policy]") {
+TEST_CASE("ActuatorRows: logged ticks in order each once every agent sent it or once the recorder is patience ticks past it", "[policy]") {
   const Scenario s = load_scenario(kDir + "square.yaml");
   const TickSchedule ticks(s, 1.0, 100.0);  // ticks every 10 steps, the last 1000
   ActuatorRows rows(ticks, 4, 50);
@@ -634,7 +634,7 @@ TEST_CASE("ActuatorRows: logged ticks in order, each once every agent sent it or
   CHECK(rows.complete_before(1000));
 }
 
-TEST_CASE("SwarmTracker: in real time a tick whose samples were lost on the way takes the agent's next one back, and the run is not lost", "[policy]") {
+TEST_CASE("SwarmTracker: in real time a tick whose samples were lost on the way takes the agent's next one back and the run is not lost", "[policy]") {
   const Scenario s = load_scenario(kDir + "square.yaml");
   const TickSchedule ticks(s, 1.0, 100.0);  // ticks every 10 steps
   SwarmTracker tr(s, ticks, false);

@@ -33,7 +33,7 @@ std::vector<std::string> split(const std::string& line) {
 }
 }  // namespace
 
-TEST_CASE("square.yaml: every phase ends within the scenario's thresholds, and the square really turns", "[simulation][square]") {
+TEST_CASE("square.yaml: every phase ends within the scenario's thresholds and the square really turns", "[simulation][square]") {
   const Scenario s = load_scenario(kDir + "square.yaml");
   Simulation sim(s);
   double leader_gap_scaled = 0.0;
@@ -95,7 +95,7 @@ TEST_CASE("square_attitude.yaml: relative attitudes decay at about k_q / (2 k_w)
 
 // Determinism is tested across two processes, not two simulators in one: tests/py/test_determinism.py.
 
-TEST_CASE("Run folder: columns, sample counts, full-precision numbers, summary", "[simulation][runfolder]") {
+TEST_CASE("Run folder: columns and sample counts and full-precision numbers and the summary", "[simulation][runfolder]") {
   const Scenario s = load_scenario(kDir + "square.yaml");
   const fs::path dir = fs::temp_directory_path() / ("bsw_runfolder_" + std::to_string(::getpid()));
   fs::remove_all(dir);
@@ -179,7 +179,7 @@ TEST_CASE("Run folder: columns, sample counts, full-precision numbers, summary",
   fs::remove_all(dir);
 }
 
-TEST_CASE("Run folder: flush() puts every row logged so far in the CSVs, and the files end the same as without it", "[simulation][runfolder]") {
+TEST_CASE("Run folder: flush() puts every row logged so far in the CSVs and the files end the same as without it", "[simulation][runfolder]") {
   const Scenario s = load_scenario(kDir + "square.yaml");
   const fs::path base = fs::temp_directory_path() / ("bsw_flush_" + std::to_string(::getpid()));
   fs::remove_all(base);

@@ -41,7 +41,7 @@ Scenario triangle() {
 
 }  // namespace
 
-TEST_CASE("laws alone: a follower of two leaders reaches its bearings, with no loader and no simulator", "[laws]") {
+TEST_CASE("laws alone: a follower of two leaders reaches its bearings with no loader and no simulator", "[laws]") {
   const Scenario s = triangle();
   const std::vector<RigidBodyState> x0 = initial_states(s);
   const std::int64_t k_end = static_cast<std::int64_t>(s.duration_s * s.rates.control_hz);
