@@ -666,3 +666,19 @@ TEST_CASE("SwarmTracker: in real time a tick whose samples were lost on the way 
   CHECK(gap.losses()[0].k == 600);
   CHECK(gap.losses()[0].k_back == 610);
 }
+
+TEST_CASE("A shortened run says what it judged: the phases not reached are neither passed nor failed", "[policy][simulation]") {
+  const Scenario s = load_scenario(std::string(BSW_SOURCE_DIR) + "/scenarios/square.yaml");
+  SimOptions opt;
+  opt.duration_s = 50.0;  // the acquisition (to 40 s) ends within it; the scale-down (to 80 s) does not
+  const RunSummary r = simulate(s, opt);
+  CHECK(r.phases_reached() == 1);
+  CHECK(r.outcome == Outcome::completed);
+  const std::string table = summary_table(r);
+  INFO(table);
+  CHECK(table.find("judged 1 of 5 phases and the end: 4 not reached (the run ended at 50.00 s)") != std::string::npos);
+  CHECK(table.find("not reached\n") != std::string::npos);
+  // The whole run judges every phase and says nothing of it.
+  opt.duration_s.reset();
+  CHECK(summary_table(simulate(s, opt)).find("judged") == std::string::npos);
+}

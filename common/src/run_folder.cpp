@@ -218,6 +218,10 @@ const char* to_string(Outcome o) {
   return "?";
 }
 
+int RunSummary::phases_reached() const {
+  return static_cast<int>(std::count_if(phases.begin(), phases.end(), [](const PhaseResult& p) { return p.measured; }));
+}
+
 bool RunSummary::pass() const {
   if (outcome != Outcome::completed) return false;
   for (const auto& p : phases) {
@@ -267,6 +271,14 @@ std::string summary_table(const RunSummary& r) {
   std::snprintf(line, sizeof line, "%s: %s, %lld control steps in %.3f s of wall time\n", word, to_string(r.outcome),
                 static_cast<long long>(r.control_steps), r.wall_time_s);
   out += line;
+  // What was judged: a phase not reached is neither passed nor failed, and a short run says so.
+  const int reached = r.phases_reached();
+  const int total = static_cast<int>(r.phases.size());
+  if (reached < total) {
+    std::snprintf(line, sizeof line, "judged %d of %d phases and the end: %d not reached (the run ended at %.2f s)\n", reached, total,
+                  total - reached, r.t_end);
+    out += line;
+  }
   return out;
 }
 

@@ -75,6 +75,45 @@ const std::vector<ActuatorSample>& Simulation::actuators() {
   return actuators_;
 }
 
+namespace {
+
+/// The in-process run judged as the monitor judges one over DDS: every sampled tick's truths and
+/// reference go to the run policy's SwarmTracker (lockstep, on the simulated clock: the time of
+/// the tick), the loops' end to it as each agent's final status, and what it samples is recorded.
+/// The tracker decides which ticks are sampled and how the run ended: one rule for both.
+class Judge {
+ public:
+  Judge(const Scenario& s, const TickSchedule& ticks, RunRecorder& rec) : s_(s), tracker_(s, ticks, true), rec_(rec) {}
+  /// The swarm at tick k; `final`: the loops have ended there (landed or not).
+  std::optional<Outcome> sample(std::int64_t k, const Simulation& sim, bool final) {
+    const double now = tick_time(k, s_.rates.control_hz);
+    for (size_t i = 0; i < s_.agents.size(); ++i) tracker_.on_truth(i, k, sim.states()[i], now);
+    tracker_.on_reference(k, sim.desired_orientation(), now);
+    if (final) {
+      const auto report = sim.landed() ? SwarmTracker::Report::landed : SwarmTracker::Report::stopped;
+      for (size_t i = 0; i < s_.agents.size(); ++i) tracker_.on_status(i, k, report, now);
+    }
+    const std::optional<Outcome> o = tracker_.poll(now, &todo_);
+    for (const SwarmTracker::Sample& smp : todo_) rec_.record(smp.k, smp.x, smp.q_WD, &smp.present, smp.last);
+    todo_.clear();
+    return o;
+  }
+  /// Stopped by the caller: the last sample is taken as it is, and the outcome is the tracker's
+  /// for a run stopped now.
+  Outcome stop(std::int64_t k, const Simulation& sim) {
+    rec_.record(k, sim.states(), sim.desired_orientation(), nullptr, true);
+    return tracker_.stop_now();
+  }
+
+ private:
+  const Scenario& s_;
+  SwarmTracker tracker_;
+  RunRecorder& rec_;
+  std::vector<SwarmTracker::Sample> todo_;
+};
+
+}  // namespace
+
 RunSummary simulate(const Scenario& s, const SimOptions& opt) {
   const auto wall0 = std::chrono::steady_clock::now();
   const TickSchedule ticks(s, opt.duration_s.value_or(s.duration_s), opt.log_hz.value_or(s.rates.log_hz));
@@ -83,21 +122,21 @@ RunSummary simulate(const Scenario& s, const SimOptions& opt) {
   std::optional<RunFolderWriter> writer;
   if (opt.out_dir) writer.emplace(*opt.out_dir, s);
   RunRecorder rec(s, ticks, "in-process", writer ? &*writer : nullptr);
+  Judge judge(s, ticks, rec);
   Simulation sim(s, opt.commands, k_end);
-  Outcome outcome = Outcome::completed;
+  std::optional<Outcome> outcome;
   const bool log_actuators = writer && s.dynamics == Dynamics::quadrotor;
   std::vector<const ActuatorSample*> rows;
   for (std::int64_t k = 0;; ++k) {
     // The loops end at the run's end, or kLandSettle_s after a LAND took effect (AgentLoop).
     const bool ended = sim.done();
-    const bool stopping = !ended && opt.stop && opt.stop->load(std::memory_order_relaxed);
-    const bool last = ended || stopping;
-    if (ticks.needed(k) || last) rec.record(k, sim.states(), sim.desired_orientation(), nullptr, last);
-    if (opt.progress && (k % progress_every == 0 || last)) opt.progress(sim.time(), rec.last_max_bearing(), rec.last_max_attitude());
-    if (last) {
-      outcome = stopping ? Outcome::interrupted : sim.landed() ? Outcome::landed : Outcome::completed;
-      break;
+    if (!ended && opt.stop && opt.stop->load(std::memory_order_relaxed)) {
+      outcome = judge.stop(k, sim);
+    } else if (ticks.needed(k) || ended) {
+      outcome = judge.sample(k, sim, ended);
     }
+    if (opt.progress && (k % progress_every == 0 || outcome)) opt.progress(sim.time(), rec.last_max_bearing(), rec.last_max_attitude());
+    if (outcome) break;
     sim.step();
     // The command computed at t_k and held over the next period, beside the tilt at t_k.
     if (log_actuators && ticks.needed(k)) {
@@ -106,7 +145,7 @@ RunSummary simulate(const Scenario& s, const SimOptions& opt) {
       writer->log_actuators(tick_time(k, s.rates.control_hz), rows);
     }
   }
-  RunSummary& summary = rec.finish(outcome, std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count());
+  RunSummary& summary = rec.finish(*outcome, std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count());
   if (writer) writer->finish(summary);
   return summary;
 }

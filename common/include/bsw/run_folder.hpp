@@ -83,8 +83,11 @@ struct RunSummary {
   /// Samples the run's judge received and refused (bsw/sample_check.hpp): the monitor's; an
   /// in-process run receives none.
   RejectCounts rejected;
-  /// The run completed, and every phase it reached passed, and so did its end.
+  /// The run completed, and every phase it reached passed, and so did its end. A phase not
+  /// reached (a run shortened by --duration, or ended early) is judged neither way:
+  /// phases_reached() says how many were, and summary_table() prints it.
   bool pass() const;
+  int phases_reached() const;
 };
 
 /// The per-phase table printed at the end of every run (simulator and monitor alike).
