@@ -2,7 +2,7 @@
 topic to its wire type and to the QoS profile of each endpoint under each clock. These tests hold
 it against the three things it must agree with: the QoS file (every profile it names is there,
 with the reliability the clock needs, and every profile there is used), the IDL (every type
-exists) and README's "Topics" table (what users read)."""
+exists) and docs/dds.md's tables of the topics and of the swarm's readers (what users read)."""
 import re
 import xml.etree.ElementTree as ET
 
@@ -74,9 +74,9 @@ def test_every_type_is_in_the_idl(registry, source_dir):
         assert r["type"].split("::")[-1] in structs, r
 
 
-def test_the_readme_topics_table_is_the_registry(registry, source_dir):
-    # README rows: | `bsw/v1/agent/<id>/state` | `AgentState` | `bsw.lockstep` / `bsw.realtime` | ...
-    readme = (source_dir / "README.md").read_text()
+def test_the_docs_topics_table_is_the_registry(registry, source_dir):
+    # docs/dds.md rows: | `bsw/v1/agent/<id>/state` | `AgentState` | `bsw.lockstep` / `bsw.realtime` | ...
+    readme = (source_dir / "docs" / "dds.md").read_text()
     rows = re.findall(r"^\| `(bsw/v1/[^`]+)` \| `(\w+)`[^|]*\| ([^|]+) \|", readme, re.M)
     documented = {name.replace("<id>", "{id}"): (typ, [p.strip(" `") for p in profiles.split("/")])
                   for name, typ, profiles in rows}
@@ -91,3 +91,24 @@ def test_the_readme_topics_table_is_the_registry(registry, source_dir):
         expected = [by_clock["lockstep"]] if by_clock["lockstep"] == by_clock["realtime"] \
             else [by_clock["lockstep"], by_clock["realtime"]]
         assert profiles == expected, name
+
+
+def test_the_docs_readers_table_is_the_registry(registry, source_dir):
+    # docs/dds.md rows: | `state`, `measurements`, ... | `bsw.lockstep` / `bsw.realtime` | `bsw.monitor.lockstep` / ... |
+    text = (source_dir / "docs" / "dds.md").read_text()
+    rows = re.findall(r"^\| ((?:`\w+`(?:, )?)+) \| ([^|]+) \| ([^|]+) \|$", text, re.M)
+    documented = {}
+    for topics, readers, monitor in rows:
+        for t in re.findall(r"`(\w+)`", topics):
+            documented[t] = {"reader": [p.strip(" `") for p in readers.split("/")],
+                             "monitor": [p.strip(" `") for p in monitor.split("/")]}
+    profiles = {}
+    for r in registry:
+        if r["endpoint"] != "writer":
+            profiles.setdefault(r["name"].split("/")[-1], {}).setdefault(r["endpoint"], {})[r["timing"]] = r["profile"]
+    assert set(documented) == set(profiles)
+    for topic, by_endpoint in profiles.items():
+        for endpoint, by_clock in by_endpoint.items():
+            expected = [by_clock["lockstep"]] if by_clock["lockstep"] == by_clock["realtime"] \
+                else [by_clock["lockstep"], by_clock["realtime"]]
+            assert documented[topic][endpoint] == expected, (topic, endpoint)

@@ -1,6 +1,6 @@
 """The run-folder format has one Python reader (scripts/bsw_runfolder.py) and one C++ writer
 (common/src/run_folder.cpp). CTest runfolder.format: what the writer writes is what the reader
-reads (the files, both CSV headers, the format version), README.md ("Run folder") documents the
+reads (the files, both CSV headers, the format version), docs/run-folder.md documents the
 same, and summary.json's resolved_scenario holds the scenario's numbers, so that the reader needs
 neither scenario.yaml's content nor PyYAML."""
 import json
@@ -95,9 +95,9 @@ def test_the_reader_refuses_a_quadrotor_folder_without_its_limits(quadrotor, tmp
         bsw_runfolder.Run(str(tmp_path / "bits"))
 
 
-def test_readme_documents_the_same_headers_and_version():
-    text = (SOURCE_DIR / "README.md").read_text()
-    section = text[text.index("## Run folder"):]
+def test_the_docs_document_the_same_headers_and_version():
+    text = (SOURCE_DIR / "docs" / "run-folder.md").read_text()
+    section = text[text.index("## Files"):]
     section = section[:section.index("\n## ", 1)]
     assert f"`agents.csv`: header `{','.join(bsw_runfolder.AGENT_COLUMNS)}`" in section
     assert f"`edges.csv`: header `{','.join(bsw_runfolder.EDGE_COLUMNS)}`" in section
