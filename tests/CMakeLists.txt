@@ -56,9 +56,14 @@ add_test(NAME sim.determinism_across_processes COMMAND ${bsw_pytest} ${bsw_py}/t
 set_tests_properties(sim.determinism_across_processes PROPERTIES TIMEOUT 300)
 
 # The run-folder format: the C++ writer's headers and version are the Python reader's
-# (scripts/bsw_runfolder.py) and README.md's.
+# (scripts/bsw_runfolder.py) and docs/run-folder.md's.
 add_test(NAME runfolder.format COMMAND ${bsw_pytest} ${bsw_py}/test_runfolder.py --build-dir ${PROJECT_BINARY_DIR})
 set_tests_properties(runfolder.format PROPERTIES TIMEOUT 300)
+
+# The docs point at things that exist: every relative link and repository path named in README.md,
+# docs/*.md, RELIABILITY.md, BENCHMARKS.md and scenarios/README.md resolves (no build needed).
+add_test(NAME docs.links COMMAND ${bsw_pytest} ${bsw_py}/test_docs.py)
+set_tests_properties(docs.links PROPERTIES TIMEOUT 60)
 
 # The plots and the report of a run folder (scripts/report.py).
 add_test(NAME report.figures_and_errors COMMAND ${bsw_pytest} ${bsw_py}/test_report.py --build-dir ${PROJECT_BINARY_DIR})
@@ -79,7 +84,7 @@ if(BSW_WITH_DDS)
   add_subdirectory(probe)
   add_subdirectory(registry)
   add_subdirectory(rogue)
-  # The topic registry against the QoS file, the IDL and README's table (no participant).
+  # The topic registry against the QoS file, the IDL and docs/dds.md's tables (no participant).
   add_test(NAME dds.registry COMMAND ${bsw_pytest} ${bsw_py}/test_registry.py --build-dir ${PROJECT_BINARY_DIR})
   set_tests_properties(dds.registry PROPERTIES TIMEOUT 120)
   set(BSW_TEST_DOMAIN_BASE 101 CACHE STRING "DDS domain of the first DDS test case (the others follow it)")
