@@ -4,8 +4,8 @@
   (option qos-file; default: the copy installed in share/bearingswarm beside the executables'
   bin folder) before creating any entity, and creates each DataWriter and DataReader with one of
   these profiles by name. Which topic uses which is the topic registry, idl/dds/topics.cpp
-  (README, "Topics"); the test dds.registry checks that every profile it names is here and every
-  profile here is used.
+  (docs/dds.md, which tabulates them); the test dds.registry checks that every profile it names is
+  here and every profile here is used.
 
   bsw.lockstep   simulated clock: nothing may be lost, or the lockstep would stall. Reliable,
                  transient-local (a late joiner gets the last samples). Readers keep all: a
@@ -19,10 +19,9 @@
   bsw.realtime   real time, high-rate data (state, truth, measurements): best-effort, keep-last 1
                  (only the newest sample matters) and automatic liveliness with a 1 s lease.
                  No DEADLINE policy: Fast DDS re-arms a deadline timer on every write, through its
-                 event thread; with 32 agents at 50 Hz on 2 cores that made write() stall for more
-                 than 10 ms about 8 times as often (117 against 15 stalls in 20 s). Each agent
-                 judges a neighbour's data stale by its step instead (the core's link: scenario
-                 key link.max_age_periods).
+                 event thread, and under load write() then stalls (BENCHMARKS.md, "Overload").
+                 Each agent judges a neighbour's data stale by its step instead (the core's link:
+                 scenario key link.max_age_periods).
   bsw.reference  the leaders' references in real time: reliable, transient-local, keep-last 1,
                  so that a leader agent that joins late gets the latest reference at once (no
                  deadline, for the same reason).
@@ -33,7 +32,7 @@
   bsw.monitor    the monitor's readers of every agent's truth: deep histories (it must not miss
                  a logged sample, and it never slows the swarm down).
 
-  Data-sharing is off: it measured no faster here, and a process killed with SIGKILL leaves its
+  Data-sharing is off: it was no faster (BENCHMARKS.md, "Overload"), and a process killed with SIGKILL leaves its
   fast_datasharing_* segments behind, which `fastdds shm clean` does not remove; the SHM
   transport's files it does.
 -->

@@ -1,4 +1,4 @@
-"""The one reader of the run-folder format (README.md, "Run folder"), shared by scripts/report.py
+"""The one reader of the run-folder format (docs/run-folder.md), shared by scripts/report.py
 and the tests (tests/py/).
 
 A run folder is written by bsw_simulate and bsw_monitor (common/src/run_folder.cpp):
@@ -14,7 +14,7 @@ A run folder is written by bsw_simulate and bsw_monitor (common/src/run_folder.c
 The column lists and the format version live here, once, for every Python tool. The C++ writer
 spells the same headers in common/src/run_folder.cpp and its version in kRunFolderFormatVersion
 (common/include/bsw/run_folder.hpp); tests/py/test_runfolder.py checks that a folder the writer
-actually wrote has exactly these headers and this version, and that README.md documents them.
+actually wrote has exactly these headers and this version, and that docs/run-folder.md documents them.
 
 Run(folder) validates every row of both CSV files and the layout of summary.json, and reads
 scenario.yaml as UTF-8 text; a malformed folder raises RunError, whose text is `FILE: PROBLEM`.
@@ -67,7 +67,7 @@ RESOLVED_LAYOUT = {   # the scenario as loaded, defaults applied; angles in radi
                             "attitude_spread_rad": NUMBER, "omega": VECTOR}}]}
 MANOEUVRE_VALUE = {"scale": "to", "altitude": "delta_z", "heading": "delta_rad"}   # kind: its parameter
 
-# summary.json "rejected": the samples the judge refused, by cause (README, "Faults on the links")
+# summary.json "rejected": the samples the judge refused, by cause (docs/dds.md, "Malformed samples")
 REJECT_CAUSES = ("non_finite", "non_unit_quaternion", "wrong_sender", "step_outside_window", "stamp", "invalid_value")
 SUMMARY_LAYOUT = {
     "scenario": None, "resolved_scenario": RESOLVED_LAYOUT, "source": None, "agents": None, "edges": None, "duration": NUMBER,
@@ -291,7 +291,7 @@ def read_summary(path):
         raise RunError(path, "missing key 'format_version'")
     if summary["format_version"] != FORMAT_VERSION:
         raise RunError(path, f"format_version {summary['format_version']!r}: this tool reads "
-                       f"format_version {FORMAT_VERSION} (README.md, \"Run folder\")")
+                       f"format_version {FORMAT_VERSION} (docs/run-folder.md)")
     check_layout(path, summary, SUMMARY_LAYOUT)
     for k, phase in enumerate(summary["resolved_scenario"]["schedule"]["phases"]):
         for m, manoeuvre in enumerate(phase["manoeuvres"]):

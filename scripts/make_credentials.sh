@@ -2,7 +2,7 @@
 # Makes (or brings up to date) the DDS-Security credentials of a scenario's swarm with openssl:
 # the swarm's CA, one identity per agent, one for the leader process, the monitor and the
 # operator (bsw_command), the governance and one permissions document per identity, signed by
-# the CA (the grants: idl/dds/permissions.hpp; README, "Credentials").
+# the CA (the grants: idl/dds/permissions.hpp; docs/security.md).
 #
 #   scripts/make_credentials.sh --scenario FILE --out DIR [--days N] [--revoke IDENTITY]...
 #                               [--rotate] [--no-build]

@@ -92,7 +92,7 @@ Analysis analyse(const Scenario& s) {
   a.checks.rigidity = bearing_rigidity(s.graph, s.edge_bearings_F);
   if (!a.checks.rigidity.rigid) a.warnings.push_back("the framework is not infinitesimally bearing rigid (the leaders still fix a unique target)");
 
-  // The lag of the feed-forward loop in (22) (README, "The loop hidden in law (22)"); its modes
+  // The lag of the feed-forward loop in (22) (docs/laws.md, "The loop hidden in law (22)"); its modes
   // are those of B_FF, so only a unique target has them.
   if (solver.unique()) {
     const FeedforwardCheck ff = feedforward_check(solver.feedforward_nu_min(), s.formation, s.rates.control_hz,

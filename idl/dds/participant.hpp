@@ -64,29 +64,29 @@ struct Peer {
   std::chrono::steady_clock::time_point discovered;  ///< when discovery first announced it
 };
 
-/// DDS-Security under Fast DDS 2.9.1: two secured participants created close together sometimes
-/// never complete their handshake. Neither logs an error; each keeps announcing itself (its SPDP
-/// announcements are not protected), and no endpoint of one ever matches the other's (a "silent
-/// pair": 4 UAVs launched together, 4 of 9 runs; 16 UAVs launched 0.7 s apart, 5 of 5 runs). A
-/// fresh participant (a new GUID) starts a fresh handshake: a process that finds a silent pair
-/// before its flight makes its participant anew. Whether the newest of the peers `instances`
-/// (one process's participants, as peers_named() lists them) has been known for `after` without
-/// any of its endpoints matched to this participant's (`matched_any`).
+/// DDS-Security under Fast DDS 2.9.1: two secured participants created close together may never
+/// complete their handshake. Neither logs an error; each keeps announcing itself (its SPDP
+/// announcements are not protected), and no endpoint of one ever matches the other's: a "silent
+/// pair" (docs/security.md; how often: BENCHMARKS.md, "DDS-Security"). A fresh participant (a
+/// new GUID) starts a fresh handshake, so a process that finds a silent pair before its flight
+/// makes its participant anew. Whether the newest of the peers `instances` (one process's
+/// participants, as peers_named() lists them) has been known for `after` without any of its
+/// endpoints matched to this participant's (`matched_any`).
 bool silent_peer(const std::vector<Peer>& instances, bool matched_any, std::chrono::steady_clock::time_point now,
                  std::chrono::steady_clock::duration after);
-/// A peer known this long with none of its endpoints matched is a silent pair. A secured pair's
-/// endpoints match 1-2 s after discovery here, and later when many participants handshake at once:
-/// in a 16-UAV swarm launched 0.7 s apart, 92 of its agents' pairs took more than 1 s, the slowest
-/// at most 5.3 s (BENCHMARKS.md, "DDS-Security"). A participant made anew for a pair that was merely slow
-/// costs all its pairs a handshake again, and set off others: at 4 s here, it did.
+/// A peer known this long with none of its endpoints matched is a silent pair. The wait must
+/// exceed the slowest handshake that does complete, which grows when many participants
+/// handshake at once: a participant made anew for a pair that was merely slow costs every one of
+/// its pairs a handshake again and can set others off. 8 s is above every completed handshake
+/// measured with 16 UAVs (BENCHMARKS.md, "Faults measured by the tests", "The silent-pair wait").
 constexpr double kSilentPair_s = 8.0;
-/// A participant can also be silent with most of its peers at once (16 UAVs: one agent's with 6
-/// of its 7); its peers then each see one silent pair. The process that watches it waits the
-/// longer, up to kSilentPairSpread_s more, the fewer of the peers it watches are silent, so that
-/// the participant silent with most is the one made anew, and first: a peer made anew restarts
-/// the others' count (its new participant is discovered anew); several made at once (as when
-/// each waited the same) paired silently again. Each process waits kSilentPairStep_s more per
-/// rank (agents by their index in the scenario, the monitor after every agent).
+/// A participant can be silent with most of its peers at once; each peer then sees one silent
+/// pair. If every peer made itself anew at the same moment, the new participants could pair
+/// silently again. So the process that watches waits the longer, up to kSilentPairSpread_s more,
+/// the fewer of the peers it watches are silent: the participant silent with most is made anew,
+/// and first, and its new participant (discovered anew) restarts the others' count. Each process
+/// also waits kSilentPairStep_s more per rank (agents by their index in the scenario, the monitor
+/// after every agent), so that no two decide at the same instant.
 constexpr double kSilentPairSpread_s = 6.0;
 constexpr double kSilentPairStep_s = 0.25;
 /// A silent pair is mended by making the participant anew at most this often per process, and in

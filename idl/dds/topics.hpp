@@ -1,8 +1,8 @@
 // The one registry of the swarm's topics (wire format v1): each topic's name, its wire type, and
 // the QoS profile (bearingswarm_qos.xml) of its writers and readers under each clock. Every
 // process creates its endpoints through it (Participant::writer<Topic>, ::reader<Topic>), so no
-// topic name or profile name is spelled anywhere else. README, "Topics", is this table in prose;
-// the test dds.registry checks it against the QoS file.
+// topic name or profile name is spelled anywhere else. docs/dds.md holds this table for readers;
+// the test dds.registry checks it against those tables, the IDL and the QoS file.
 #pragma once
 
 #include <array>

@@ -4,24 +4,23 @@
 //
 // Why: Fast DDS 2.9 sends every sample to a same-host peer twice, once over each transport (each
 // transport selects its own locators of the peer; nothing removes the UDP ones when a shared-
-// memory one is usable). On the 4-agent square at 1 kHz that is 30 000 UDP datagrams a second
-// that every receiver then discards as duplicates: the agents used 14.7 s of CPU per 10 s with
-// Fast DDS's pair, 7.6 s with these (README, "QoS profiles"; scripts/bench_dds.sh transport).
+// memory one is usable), and every receiver then discards the second copy. Sending it once
+// halves the agents' CPU on one host (docs/dds.md, "QoS profiles"; BENCHMARKS.md, "The swarm over
+// DDS"; scripts/bench_dds.sh transport).
 //
 // Peers on other hosts announce no usable shared-memory locator (Fast DDS drops a shared-memory
-// locator of another host when it reads the peer's discovery data), so they are reached over UDP
-// exactly as before, and so are other vendors' participants on this host (Cyclone DDS announces
-// UDP only). A profile that declares its own transports gets exactly those.
+// locator of another host when it reads the peer's discovery data), so they are reached over
+// UDP, and so are other vendors' participants on this host (Cyclone DDS announces UDP only). A
+// profile that declares its own transports gets exactly those.
 //
 // The shared-memory port of each participant queues kShmPortQueue messages, not Fast DDS's 512.
 // A full port drops what is pushed to it, silently (Fast DDS logs it at info level only), and a
-// reliable writer repairs the loss only at its next heartbeat. Before these transports, the UDP
-// copy of every sample hid such losses. The 27-agent lattice in lockstep (dds.neighbours_only, 1
-// s of flight) fills the monitor's port on a loaded 2-core host: with Fast DDS's 3 s heartbeat
-// the repair came so late that the monitor read agents as silent and the run as lost, in 5 runs
-// of 8. A 4096-message queue alone: 0 of 4; a 0.5 s heartbeat alone (bsw.lockstep writers,
-// bearingswarm_qos.xml): 0 of 4. Both ship: the queue keeps the losses away, the heartbeat
-// bounds what one that still happens costs.
+// reliable writer repairs the loss only at its next heartbeat; meanwhile the lockstep waits and
+// the monitor may judge the sender silent. Bursts the size of a lockstep lattice's (27 agents,
+// dds.neighbours_only) fill a 512-message port on a loaded host. Two things bound this, and both
+// ship: the deep queue keeps the losses away, and the bsw.lockstep writers' 0.5 s heartbeat
+// (bearingswarm_qos.xml) bounds what a loss that still happens costs (BENCHMARKS.md, "Faults
+// measured by the tests", "Transports and buffers").
 #pragma once
 
 #include <cstdint>

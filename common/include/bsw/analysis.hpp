@@ -6,7 +6,7 @@
 //
 // From the paper (Sial et al., Drones 2022) and Zhao & Zelazo (TCNS 2017): Lemma 1 (xi_i
 // nonsingular), the uniqueness of the target given the leaders (B_FF nonsingular) and
-// infinitesimal bearing rigidity. This project's own analyses (README, "The loop hidden in law
+// infinitesimal bearing rigidity. This project's own analyses (docs/laws.md, "The loop hidden in law
 // (22)" and "Gains: how they shape the response"): the lag of law (22)'s acceleration feed-forward
 // and its limit k_v/k_p, the slowest attitude synchronization mode of (34) with the leaders
 // tracking Q_d, and the zero-order-hold bound h k_w lambda_max < 2.

@@ -1,4 +1,4 @@
-// The run folder, a public interface (README, "Run folder"): agents.csv, edges.csv,
+// The run folder, a public interface (docs/run-folder.md): agents.csv, edges.csv,
 // summary.json and a copy of the scenario. The in-process simulator and the DDS monitor both
 // write it through this class. Numbers are written at full round-trip precision.
 #pragma once

@@ -41,8 +41,9 @@ inline void sleep_until(std::chrono::steady_clock::time_point t) {
 /// Prepares the calling thread to run a fixed-rate loop: the kernel's timer slack (50 us by
 /// default) is cut to 1 us, and with priority > 0 the thread gets SCHED_FIFO at that priority.
 /// Threads created earlier (the DDS middleware's) keep normal scheduling. Memory is not locked:
-/// mlockall faults in every thread stack and shared-memory segment of the process, which in a
-/// 32-agent run on one host stalled the loops for seconds, and nothing here pages out anyway.
+/// mlockall faults in every thread stack and shared-memory segment of the process, which stalls
+/// the first step when many processes share a host (BENCHMARKS.md, "Overload"), and nothing here
+/// pages out anyway.
 /// Returns an empty string, or why the request failed (no privilege: run as root or grant
 /// CAP_SYS_NICE and an rtprio limit); the loop then runs with normal scheduling.
 inline std::string make_loop_thread_realtime(int priority) {
@@ -61,8 +62,8 @@ inline std::string make_loop_thread_realtime(int priority) {
 /// The DDS teardown after the loop must not run at real-time priority: Fast DDS 2.9 cancels a
 /// departed peer's lease timer without waiting for a callback already under way
 /// (PDP::check_remote_participant_liveliness), and a SCHED_FIFO thread that preempts that
-/// callback makes the race likely: with 34 participants leaving at once, some process aborted on
-/// that assertion in 5 of 8 such runs (32 agents at 50 Hz on 2 cores).
+/// callback makes the race likely when many participants leave at once (an assertion aborts the
+/// process; BENCHMARKS.md, "The swarm over DDS").
 class LoopScheduling {
  public:
   LoopScheduling(int priority, const std::string& who) {
