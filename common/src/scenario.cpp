@@ -134,7 +134,10 @@ void parse_airframe(const Reader& rd, const YAML::Node& n, const std::string& pa
     const Vec3 ev = es.eigenvalues();
     if (!(ev(0) > 0.0)) rd.fail(path + ".inertia", "not positive definite (smallest eigenvalue " + std::to_string(ev(0)) + ")");
     if (ev(0) + ev(1) < ev(2)) {
-      warnings->push_back(path + ".inertia: principal moments break the triangle inequality of a real rigid body (kept, as in the paper's Table 1)");
+      // No real rigid body has such moments; the paper's Table 1 inertia does. Kept: the dynamics and
+      // the laws need only a symmetric positive-definite J (docs/laws.md, "Conventions", "Inertia").
+      warnings->push_back(path + ".inertia: principal moments break the triangle inequality (no real rigid body has them); kept, as in the "
+                          "paper's Table 1: the dynamics and the laws need only a positive-definite J, so runs are unaffected");
     }
     a->inertia = j;
   }
