@@ -71,7 +71,8 @@ def problems_of(doc, text, source=SOURCE):
                 problems.append(f"{doc}:{lineno}: link {target}: {path} does not exist")
             elif anchor and resolved.suffix == ".md" and anchor not in anchors(resolved.read_text()):
                 problems.append(f"{doc}:{lineno}: link {target}: no heading #{anchor} in {resolved.relative_to(source)}")
-        for name in PATH.findall(line) + ROOT.findall(line):
+        prose = re.sub(r"\]\([^)\s]+", "](", line)   # link targets are checked above, as links
+        for name in PATH.findall(prose) + ROOT.findall(prose):
             name = name.split("::")[0]
             if "*" in name:
                 if not glob.glob(str(source / name)):
