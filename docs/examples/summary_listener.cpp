@@ -21,6 +21,10 @@
 using namespace eprosima::fastdds::dds;
 
 struct Print : DataReaderListener {
+  void on_subscription_matched(DataReader*, const SubscriptionMatchedStatus& st) override {
+    std::printf("summary writers matched: %d\n", st.current_count);
+    std::fflush(stdout);
+  }
   void on_data_available(DataReader* reader) override {
     bearingswarm::v1::MonitorSummary s;
     SampleInfo info;
@@ -29,6 +33,7 @@ struct Print : DataReaderListener {
         std::printf("step %llu  t %.2f s  agents %u of %u  bearing error %.3g  attitude error %.3g\n",
                     static_cast<unsigned long long>(s.step()), s.stamp_s(), s.agents_alive(), s.agents_expected(),
                     s.max_bearing_error(), s.max_attitude_error());
+        std::fflush(stdout);  // line by line, also into a pipe or a file
       }
     }
   }
