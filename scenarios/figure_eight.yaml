@@ -15,14 +15,14 @@ duration: 380.0                        # chosen
 rates: {control_hz: 1000, integration_hz: 1000, log_hz: 100}   # chosen
 gains:
   formation: {kp: 0.5, kv: 2.0,      # Table 1, law (22); leaders track their reference with the same
-              rotating_frame: true} # the project's rotating-frame terms (README): the formation turns all along
+              rotating_frame: true} # the project's rotating-frame terms (docs/laws.md): the formation turns all along
   attitude: {kq: 1.0, kw: 10.0,      # Table 1, law (34); leaders track Q_d with the same (a choice:
                                      # the paper gives no leader tracking law)
-             accel_feedforward: 1}   # the project's attitude feed-forward (README): followers turn
+             accel_feedforward: 1}   # the project's attitude feed-forward (docs/laws.md): followers turn
                                      # as fast as their neighbours without lagging them
 defaults:
   mass: 0.80                         # kg, Table 1; parsed but unused by the double-integrator model
-  inertia: [[1.0, 0.1, 0.1],         # kg m^2, Table 1 (see README on its principal moments)
+  inertia: [[1.0, 0.1, 0.1],         # kg m^2, Table 1 (docs/laws.md, "Inertia")
             [0.1, 0.1, 0.1],
             [0.1, 0.1, 0.9]]
   # "Random positions" (Case 1), drawn here uniformly within +-2 m of each target on every axis

@@ -29,7 +29,7 @@ gains:
                                      # the paper gives no leader tracking law)
 defaults:
   mass: 0.80                         # kg, Table 1: the thrust-coupled model uses it
-  inertia: [[1.0, 0.1, 0.1],         # kg m^2, Table 1 (see README on its principal moments)
+  inertia: [[1.0, 0.1, 0.1],         # kg m^2, Table 1 (docs/laws.md, "Inertia")
             [0.1, 0.1, 0.1],
             [0.1, 0.1, 0.9]]
   # "Random positions" (Case 1), drawn here uniformly within +-2 m of each target on every axis

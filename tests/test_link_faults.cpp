@@ -193,7 +193,7 @@ TEST_CASE("Link faults are validated in the scenario and on the command line, an
 }
 
 TEST_CASE("The square under link faults: every phase passes, converging more slowly within the bound stated", "[link][faults][simulation]") {
-  // README, "Faults on the links". The bound: with up to 30 % of the samples lost (independently,
+  // docs/faults.md, "Faults on the links". The bound: with up to 30 % of the samples lost (independently,
   // or in bursts of up to 20 samples on average) or a delay of up to max_age_periods (5), every
   // phase passes; the rotation phase's end error (the turn's lag) stays within 1.35 times the
   // perfect link's; bursts leave the scale-up phase's end error above 1e-5 and below 5e-4.

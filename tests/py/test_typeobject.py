@@ -170,7 +170,7 @@ class TestThirdPartyParticipant:
 # ------------------------------------------------------------------------------------------
 
 class TestDiscoveryServer:
-    """The square flies through a Discovery Server started as the README says: the server
+    """The square flies through a Discovery Server started as docs/deployment.md says: the server
     survives, the agents hear each other through it, a plain participant that discovers through
     the same server only (a SUPER_CLIENT) is told of every writer, and the server stops cleanly
     on SIGINT (it handles no other signal)."""
@@ -185,7 +185,7 @@ class TestDiscoveryServer:
         port = 11811 + domain           # a port of this test's own
         server = None
         try:
-            # The server exactly as the README starts it.
+            # The server exactly as docs/deployment.md starts it.
             server = launcher.start("server", ["fast-discovery-server", "-i", 0, "-l", "127.0.0.1", "-p", port])
             wait_until(lambda: udp_port_bound(server.pid, port), timeout=30,
                        what=f"the Discovery Server to listen on 127.0.0.1:{port}", process=server)

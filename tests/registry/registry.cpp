@@ -1,7 +1,7 @@
 // bsw_topic_registry: prints the DDS layer's topic registry (idl/dds/topics.hpp), one line per
 // topic, endpoint and clock, with what the QoS file gives that profile:
 //   NAME TYPE ENDPOINT TIMING PROFILE found|missing RELIABILITY DURABILITY
-// The test dds.registry compares it with the QoS file, the IDL and README's "Topics" table.
+// The test dds.registry compares it with the QoS file, the IDL and docs/dds.md's tables.
 #include <cstdio>
 #include <string>
 
