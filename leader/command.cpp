@@ -5,6 +5,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "dds/convert.hpp"
 #include "dds/node.hpp"
 
 int main(int argc, char** argv) {
@@ -50,7 +51,8 @@ int main(int argc, char** argv) {
                                            std::chrono::system_clock::now().time_since_epoch()).count() % 4000000000ULL);
     }
     c.sequence_number(seq);
-    c.kind(kind == "hold" ? v1::COMMAND_HOLD : kind == "resume" ? v1::COMMAND_RESUME : v1::COMMAND_LAND);
+    c.kind(bsw::dds::to_idl(kind == "hold" ? bsw::OperatorCommand::hold
+                            : kind == "resume" ? bsw::OperatorCommand::resume : bsw::OperatorCommand::land));
     c.effective_step(at_step);
     // Give discovery a moment, then publish; transient-local durability delivers it to readers
     // that match later too, for as long as this process lives.
@@ -62,7 +64,10 @@ int main(int argc, char** argv) {
     // Readers still discovering this writer's participant get the sample through transient-local
     // durability, as long as this process lives: stay a moment.
     std::this_thread::sleep_for(std::chrono::milliseconds(300));
-    w.write(c);
+    if (!w.write(c)) {
+      std::fprintf(stderr, "error: the %s command could not be written (nothing sent)\n", kind.c_str());
+      return bsw::kExitRuntimeError;
+    }
     const bool acked = w.flush(wait_s);
     std::printf("%s sent (seq %u, step %llu) to %d readers%s\n", kind.c_str(), seq, static_cast<unsigned long long>(at_step),
                 w.matched(), acked ? "" : " (not all acknowledged)");

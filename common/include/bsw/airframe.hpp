@@ -69,7 +69,6 @@ class DoubleIntegratorAirframe final : public Airframe {
   void hold(const RigidBodyState& x, const Command& u) override;
   void integrate(RigidBodyState& x, double dt_s) override;
   Vec3 achieved_accel_W() const override { return accel_W_; }
-  const Vec3& held_torque_B() const { return torque_B_; }
 
  private:
   Mat3 J_;
