@@ -1,10 +1,74 @@
 #include "bsw/process.hpp"
 
 #include <csignal>
+#include <cstdio>
 
 #include <spdlog/spdlog.h>
 
+#include "bsw/run_policy.hpp"
+#include "bsw/sample_check.hpp"
+
 namespace bsw {
+
+namespace {
+
+/// The exit status exit_status() gives a run of outcome `o` (passing or not, for completed).
+int outcome_status(Outcome o, bool pass) {
+  RunSummary r;
+  r.outcome = o;
+  r.final.measured = pass;
+  r.final.threshold_bearing = r.final.threshold_attitude = 1.0;
+  return exit_status(r);
+}
+
+std::string json_number(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.17g", v);
+  return buf;
+}
+
+}  // namespace
+
+std::string facts_json(const std::vector<FactSection>& more) {
+  std::vector<FactSection> sections = {
+      {"exit",
+       {{"refused", kExitRefused},
+        {"runtime_error", kExitRuntimeError},
+        {"passed", outcome_status(Outcome::completed, true)},
+        {"failed", outcome_status(Outcome::completed, false)},
+        {"lost", outcome_status(Outcome::lost, false)},
+        {"landed", outcome_status(Outcome::landed, false)},
+        {"interrupted", outcome_status(Outcome::interrupted, false)}}},
+      {"run_policy",
+       {{"liveness_timeout_s", kLivenessTimeout_s},
+        {"status_period_s", kStatusPeriod_s},
+        {"stall_timeout_s", kStallTimeout_s},
+        {"join_timeout_s", kJoinTimeout_s},
+        {"swarm_silence_timeout_s", kSwarmSilenceTimeout_s}}},
+      {"sample_check", {{"stamp_tolerance_s", kStampTolerance_s}, {"step_window_s", kStepWindow_s}}},
+  };
+  sections.insert(sections.end(), more.begin(), more.end());
+  std::string out = "{\"format\": 1";
+  for (const auto& [name, members] : sections) {
+    out += ", \"" + name + "\": {";
+    for (size_t i = 0; i < members.size(); ++i) {
+      out += (i ? ", \"" : "\"") + members[i].first + "\": " + json_number(members[i].second);
+    }
+    out += "}";
+  }
+  return out + "}\n";
+}
+
+void add_describe_option(CLI::App& app, std::vector<FactSection> more) {
+  app.add_flag_callback(
+      "--describe",
+      [more = std::move(more)] {
+        std::fputs(facts_json(more).c_str(), stdout);
+        throw CLI::Success();
+      },
+      "Print the facts a launcher needs of this executable (exit statuses, run-policy timeouts, the DDS port "
+      "rule) as one JSON object, and exit");
+}
 
 void add_log_level_option(CLI::App& app, std::string& level) {
   app.add_option("--log-level", level, "trace, debug, info, warn, error")

@@ -38,9 +38,9 @@ bool check_qos_file(const std::string& qos_file) {
 
 void add_node_options(CLI::App& app, NodeOptions& o, const std::string& clock_help, const std::string& duration_help) {
   app.add_option("--scenario", o.scenario, "Scenario file (YAML)")->required()->check(CLI::ExistingFile);
-  app.add_option("--domain", o.domain, "DDS domain id")->check(CLI::Range(0, 232));
+  app.add_option("--domain", o.domain, "DDS domain id")->check(CLI::Range(0, PortRule::kMaxDomain))->capture_default_str();
   add_qos_option(app, o.qos_file);
-  app.add_option("--clock", o.clock, clock_help)->check(CLI::IsMember({"sim", "real"}));
+  app.add_option("--clock", o.clock, clock_help)->check(CLI::IsMember({"sim", "real"}))->capture_default_str();
   app.add_option("--duration", o.duration, duration_help)->check(CLI::PositiveNumber);
   add_log_level_option(app, o.log_level);
   app.add_option("--start-at", o.start_at,
@@ -50,6 +50,24 @@ void add_node_options(CLI::App& app, NodeOptions& o, const std::string& clock_he
       ->check(CLI::NonNegativeNumber);
   add_link_options(app, o.link);
   add_secure_option(app, o.secure, "its own (agent<id>, leader or monitor)");
+  add_describe_option(app, dds_facts());
+}
+
+std::vector<FactSection> dds_facts() {
+  return {{"dds",
+           {{"port_base", PortRule::kPortBase},
+            {"domain_id_gain", PortRule::kDomainIdGain},
+            {"participant_id_gain", PortRule::kParticipantIdGain},
+            {"offset_d0", PortRule::kOffsetMetaMulticast},
+            {"offset_d1", PortRule::kOffsetMetaUnicast},
+            {"offset_d2", PortRule::kOffsetUserMulticast},
+            {"offset_d3", PortRule::kOffsetUserUnicast},
+            {"max_domain", PortRule::kMaxDomain}}},
+          {"silent_pair",
+           {{"after_s", kSilentPair_s},
+            {"spread_s", kSilentPairSpread_s},
+            {"step_s", kSilentPairStep_s},
+            {"reopen_lead_s", kReopenLead_s}}}};
 }
 
 void add_secure_option(CLI::App& app, std::string& dir, const std::string& identity) {

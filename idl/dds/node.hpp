@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include <CLI/CLI.hpp>
 
@@ -47,7 +48,11 @@ struct NodeOptions : ProcessOptions {
   }
 };
 
-/// --scenario, --domain, --qos-file, --clock, --duration, --log-level, --start-at, --link-*, --secure.
+/// The DDS facts that --describe adds to the process skeleton's (process.hpp: facts_json): the
+/// port rule (participant.hpp: PortRule) and the silent-pair mend's times.
+std::vector<FactSection> dds_facts();
+
+/// --describe (process.hpp), --scenario, --domain, --qos-file, --clock, --duration, --log-level, --start-at, --link-*, --secure.
 void add_node_options(CLI::App& app, NodeOptions& o, const std::string& clock_help, const std::string& duration_help);
 
 /// After parsing: sets up logging, checks the QoS file, loads the scenario and applies the link

@@ -204,7 +204,7 @@ DdsTopic* Participant::topic(const std::string& name, TypeSupport type) {
 
 int unpinned_participant_id(int domain, int first, int last) {
   for (int id = first; id <= last; ++id) {
-    const int port = 7400 + 250 * domain + 10 + 2 * id;
+    const int port = PortRule::meta_unicast(domain, id);
     if (!std::filesystem::exists("/dev/shm/fastrtps_port" + std::to_string(port)) &&
         !std::filesystem::exists("/dev/shm/fastrtps_port" + std::to_string(port + 1))) {
       return id;

@@ -28,6 +28,30 @@
 
 namespace bsw::dds {
 
+/// The RTPS port rule (the DDSI-RTPS specification's well-known ports, Fast DDS's defaults, which
+/// the project's QoS file keeps): a domain's ports are kPortBase + kDomainIdGain * domain +
+/// [0, kDomainIdGain), and within them a participant's are offset by kParticipantIdGain * its id.
+/// The one statement of the rule: the executables print it (--describe, node.hpp) for the
+/// launcher and the tests.
+struct PortRule {
+  static constexpr int kPortBase = 7400;
+  static constexpr int kDomainIdGain = 250;
+  static constexpr int kParticipantIdGain = 2;
+  static constexpr int kOffsetMetaMulticast = 0;   ///< d0: discovery, multicast
+  static constexpr int kOffsetMetaUnicast = 10;    ///< d1: discovery, unicast
+  static constexpr int kOffsetUserMulticast = 1;   ///< d2: user data, multicast
+  static constexpr int kOffsetUserUnicast = 11;    ///< d3: user data, unicast
+  /// The highest domain id Fast DDS accepts with this rule (its ports must fit in 16 bits).
+  static constexpr int kMaxDomain = 232;
+
+  static constexpr int domain_base(int domain) { return kPortBase + kDomainIdGain * domain; }
+  /// A participant's discovery unicast port (d1); its user-data unicast port (d3) is the next one.
+  /// Fast DDS's shared-memory transport names its segments after the same ports.
+  static constexpr int meta_unicast(int domain, int participant_id) {
+    return domain_base(domain) + kOffsetMetaUnicast + kParticipantIdGain * participant_id;
+  }
+};
+
 /// Whether discovery announces the TypeObject of the registered type type_name. Not when the type
 /// holds a sequence, array or map of a constructed type (a struct, an enum), at any depth, as
 /// Measurements holds its sequence<NeighborMeasurement, 64>: a Fast DDS 2.9 participant that
@@ -49,7 +73,7 @@ struct ParticipantOptions {
 };
 
 /// The first RTPS participant id in [first, last] whose shared-memory ports on `domain` have no
-/// file in /dev/shm (Fast DDS's default port rule: 7400 + 250 domain + 10 + 2 id, and + 1), -1
+/// file in /dev/shm (PortRule::meta_unicast and the port after it), -1
 /// when none is free. A participant killed with SIGKILL leaves its ports' files behind, pinned by
 /// the peers that had opened them, and a new participant on the same id is not matched by all of
 /// them until their lease of the dead one expires (20 s): a short-lived process (bsw_command)

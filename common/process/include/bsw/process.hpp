@@ -9,6 +9,8 @@
 #include <optional>
 #include <stdexcept>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include <CLI/CLI.hpp>
 
@@ -19,6 +21,19 @@ namespace bsw {
 /// Exit statuses shared by every executable (a run's own outcomes are in run_policy.hpp).
 inline constexpr int kExitRefused = 2;       ///< bad input: a scenario, an option, a file
 inline constexpr int kExitRuntimeError = 3;  ///< the run could not be carried out
+
+/// The facts that the executables and the launcher (scripts/bswlaunch) must agree on, taken from
+/// the constants that the code itself uses: the exit statuses above and the run policy's
+/// (run_policy.hpp: exit_status of each outcome), the run policy's timeouts and the sample
+/// check's clock limits (sample_check.hpp). A section is a
+/// name and its members (name, number); `more` adds sections (node.hpp: the DDS port rule and the
+/// silent-pair mend). Printed by --describe as one JSON object: {"format": 1, SECTION: {...}}.
+using FactSection = std::pair<std::string, std::vector<std::pair<std::string, double>>>;
+std::string facts_json(const std::vector<FactSection>& more = {});
+
+/// --describe: prints facts_json(more) on stdout and exits 0, before any other option is checked
+/// (no scenario needed), so that a launcher reads the facts of the very executables it runs.
+void add_describe_option(CLI::App& app, std::vector<FactSection> more = {});
 
 /// CLI11's exit for a parse outcome, with the project's statuses: --help 0, and every refused
 /// option (unknown, missing, out of range, a file that does not exist) kExitRefused rather than
