@@ -18,11 +18,15 @@ int main(int argc, char** argv) {
   std::string qos_file = bsw::dds::default_qos_file();
   CLI::App app{"Sends an operator command to the swarm: hold (keep formation, stop translating), resume (continue the schedule) or land (come to rest and stop)."};
   app.add_option("command", kind, "hold, resume or land")->required()->check(CLI::IsMember({"hold", "resume", "land"}));
-  app.add_option("--domain", domain, "DDS domain id")->check(CLI::Range(0, 232));
+  app.add_option("--domain", domain, "DDS domain id")->check(CLI::Range(0, bsw::dds::PortRule::kMaxDomain))->capture_default_str();
   app.add_option("--at-step", at_step, "Control step at which it applies (simulated clock: makes the run deterministic); default: at once");
   app.add_option("--seq", seq, "Sequence number (default: milliseconds since the epoch, so that a newer command wins)");
-  app.add_option("--wait", wait_s, "How long to wait for the swarm's readers to match and acknowledge [s]")->check(CLI::PositiveNumber);
-  app.add_option("--readers", readers, "Wait until this many readers (agents and the leader process) have matched")->check(CLI::PositiveNumber);
+  app.add_option("--wait", wait_s, "How long to wait for the swarm's readers to match and acknowledge [s]")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  app.add_option("--readers", readers, "Wait until this many readers (agents and the leader process) have matched")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
   app.add_option("--linger", linger_s,
                  "Stay this long after sending [s], so that readers that match later (a replacement agent) get the "
                  "command too; Ctrl-C ends it early. Whether it lives changes nothing for the readers that have it")
@@ -62,7 +66,11 @@ int main(int argc, char** argv) {
     // Readers still discovering this writer's participant get the sample through transient-local
     // durability, as long as this process lives: stay a moment.
     std::this_thread::sleep_for(std::chrono::milliseconds(300));
-    w.write(c);
+    if (!w.write(c)) {
+      // Nothing was sent: no reader can have it, whatever matched.
+      std::fprintf(stderr, "error: bsw_command: the %s command could not be written (the DDS writer refused it)\n", kind.c_str());
+      return bsw::kExitRuntimeError;
+    }
     const bool acked = w.flush(wait_s);
     std::printf("%s sent (seq %u, step %llu) to %d readers%s\n", kind.c_str(), seq, static_cast<unsigned long long>(at_step),
                 w.matched(), acked ? "" : " (not all acknowledged)");
