@@ -22,7 +22,7 @@ from pathlib import Path
 
 import pytest
 
-from harness import SOURCE_DIR, Launcher
+from harness import SOURCE_DIR, Launcher, use_build_dir
 
 
 def pytest_addoption(parser):
@@ -44,6 +44,7 @@ def build_dir(request):
     build = Path(request.config.getoption("--build-dir") or SOURCE_DIR / "build").resolve()
     if not (build / "sim" / "bsw_simulate").is_file():
         pytest.fail(f"{build}: no sim/bsw_simulate (build first: scripts/build.sh, or pass --build-dir)")
+    use_build_dir(build)
     return build
 
 

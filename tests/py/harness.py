@@ -1,6 +1,7 @@
 """Helpers of the Python test harness: processes with their own process group, a log file and a
-deadline; polling for conditions; the main job (scripts/run_square.sh) and Fast DDS's leftovers;
-the run-folder reader (scripts/bsw_runfolder.py, the one shared with report.py)."""
+deadline; polling for conditions; the main job through the launcher's API (scripts/bswlaunch, the
+one behind scripts/run_square.sh) and Fast DDS's leftovers by the executables' port rule; the
+run-folder reader (scripts/bsw_runfolder.py, the one shared with report.py)."""
 import os
 import re
 import shutil
@@ -13,15 +14,28 @@ from pathlib import Path
 import pytest
 
 SOURCE_DIR = Path(__file__).resolve().parents[2]
-sys.path.insert(0, str(SOURCE_DIR / "scripts"))      # bsw_runfolder and report
+sys.path.insert(0, str(SOURCE_DIR / "scripts"))      # bsw_runfolder, report and bswlaunch
 
 import bsw_runfolder  # noqa: E402  (the shared reader of the run-folder format)
+import bswlaunch  # noqa: E402  (the launcher: the runs, their facts, the namespace LAN)
 
 PYTHON = "/usr/bin/python3"                          # Debian's: matplotlib, numpy
 SQUARE = SOURCE_DIR / "scenarios" / "square.yaml"
 QUADROTOR = SOURCE_DIR / "scenarios" / "square_quadrotor.yaml"
 SENSORS = SOURCE_DIR / "scenarios" / "square_sensors.yaml"
 RUN_SQUARE = SOURCE_DIR / "scripts" / "run_square.sh"
+RUN_LAN = SOURCE_DIR / "scripts" / "run_lan.sh"
+_build_dir = [SOURCE_DIR / "build"]
+
+
+def use_build_dir(path):
+    """The build folder whose executables the tests run (conftest's build_dir fixture sets it)."""
+    _build_dir[0] = Path(path)
+
+
+def facts():
+    """The executables' facts (bsw_agent --describe), as the launcher reads them."""
+    return bswlaunch.read_facts(_build_dir[0])
 
 
 # ---------------------------------------------------------------------------------- processes
@@ -183,36 +197,22 @@ def flown(run_folder, seconds):
 
 # --------------------------------------------------------------------------------- DDS facts
 
-DOMAIN_SHM = SOURCE_DIR / "scripts" / "domain_shm.sh"   # the one rule for a domain's ports and files
-
-
 def shared_memory_files(domain):
-    """Fast DDS's shared-memory files of a domain in /dev/shm (names), as scripts/domain_shm.sh
-    finds them."""
-    listed = subprocess.run([DOMAIN_SHM, str(domain)], capture_output=True, text=True, timeout=30, check=True)
-    return sorted(Path(line).name for line in listed.stdout.splitlines())
+    """Fast DDS's shared-memory files of a domain in /dev/shm (names), by the executables' port
+    rule, as the launcher finds them."""
+    return sorted(Path(path).name for path in bswlaunch.domain_shm_files(facts(), domain))
 
 
 def discovery_port(domain):
-    """The domain's first RTPS port, where every participant listens for discovery."""
-    return int(subprocess.run([DOMAIN_SHM, "--port-base", str(domain)], capture_output=True, text=True,
-                              timeout=30, check=True).stdout)
+    """The domain's multicast discovery port, where every participant listens for discovery."""
+    return facts().discovery_port(domain)
 
 
 def remove_shared_memory(domain):
     """Removes the domain's Fast DDS shared-memory files (a crashed or killed participant cannot
     remove its own), then lets Fast DDS clean the zombie segments it recognises. Call it after
     shared_memory_files() has recorded what was left. Returns the names removed."""
-    left = shared_memory_files(domain)
-    for name in left:
-        try:
-            os.unlink(f"/dev/shm/{name}")
-        except FileNotFoundError:
-            pass
-    if left and shutil.which("fastdds"):
-        subprocess.run(["fastdds", "shm", "clean"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                       timeout=60, check=False)
-    return left
+    return sorted(Path(path).name for path in bswlaunch.remove_domain_shm(facts(), domain))
 
 
 def processes_on_domain(domain):
@@ -300,13 +300,15 @@ def square_200hz(path):
     return path
 
 
-def run_square(launcher, name, build_dir, domain, *options, env=None, build=False):
-    """Starts scripts/run_square.sh (the README's main job) in a process group of its own. With
-    --no-build unless `build`: the executables are the build folder's as they are (CTest's run
-    builds first), and two swarms started at once never run two builds in one folder (one
-    relinking what the other's processes are starting)."""
-    return launcher.start(name, [RUN_SQUARE, "--domain", domain, *options, *([] if build else ["--no-build"])],
-                          env={"BUILD_DIR": str(build_dir), **(env or {})})
+def run_square(launcher, name, build_dir, domain, *options, env=None, build=False, script=False, prefix=()):
+    """Starts the main job through the launcher's API (bswlaunch.command("square", ...), what
+    scripts/run_square.sh runs; `script`: the user's entry point itself) in a process group of its
+    own, after `prefix` (a network namespace's). With --no-build unless `build`: the executables
+    are the build folder's as they are (CTest's run builds first), and two swarms started at once
+    never run two builds in one folder (one relinking what the other's processes are starting)."""
+    args = ["--domain", domain, *options, *([] if build else ["--no-build"])]
+    argv = [RUN_SQUARE, *args] if script else bswlaunch.command("square", *args)
+    return launcher.start(name, [*prefix, *argv], env={"BUILD_DIR": str(build_dir), **(env or {})})
 
 
 def stop_and_check_shared_memory(launcher, domain):

@@ -2,13 +2,15 @@
 message naming the file, the field and the reason, the generator writing a large formation that
 converges with the leader count and lag that loading its file finds, and a clean end on SIGINT and
 SIGTERM."""
+import argparse
+import json
 import re
 import signal
 
 import numpy as np
 import pytest
 
-from harness import SOURCE_DIR, read_run, read_summary, wait_until
+from harness import SOURCE_DIR, bswlaunch, read_run, read_summary, wait_until
 
 import bsw_runfolder
 
@@ -335,3 +337,73 @@ def test_a_signal_stops_a_run_with_exit_130_and_a_complete_run_folder(launcher, 
     assert data.endswith(b"\n"), "agents.csv ends with a truncated line"
     last = data[:-1].rsplit(b"\n", 1)[1]
     assert last.count(b",") + 1 == len(bsw_runfolder.AGENT_COLUMNS) == 17
+
+
+# ---------------------------------------------------------------- the launcher's shared facts
+
+NODE_EXECUTABLES = ["agent/bsw_agent", "leader/bsw_leader", "monitor/bsw_monitor"]
+
+
+@pytest.mark.parametrize("exe", NODE_EXECUTABLES)
+def test_the_launchers_facts_are_every_executables_describe(launcher, build_dir, exe):
+    # No scenario needed: --describe answers before any other option is checked.
+    p = launcher.run(f"describe_{exe.split('/')[1]}", [build_dir / exe, "--describe"], timeout=30)
+    assert p.returncode == 0, p.output()
+    assert json.loads(p.output()) == bswlaunch.read_facts(build_dir).data
+
+
+def test_the_facts_are_the_documented_statuses_and_the_launchers_own(build_dir):
+    f = bswlaunch.read_facts(build_dir)
+    # README, "Exit statuses": the run's outcomes, and bad input and a failed run.
+    assert f.exit == {"passed": 0, "failed": 1, "lost": 4, "landed": 5, "interrupted": 130, "refused": 2,
+                      "runtime_error": 3}
+    # The statuses the launcher gives before it can read the facts (a refused option, a signal
+    # before any process started) are the same.
+    assert bswlaunch.cli.REFUSED == f.exit["refused"] and f.outcome_name(130) == "interrupted"
+    assert f.run_policy["liveness_timeout_s"] > f.run_policy["status_period_s"] > 0
+    # The rule as a function of the facts: the launcher restates none of its numbers.
+    d = 7
+    base = f.dds["port_base"] + f.dds["domain_id_gain"] * d
+    assert (f.discovery_port(d), f.user_multicast_port(d)) == (base + f.dds["offset_d0"], base + f.dds["offset_d2"])
+    assert f.participant_ports(d, 3) == {"discovery_unicast": base + f.dds["offset_d1"] + 3 * f.dds["participant_id_gain"],
+                                         "user_unicast": base + f.dds["offset_d3"] + 3 * f.dds["participant_id_gain"]}
+    assert f.silent_pair_mend_s() == 20
+
+
+@pytest.mark.parametrize("script", ["run_square.sh", "run_lan.sh"])
+def test_the_runners_help_gives_every_options_default(launcher, script):
+    p = launcher.run(f"help_{script}", [SOURCE_DIR / "scripts" / script, "--help"], timeout=30)
+    assert p.returncode == 0, p.output()
+    parser = bswlaunch.cli.parser("square" if script == "run_square.sh" else "lan")
+    for action in parser._actions:
+        if action.option_strings and action.nargs != 0 and action.help != argparse.SUPPRESS:
+            assert "default" in action.help, action.option_strings
+            assert action.option_strings[0] in p.output()
+    text = re.sub(r"\s+", " ", p.output())
+    assert "--domain ID DDS domain (default: 10 +" in text and "(default: sim)" in text
+
+
+@pytest.mark.parametrize("script", ["run_square.sh", "run_lan.sh"])
+def test_the_runners_refuse_an_unknown_option_with_exit_2(launcher, script):
+    p = launcher.run(f"bad_{script}", [SOURCE_DIR / "scripts" / script, "--no-such-option"], timeout=30)
+    assert p.returncode == 2 and "--no-such-option" in p.output(), p.output()
+
+
+def test_the_launchers_api_refuses_what_the_runner_would(build_dir):
+    with pytest.raises(ValueError, match="--clock"):
+        bswlaunch.command("square", "--clock", "wall")
+    assert bswlaunch.command("square", "--clock", "real")[-3:] == ["square", "--clock", "real"]
+
+
+@pytest.mark.parametrize("exe", NODE_EXECUTABLES)
+def test_the_dds_executables_help_gives_the_domain_and_clock_defaults(launcher, build_dir, exe):
+    out = launcher.run(f"defaults_{exe.split('/')[1]}", [build_dir / exe, "--help"], timeout=30).output()
+    # CLI11 shows a default as OPTION TYPE=DEFAULT.
+    assert re.search(r"--domain INT:INT in \[0 - 232\]=0\s", out), out
+    assert re.search(r"--clock TEXT:\{sim,real\}=real\s", out), out
+
+
+def test_bsw_command_help_gives_its_defaults(launcher, build_dir):
+    out = launcher.run("defaults_bsw_command", [build_dir / "leader" / "bsw_command", "--help"], timeout=30).output()
+    for option, default in (("--domain", "0"), ("--wait", "5"), ("--readers", "1")):
+        assert re.search(rf"{option} [^=\n]+={default}\s", out), (option, out)

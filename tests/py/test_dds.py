@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from harness import (QUADROTOR, RUN_SQUARE, SENSORS, SQUARE, NetworkNamespace, assert_no_leftovers, discovery_port, first_difference, flown,
+from harness import (QUADROTOR, SENSORS, SQUARE, NetworkNamespace, assert_no_leftovers, discovery_port, first_difference, flown,
                      processes_on_domain, read_run, read_summary, remove_shared_memory, run_square, shared_memory_files,
                      square_200hz, stop_and_check_shared_memory, text_of, udp_port_bound, wait_until)
 
@@ -30,9 +30,10 @@ class TestLockstepEqualsInprocess:
     def runs(self, launcher, build_dir, domain, workdir):
         duration = int(os.environ.get("BSW_LOCKSTEP_DURATION", "210"))
         d = workdir / "lockstep"
-        # The main job as the README runs it: with its figures and report (no --no-report).
+        # The main job as the README runs it, by its entry point scripts/run_square.sh: with its
+        # figures and report (no --no-report).
         dds = run_square(launcher, "lockstep_dds", build_dir, domain, "--clock", "sim",
-                         "--duration", duration, "--out", d / "dds", build=True)
+                         "--duration", duration, "--out", d / "dds", build=True, script=True)
         rc = dds.wait(timeout=720)
         print("\n".join(dds.output().rstrip("\n").split("\n")[-10:]))
         inproc = launcher.run("lockstep_inproc", [build_dir / "sim" / "bsw_simulate", SQUARE, "--duration", duration,
@@ -736,10 +737,9 @@ class TestTransport:
         try:
             for name, qos in (("shipped", []), ("fastdds_pair", ["--qos-file", pair])):
                 before = ns.udp_datagrams_sent()
-                p = launcher.start(f"transport_{name}", [*ns.prefix(), RUN_SQUARE, "--domain", domain, "--scenario", scenario,
-                                                         "--clock", "real", "--duration", self.SECONDS, *qos,
-                                                         "--out", d / name, "--no-report", "--no-build"],
-                                   env={"BUILD_DIR": str(build_dir)})
+                p = run_square(launcher, f"transport_{name}", build_dir, domain, "--scenario", scenario,
+                               "--clock", "real", "--duration", self.SECONDS, *qos, "--out", d / name, "--no-report",
+                               prefix=ns.prefix())
                 rc = p.wait(timeout=240)
                 steps = sum(int(m) for i in (1, 2, 3, 4) for m in re.findall(
                     r"stopped at step (\d+)", text_of(d / name / "logs" / f"agent_{i}.log")))
