@@ -87,12 +87,13 @@ if(BSW_WITH_DDS)
   # Each case: its CTest name and the pytest class that flies it (test_dds.py, or, for third-party
   # Fast DDS participants beside the swarm, test_typeobject.py: a plain participant that joins it
   # and a Discovery Server that serves it, on port 11811 + the case's domain; test_lan.py: the
-  # swarm on a LAN of network namespaces, scripts/run_lan.sh, as root).
+  # swarm on a LAN of network namespaces, scripts/run_lan.sh, as root, and
+  # docs/deployment-example.md's commands run on one).
   set(bsw_cases lockstep_equals_inprocess realtime_converges signals neighbours_only commands cyclone_subscriber
       third_party_participant discovery_server lossy_lockstep transport
       rogue_samples stale_shared_memory overload agent_killed leader_killed leader_restarted quadrotor_lockstep host_stalled
       lan_lockstep lan_discovery_server lan_interrupted lan_loss lan_cuts
-      credentials security_refusals lan_security)
+      credentials security_refusals lan_security deployment_example)
   set(bsw_classes test_dds.py::TestLockstepEqualsInprocess test_dds.py::TestRealtimeConverges test_dds.py::TestSignals
       test_dds.py::TestNeighboursOnly test_dds.py::TestCommands test_dds.py::TestCycloneSubscriber
       test_typeobject.py::TestThirdPartyParticipant test_typeobject.py::TestDiscoveryServer
@@ -102,7 +103,7 @@ if(BSW_WITH_DDS)
       test_dds.py::TestHostStalled test_lan.py::TestLanLockstep test_lan.py::TestLanDiscoveryServer test_lan.py::TestLanInterrupted
       test_lan.py::TestLanLoss test_lan.py::TestLanCuts
       test_security.py::TestCredentials test_security.py::TestSecurityRefusals
-      test_lan.py::TestLanSecurity)
+      test_lan.py::TestLanSecurity test_lan.py::TestDeploymentExample)
   # Scheduling. CTest runs two tests at once on two cores (scripts/test.sh: -j nproc), and each DDS
   # case has domains, ports, LAN and namespaces of its own, so any two could share the machine;
   # what they must not share is what their assertions need. A real-time flight mostly sleeps (the
@@ -122,7 +123,7 @@ if(BSW_WITH_DDS)
   # status queued before its stop for its neighbours' newest step (dds.signals, in a run of the
   # suite here).
   set(bsw_realtime_cases realtime_converges third_party_participant discovery_server transport leader_killed
-      lan_lockstep lan_discovery_server lan_interrupted lan_loss lan_cuts credentials security_refusals)
+      lan_lockstep lan_discovery_server lan_interrupted lan_loss lan_cuts credentials security_refusals deployment_example)
   set(bsw_both_cases signals rogue_samples stale_shared_memory agent_killed leader_restarted)
   set(bsw_cpu_cases lockstep_equals_inprocess neighbours_only commands cyclone_subscriber lossy_lockstep quadrotor_lockstep
       host_stalled)

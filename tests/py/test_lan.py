@@ -8,15 +8,15 @@ import re
 import shutil
 import signal
 import subprocess
+import time
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import pytest
 
-from harness import (SOURCE_DIR, SQUARE, assert_no_leftovers, first_difference, read_summary, shared_memory_files,
+from harness import (RUN_LAN, SOURCE_DIR, SQUARE, bswlaunch, assert_no_leftovers, first_difference, read_summary, shared_memory_files,
                      square_200hz, stop_and_check_shared_memory, text_of, wait_until)
 
-RUN_LAN = SOURCE_DIR / "scripts" / "run_lan.sh"
 NS = {"f": "http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"}
 
 
@@ -36,13 +36,8 @@ def require_lan(server=False):
 
 
 def lan_leftovers(name):
-    """Namespaces and links named after the LAN `name`, and processes still in them."""
-    spaces = [line.split()[0] for line in subprocess.run(["ip", "netns", "list"], capture_output=True, text=True,
-                                                         timeout=30).stdout.splitlines() if line.startswith(f"{name}-")]
-    links = [line.split(":")[1].strip().split("@")[0] for line in
-             subprocess.run(["ip", "-o", "link"], capture_output=True, text=True, timeout=30).stdout.splitlines()
-             if line.split(":")[1].strip().startswith(f"{name}-")]
-    return spaces, links
+    """Namespaces and links named after the LAN `name` (the launcher's netns.leftovers)."""
+    return bswlaunch.netns.leftovers(name)
 
 
 def lan_traffic(out):
@@ -56,9 +51,12 @@ def lan_traffic(out):
     return rows
 
 
-def run_lan(launcher, name, build_dir, domain, *args, lan=None):
-    """run_lan.sh on the LAN named `lan` (default l<domain>), started in the background."""
-    return launcher.start(name, [RUN_LAN, "--name", lan or f"l{domain}", "--domain", domain, "--no-build", *args],
+def run_lan(launcher, name, build_dir, domain, *args, lan=None, script=False):
+    """The flight on the namespace LAN named `lan` (default l<domain>), started in the background
+    through the launcher's API (bswlaunch.command("lan", ...); `script`: by the user's entry
+    point scripts/run_lan.sh itself)."""
+    args = ["--name", lan or f"l{domain}", "--domain", domain, "--no-build", *args]
+    return launcher.start(name, [RUN_LAN, *args] if script else bswlaunch.command("lan", *args),
                           env={"BUILD_DIR": str(build_dir)})
 
 
@@ -96,7 +94,7 @@ class TestLanLockstep:
         require_lan()
         d = workdir / "lan_lockstep"
         p = run_lan(launcher, "lan_lockstep", build_dir, domain, "--clock", "sim", "--duration", self.SECONDS,
-                    "--out", d / "lan", "--no-report")
+                    "--out", d / "lan", "--no-report", script=True)
         # While it flies, no participant has a shared-memory port on the domain.
         wait_until(lambda: (d / "lan" / "agents.csv").exists() and (d / "lan" / "agents.csv").stat().st_size > 2000,
                    120, "the LAN run's first samples", process=p)
@@ -558,3 +556,87 @@ class TestLanSecurity:
     def test_nothing_left(self, runs):
         assert runs["lan"] == [([], []), ([], [])]
         assert_no_leftovers(runs["leftovers"])
+
+
+# ------------------------------------------------------------------------------------------
+
+DEPLOYMENT = SOURCE_DIR / "docs" / "deployment-example.md"
+# What the namespace LAN cannot run of the example: the build (CTest built first; two builds in
+# one folder would relink what other cases run) and the copy to the UAVs (the namespaces share
+# this machine's file system, so every host has the install tree already).
+NOT_RUN = {("g", "build"), ("g", "copy")}
+
+
+def deployment_blocks():
+    """The example's blocks, {(host, step): text}, each marked `<!-- deploy: HOST STEP -->`."""
+    found = re.findall(r"^<!-- deploy: (\S+) ?(\S*) -->\n```\w*\n(.*?)^```$", DEPLOYMENT.read_text(), re.M | re.S)
+    blocks = {(host, step): text for host, step, text in found}
+    assert len(blocks) == len(found), "a deploy marker is repeated"
+    return blocks
+
+
+class TestDeploymentExample:
+    """docs/deployment-example.md as written, on the namespace LAN: the ground station g at
+    10.213.0.1 and UAVs u1, u2 at .2 and .3 (bswlaunch.Lan, multicast discovery), each block run
+    by bash in its host's namespace with the folders of this test for SRC, BUILD_DIR, BSW, RUN and
+    LOGS: the install, the hosts' QoS files, the common start T computed once on g and given to
+    both UAVs, the agents on u1 and u2, the leader process and the monitor on g. pair.yaml passes
+    every phase, over UDP on the LAN only, and the port example is the executables' rule."""
+
+    @pytest.fixture(scope="class")
+    def flown(self, launcher, build_dir, domain, workdir):
+        require_lan()
+        blocks = deployment_blocks()
+        assert {k for k in blocks if k[0] != "ports-output"} - NOT_RUN == \
+            {("g", "install"), ("g", "qos"), ("g", "start"), ("g", "fly"), ("u1", "fly"), ("u2", "fly")}
+        d = workdir / "deployment"
+        env = {"SRC": str(SOURCE_DIR), "BUILD_DIR": str(build_dir), "BSW": str(d / "opt"), "RUN": str(d / "run"),
+               "LOGS": str(d / "logs")}
+        name = f"d{domain}"
+        found = {"blocks": blocks}
+        with bswlaunch.Lan(name, ["g", "u1", "u2"]) as lan:
+            def on(host, step, **extra):
+                return launcher.start(f"deploy_{host}_{step}", [*lan.prefix(host), "bash", "-c", blocks[host, step]],
+                                      env={**env, **extra})
+            for step in ("install", "qos"):
+                p = on("g", step)
+                assert p.wait(timeout=300) == 0, p.tail()
+            p = on("g", "start")
+            assert p.wait(timeout=60) == 0, p.tail()
+            t = re.search(r"^common start: T=(\S+)$", p.output(), re.M).group(1)
+            found["T"], found["launched"] = float(t), time.time()
+            flights = {host: on(host, "fly", T=t) for host in ("u1", "u2", "g")}
+            for host, f in flights.items():
+                f.wait(timeout=300)
+            found["flights"] = {host: f.output() for host, f in flights.items()}
+            found["udp_sent"] = {host: lan.udp_counter(host, "OutDatagrams") for host in lan.hosts}
+            found["ports"] = subprocess.run(bswlaunch.command("ports", "--domain", 7), capture_output=True, text=True,
+                                            timeout=60, env={**os.environ, "BUILD_DIR": str(build_dir)}).stdout
+        found.update(dir=d, lan=lan_leftovers(name), leftovers=stop_and_check_shared_memory(launcher, 7))
+        return found
+
+    def test_t_was_computed_once_on_the_ground_station_with_time_to_start(self, flown):
+        # The UAVs were given the ground station's T: their blocks require it (T=${T:?...}).
+        assert flown["T"] - flown["launched"] > 20
+        for host in ("u1", "u2"):
+            assert "${T:?" in flown["blocks"][host, "fly"]
+
+    def test_every_process_ended_well_and_every_phase_passed(self, flown):
+        g = flown["flights"]["g"]
+        assert "run outcome: exit 0 " in g, g[-3000:]
+        assert "agent 1: exit 0" in flown["flights"]["u1"] and "agent 2: exit 0" in flown["flights"]["u2"]
+        summary = read_summary(flown["dir"] / "run")
+        assert summary["outcome"] == "completed" and summary["pass"] is True
+        assert [p["pass"] for p in summary["phases"]] == [True, True]
+
+    def test_the_hosts_spoke_over_the_lan_with_their_own_qos_files(self, flown):
+        assert all(n > 1000 for n in flown["udp_sent"].values()), flown["udp_sent"]
+        for host, address in (("g", "10.213.0.1"), ("u1", "10.213.0.2"), ("u2", "10.213.0.3")):
+            assert_udp_only(flown["dir"] / "opt" / "share" / "bearingswarm" / f"qos-{host}.xml", address)
+
+    def test_the_port_example_is_the_executables_rule(self, flown):
+        assert flown["blocks"]["ports-output", ""] == flown["ports"]
+
+    def test_nothing_left(self, flown):
+        assert flown["lan"] == ([], [])
+        assert_no_leftovers(flown["leftovers"])
