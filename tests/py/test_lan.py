@@ -640,3 +640,23 @@ class TestDeploymentExample:
     def test_nothing_left(self, flown):
         assert flown["lan"] == ([], [])
         assert_no_leftovers(flown["leftovers"])
+
+    def test_the_namespace_api_removes_a_lan_that_failed_half_made(self, monkeypatch, domain):
+        # The LAN API behind run_lan.sh and this example: a step that fails midway (here the
+        # twelfth command, once the bridges and the ground station's namespace are made) leaves
+        # nothing behind.
+        require_lan()
+        real, calls = bswlaunch.netns._run, []
+
+        def failing(argv, stdin=None):
+            calls.append(argv)
+            if len(calls) == 12:
+                raise bswlaunch.LanError("injected failure")
+            return real(argv, stdin)
+        monkeypatch.setattr(bswlaunch.netns, "_run", failing)
+        name = f"f{domain}"
+        with pytest.raises(bswlaunch.LanError, match="injected"):
+            with bswlaunch.Lan(name, ["g", "u1", "u2"]):
+                pass
+        assert any(a[:3] == ["ip", "netns", "add"] for a in calls)
+        assert lan_leftovers(name) == ([], [])
