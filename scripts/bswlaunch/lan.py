@@ -8,7 +8,6 @@ import re
 import shutil
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 from . import facts as facts_mod
@@ -153,19 +152,15 @@ def fly_lan(o, prog=PROG):
                                           stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT)
         print(f"{prog}: {len(hosts)} hosts on bridge {o.name}-br (10.213.0.0/16): ground {o.name}-g at {server_address}, "
               f"agents {' '.join(map(str, scenario.ids))} in {o.name}-u<id>; discovery: {o.discovery}", flush=True)
-        # The common start of a real-time flight, fixed here so that the cuts know when it is.
-        start_at = None
-        t_flight = time.time()
-        if o.clock == "real":
-            delay = o.start_delay if o.start_delay is not None else \
-                timing.default_start_delay(len(scenario.ids), facts, secure=bool(o.secure), loss_percent=loss)
-            start_at = timing.common_start(delay)
-            t_flight = start_at
+        # Under --loss P the common start is later (timing.default_start_delay); the cuts count
+        # from the flight's start.
         events = out / "logs" / "lan_events.txt"
         events.write_text("")
-        for host, at, length in cuts:
-            lan.schedule_cut(host, at, length, t_flight, events)
-        rc = fly(o, prog, start_at=start_at, lan=lan)
+
+        def schedule_cuts(t_flight):
+            for host, at, length in cuts:
+                lan.schedule_cut(host, at, length, t_flight, events)
+        rc = fly(o, prog, lan=lan, extra_delay_s=timing.loss_delay_s(loss), on_start=schedule_cuts)
         if server is not None and server.poll() is not None:
             print(f"{prog}: the discovery server is no longer running (see {out}/logs/discovery_server.log)",
                   file=sys.stderr)

@@ -220,10 +220,12 @@ def outcome_message(facts, rc, out, label):
     }.get(name, f"the monitor failed (exit {rc}); see {out}/logs")
 
 
-def fly(o, prog=PROG, start_at=None, lan=None):
+def fly(o, prog=PROG, lan=None, extra_delay_s=0.0, on_start=None):
     """Flies the run of options `o` (square_parser's); returns its exit status. `lan`: the
     namespace LAN (netns.Lan) whose hosts the processes run on, with o.qos_dir its hosts' QoS
-    files; `start_at`: the common start already fixed by the caller (real time)."""
+    files; `extra_delay_s`: added to the default start delay (run_lan.sh --loss); `on_start(t)`:
+    called with the flight's start (the common start in real time, the launch under the
+    simulated clock; s since the epoch) just before the processes are launched."""
     build = build_dir()
     if o.qos_dir and not (o.netns_prefix or lan):
         raise Refused("--qos-dir goes with --netns-prefix")
@@ -247,12 +249,14 @@ def fly(o, prog=PROG, start_at=None, lan=None):
         common += ["--duration", o.duration]
     common += link_args(o)
     stagger = timing.stagger_s(secure)
+    start_at = time.time()
     if o.clock == "real":
-        if start_at is None:
-            delay = o.start_delay if o.start_delay is not None else \
-                timing.default_start_delay(len(scenario.ids), facts, secure=bool(secure))
-            start_at = timing.common_start(delay)
+        delay = o.start_delay if o.start_delay is not None else \
+            timing.default_start_delay(len(scenario.ids), facts, secure=bool(secure)) + extra_delay_s
+        start_at = timing.common_start(delay)
         common += ["--start-at", timing.format_start(start_at)]
+    if on_start:
+        on_start(start_at)
 
     def on_host(host):
         """The argv prefix that runs a process on HOST (g, or u<id>), and its QoS options."""

@@ -20,16 +20,20 @@ def discovery_s(n_agents):
     return 4 + (n_agents * n_agents) // 40
 
 
+def loss_delay_s(loss_percent):
+    """Under a UDP loss of P % (run_lan.sh --loss), P/2 s more before the start: discovery's lost
+    datagrams are resent only once a second (README, "Discovery under loss")."""
+    return loss_percent / 2.0
+
+
 def default_start_delay(n_agents, facts, secure=False, loss_percent=0):
     """The delay from the launch to the common start of a real-time flight [s]: discovery; with
     DDS-Security the staggered launch of the N agents, the leader process and the monitor, and
-    the silent-pair mend (facts: the executables' own times, bswlaunch.facts); under a UDP loss of
-    P % (run_lan.sh --loss), P/2 s more, since discovery's lost datagrams are resent only once a
-    second (README, "Discovery under loss")."""
+    the silent-pair mend (facts: the executables' own times, bswlaunch.facts); and loss_delay_s."""
     delay = float(discovery_s(n_agents))
     if secure:
         delay += stagger_s(True) * (n_agents + 2) + facts.silent_pair_mend_s()
-    return delay + loss_percent / 2.0
+    return delay + loss_delay_s(loss_percent)
 
 
 def common_start(delay_s, now=None):
