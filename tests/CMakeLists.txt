@@ -115,7 +115,7 @@ if(BSW_WITH_DDS)
       third_party_participant discovery_server lossy_lockstep transport
       rogue_samples stale_shared_memory overload agent_killed leader_killed leader_restarted quadrotor_lockstep host_stalled
       lan_lockstep lan_discovery_server lan_interrupted lan_loss lan_cuts
-      credentials security_refusals lan_security deployment_example)
+      credentials security_refusals lan_security deployment_example lockstep_reference_outage)
   set(bsw_classes test_dds.py::TestLockstepEqualsInprocess test_dds.py::TestRealtimeConverges test_dds.py::TestSignals
       test_dds.py::TestNeighboursOnly test_dds.py::TestCommands test_dds.py::TestCycloneSubscriber
       test_typeobject.py::TestThirdPartyParticipant test_typeobject.py::TestDiscoveryServer
@@ -125,7 +125,7 @@ if(BSW_WITH_DDS)
       test_dds.py::TestHostStalled test_lan.py::TestLanLockstep test_lan.py::TestLanDiscoveryServer test_lan.py::TestLanInterrupted
       test_lan.py::TestLanLoss test_lan.py::TestLanCuts
       test_security.py::TestCredentials test_security.py::TestSecurityRefusals
-      test_lan.py::TestLanSecurity test_lan.py::TestDeploymentExample)
+      test_lan.py::TestLanSecurity test_lan.py::TestDeploymentExample test_dds.py::TestReferenceOutageLockstep)
   # Scheduling. CTest runs two tests at once on two cores (scripts/test.sh: -j nproc), and each DDS
   # case has domains, ports, LAN and namespaces of its own, so any two could share the machine;
   # what they must not share is what their assertions need. A real-time flight mostly sleeps (the
@@ -148,7 +148,7 @@ if(BSW_WITH_DDS)
       lan_lockstep lan_discovery_server lan_interrupted lan_loss lan_cuts credentials security_refusals deployment_example)
   set(bsw_both_cases signals rogue_samples stale_shared_memory agent_killed leader_restarted)
   set(bsw_cpu_cases lockstep_equals_inprocess neighbours_only commands cyclone_subscriber lossy_lockstep quadrotor_lockstep
-      host_stalled)
+      host_stalled lockstep_reference_outage)
   set(bsw_serial_cases overload lan_security)
   # The quick tier's DDS case (scripts/test.sh --quick flies it over 20 s: BSW_LOCKSTEP_DURATION).
   set(bsw_quick_cases lockstep_equals_inprocess)

@@ -525,6 +525,65 @@ class TestLossyLockstep:
 
 # ------------------------------------------------------------------------------------------
 
+class TestReferenceOutageLockstep:
+    """A silent leader process, as a scenario says it (link.reference_outages), over DDS under the
+    simulated clock: the leader agents' reference links lose the references of [4 s, 8 s), they
+    fly the last one decelerated to hover and then fly on, and the run equals the in-process one
+    byte for byte (the same core object, bsw::AgentLoop, decides in both)."""
+
+    SECONDS = 30  # the square's end at 30 s passes its final thresholds (at 20 s it does not yet)
+
+    @pytest.fixture(scope="class")
+    def runs(self, launcher, build_dir, domain, workdir):
+        d = workdir / "outage"
+        d.mkdir(parents=True, exist_ok=True)
+        scenario = d / "square_outage.yaml"
+        text = Path(SQUARE).read_text()
+        assert "\nschedule:" in text
+        scenario.write_text(text.replace("\nschedule:", "\nlink: {reference_outages: [{at: 4.0, for: 4.0}]}\nschedule:", 1))
+        dds = run_square(launcher, "outage_dds", build_dir, domain, "--clock", "sim", "--duration", self.SECONDS,
+                         "--scenario", scenario, "--out", d / "dds", "--no-report")
+        rc = dds.wait(timeout=600)
+        inproc = launcher.run("outage_inproc", [build_dir / "sim" / "bsw_simulate", scenario, "--duration", self.SECONDS,
+                                                "--out", d / "inproc", "-q"], timeout=120)
+        return dict(rc=rc, rc_in=inproc.returncode, dds=d / "dds", inproc=d / "inproc",
+                    leftovers=stop_and_check_shared_memory(launcher, domain))
+
+    def test_the_run_passes_in_both(self, runs):
+        assert (runs["rc"], runs["rc_in"]) == (0, 0)
+
+    def test_agents_and_edges_csv_are_identical_byte_for_byte(self, runs):
+        for name in ("agents.csv", "edges.csv"):
+            assert first_difference(runs["dds"] / name, runs["inproc"] / name) is None, name
+
+    def test_each_leader_agent_flew_the_outage_on_a_decelerated_reference(self, runs):
+        # References of steps 4000-7999 are lost; fresh until 5 periods past step 3999.
+        stale = []
+        for log in sorted((runs["dds"] / "logs").glob("agent_*.log")):
+            m = re.search(r"^steps on a decelerated reference (\d+)$", text_of(log), re.M)
+            if m:
+                stale.append(int(m.group(1)))
+        assert stale == [4000 - 5, 4000 - 5]
+
+    def test_the_leaders_came_to_rest_and_flew_on(self, runs):
+        a = read_run(runs["dds"]).agents
+        def leaders_speed(t):
+            k = a.at(t)
+            v = np.sqrt(a.values["vx"][k] ** 2 + a.values["vy"][k] ** 2 + a.values["vz"][k] ** 2)
+            return float(np.max(v[a.leader]))
+        # The decelerated reference is at rest within 2 tau (5e-8 m/s after 4 s); the leaders,
+        # tracking it with the slow gains of Table 1 (a time constant of 3.4 s), are slowing down.
+        before, during = leaders_speed(3.99), leaders_speed(7.99)
+        print(f"leaders' speed before the outage {before:.3f} m/s, at its end {during:.3f} m/s")
+        assert before > 0.35 and during < 0.25 * before
+        assert leaders_speed(14.0) > 0.45  # references again: the schedule's 0.5 m/s and the catch-up
+
+    def test_no_process_killed_no_shared_memory_left(self, runs):
+        assert_no_leftovers(runs["leftovers"])
+
+
+# ------------------------------------------------------------------------------------------
+
 class TestCommands:
     """HOLD freezes the translation and keeps the formation, RESUME continues the schedule, LAND
     brings every agent to rest. Simulated clock, commands at fixed steps: deterministic. Losing a
