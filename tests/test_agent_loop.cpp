@@ -45,26 +45,26 @@ TEST_CASE("ReferenceLink: fresh within the stale limit and then decelerated from
     REQUIRE(u);
     CHECK_FALSE(u->stale);
     CHECK(u->age == k - 10);
-    CHECK(u->ref.p_W == r.p_W);
+    CHECK(u->ref->p_W == r.p_W);
   }
   // AND from step 16 it is decelerated from the moment it went stale: 0.01 s later at step 16
   const auto u16 = link.use(16);
   REQUIRE(u16);
   CHECK(u16->stale);
   const LeaderReference d = decelerated(r, 0.01);
-  CHECK(u16->ref.p_W == d.p_W);
-  CHECK(u16->ref.v_W.x() < 0.5);
+  CHECK(u16->ref->p_W == d.p_W);
+  CHECK(u16->ref->v_W.x() < 0.5);
   // AND far on, it has come to rest 2 v0 tau beyond the reference (reference.hpp)
   const auto far = link.use(10 + 5 + 100 * 20);
   REQUIRE(far);
-  CHECK(far->ref.v_W.norm() < 1e-6);
-  CHECK(far->ref.p_W.x() == Approx(2.0 + 2.0 * 0.5 * kReferenceDecay_s).margin(1e-6));
+  CHECK(far->ref->v_W.norm() < 1e-6);
+  CHECK(far->ref->p_W.x() == Approx(2.0 + 2.0 * 0.5 * kReferenceDecay_s).margin(1e-6));
   // AND an older reference than the newest is ignored, a newer one is fresh again
   link.deliver(9, moving(100.0, 0.0));
   CHECK(link.newest() == 10);
   link.deliver(40, moving(3.0, 0.5));
   CHECK_FALSE(link.use(40)->stale);
-  CHECK(link.use(40)->ref.p_W.x() == 3.0);
+  CHECK(link.use(40)->ref->p_W.x() == 3.0);
 }
 
 TEST_CASE("ReferenceLink: an outage loses every reference sent in its window and no other", "[agent_loop]") {

@@ -39,7 +39,12 @@ std::optional<ReferenceLink::Use> ReferenceLink::use(std::int64_t k) const {
   Use u;
   u.age = std::max<std::int64_t>(0, k - step_);
   u.stale = u.age > max_age_;
-  u.ref = u.stale ? decelerated(last_, static_cast<double>(u.age - max_age_) / hz_) : last_;
+  if (u.stale) {
+    decelerated_ = decelerated(last_, static_cast<double>(u.age - max_age_) / hz_);
+    u.ref = &decelerated_;
+  } else {
+    u.ref = &last_;
+  }
   return u;
 }
 
@@ -66,18 +71,18 @@ bool AgentLoop::done() {
 void AgentLoop::step() {
   bool stale = false;
   if (rt_.role() == Role::leader) {
-    LeaderReference r;
     if (const auto u = ref_.use(k_)) {
-      r = u->ref;
       stale = u->stale;
+      rt_.step(k_, u->ref);
     } else {
       // No reference yet (a replacement whose leader process is lost too): hold where the
       // airframe is, with its heading.
+      LeaderReference r;
       r.p_W = rt_.truth().p_W;
       r.q_WD = heading_of(rt_.truth().q_WB);
       stale = true;
+      rt_.step(k_, &r);
     }
-    rt_.step(k_, &r);
   } else {
     rt_.step(k_, nullptr);
   }

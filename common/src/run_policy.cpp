@@ -256,6 +256,10 @@ std::int64_t SwarmTracker::reached(const View& v) const {
 
 void SwarmTracker::take(std::int64_t k, bool last, double now, std::vector<Sample>* out) {
   Sample& smp = out->emplace_back();
+  if (!spare_.empty()) {  // storage of a sample handed back (recycle)
+    smp = std::move(spare_.back());
+    spare_.pop_back();
+  }
   smp.k = k;
   smp.last = last;
   smp.x.resize(views_.size());
@@ -298,6 +302,11 @@ void SwarmTracker::take(std::int64_t k, bool last, double now, std::vector<Sampl
   }
   next_ = k + 1;
   last_progress_ = now;
+}
+
+void SwarmTracker::recycle(std::vector<Sample>* taken) {
+  for (Sample& s : *taken) spare_.push_back(std::move(s));
+  taken->clear();
 }
 
 std::optional<Outcome> SwarmTracker::poll(double now, std::vector<Sample>* out) {

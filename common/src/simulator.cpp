@@ -95,7 +95,7 @@ class Judge {
     }
     const std::optional<Outcome> o = tracker_.poll(now, &todo_);
     for (const SwarmTracker::Sample& smp : todo_) rec_.record(smp.k, smp.x, smp.q_WD, &smp.present, smp.last);
-    todo_.clear();
+    tracker_.recycle(&todo_);
     return o;
   }
   /// Stopped by the caller: the last sample is taken as it is, and the outcome is the tracker's

@@ -15,7 +15,8 @@ from pathlib import Path
 import pytest
 
 from harness import (RUN_LAN, SOURCE_DIR, SQUARE, bswlaunch, assert_no_leftovers, first_difference, read_summary, shared_memory_files,
-                     square_200hz, stop_and_check_shared_memory, text_of, wait_until)
+                     processes_on_domain, remove_shared_memory, square_200hz, stop_and_check_shared_memory, text_of,
+                     wait_until)
 
 NS = {"f": "http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"}
 
@@ -594,6 +595,10 @@ class TestDeploymentExample:
                "LOGS": str(d / "logs")}
         name = f"d{domain}"
         found = {"blocks": blocks}
+        # The doc's domain is 7, not this case's: shared-memory files that an earlier run on it
+        # left behind (a process killed) are not this run's, and would read as its leftovers.
+        assert not processes_on_domain(7), f"processes already on the doc's domain 7: {processes_on_domain(7)}"
+        remove_shared_memory(7)
         with bswlaunch.Lan(name, ["g", "u1", "u2"]) as lan:
             def on(host, step, **extra):
                 return launcher.start(f"deploy_{host}_{step}", [*lan.prefix(host), "bash", "-c", blocks[host, step]],

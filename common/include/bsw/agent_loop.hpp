@@ -50,11 +50,12 @@ class ReferenceLink {
   /// held is ignored, and one an outage covers is lost.
   void deliver(std::int64_t step, const LeaderReference& r);
   struct Use {
-    LeaderReference ref;
-    bool stale = false;        ///< past the stale limit: decelerated
-    std::int64_t age = 0;      ///< steps since the newest reference was sent
+    const LeaderReference* ref = nullptr;  ///< valid until the next deliver() or use()
+    bool stale = false;                    ///< past the stale limit: decelerated
+    std::int64_t age = 0;                  ///< steps since the newest reference was sent
   };
-  /// What step k flies: nothing before the first reference.
+  /// What step k flies: nothing before the first reference. Not thread-safe (a stale reference
+  /// is decelerated into the link's own copy).
   std::optional<Use> use(std::int64_t k) const;
   /// The step of the newest reference held (-1: none yet).
   std::int64_t newest() const { return step_; }
@@ -65,6 +66,7 @@ class ReferenceLink {
   std::vector<Outage> outages_;
   std::int64_t step_ = -1;
   LeaderReference last_;
+  mutable LeaderReference decelerated_;  // use()'s, when stale
 };
 
 /// What a loop counted over its run (bsw_agent prints them at its end).

@@ -169,6 +169,9 @@ class SwarmTracker {
   /// Appends every sample that can be taken now, in tick order. Returns the run's outcome once it
   /// has ended (after its last sample), nothing while it goes on.
   std::optional<Outcome> poll(double now, std::vector<Sample>* out);
+  /// Hands back samples that poll() gave and the caller is done with (cleared): later samples
+  /// reuse their storage instead of allocating.
+  void recycle(std::vector<Sample>* taken);
   /// Ends the run now (a signal, or the caller's timeout): the outcome it would have.
   Outcome stop_now() const { return any_absent_ ? Outcome::lost : Outcome::interrupted; }
 
@@ -213,6 +216,7 @@ class SwarmTracker {
   bool any_absent_ = false;
   std::vector<AgentLoss> losses_;
   size_t keep_steps_;
+  std::vector<Sample> spare_;  // recycle()'s
 };
 
 }  // namespace bsw
