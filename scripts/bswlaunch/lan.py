@@ -12,8 +12,8 @@ from pathlib import Path
 
 from . import facts as facts_mod
 from . import netns, qos, timing
-from .square import ROOT, Refused, Scenario, add_square_options, build_dir, build_first, check_executables, fly
-from .supervise import INTERRUPTED, REFUSED, Interrupted
+from .square import ROOT, Scenario, add_square_options, build_dir, build_first, check_executables, fly
+from .supervise import Refused, guarded
 
 PROG = "run_lan.sh"
 
@@ -184,11 +184,4 @@ def fly_lan(o, prog=PROG):
 
 
 def main(argv, prog=PROG):
-    o = lan_parser().parse_args(argv)
-    try:
-        return fly_lan(o, prog)
-    except Refused as e:
-        print(f"{prog}: {e}", file=sys.stderr)
-        return REFUSED
-    except Interrupted:
-        return INTERRUPTED
+    return guarded(fly_lan, lan_parser().parse_args(argv), prog)

@@ -12,15 +12,11 @@ from pathlib import Path
 
 from . import facts as facts_mod
 from . import timing
-from .supervise import INTERRUPTED, REFUSED, Interrupted, Supervisor
+from .supervise import Refused, Supervisor, guarded
 
 ROOT = Path(__file__).resolve().parents[2]
 PROG = "run_square.sh"
 EXECUTABLES = ("sim/bsw_simulate", "agent/bsw_agent", "leader/bsw_leader", "monitor/bsw_monitor")
-
-
-class Refused(Exception):
-    """Bad input, or a machine that cannot fly the run: exit status 2, the message on stderr."""
 
 
 def build_dir():
@@ -328,11 +324,4 @@ def fly(o, prog=PROG, lan=None, extra_delay_s=0.0, on_start=None):
 
 
 def main(argv, prog=PROG):
-    o = square_parser().parse_args(argv)
-    try:
-        return fly(o, prog)
-    except Refused as e:
-        print(f"{prog}: {e}", file=sys.stderr)
-        return REFUSED
-    except Interrupted:
-        return INTERRUPTED
+    return guarded(fly, square_parser().parse_args(argv), prog)

@@ -20,6 +20,21 @@ class Interrupted(Exception):
     """SIGINT or SIGTERM arrived before any process was started."""
 
 
+class Refused(Exception):
+    """Bad input, or a machine that cannot fly the run: exit status 2, the message on stderr."""
+
+
+def guarded(fly, options, prog):
+    """fly(options, prog)'s exit status, with a refusal and an early signal mapped to theirs."""
+    try:
+        return fly(options, prog)
+    except Refused as e:
+        print(f"{prog}: {e}", file=sys.stderr)
+        return REFUSED
+    except Interrupted:
+        return INTERRUPTED
+
+
 def _child_setup():
     # Default dispositions: a launcher started as a shell's background job may have inherited
     # SIGINT ignored, and its processes would not see a Ctrl-C.
