@@ -8,17 +8,6 @@
 
 namespace bsw {
 
-const char* to_string(LoopHealth h) {
-  switch (h) {
-    case LoopHealth::ok: return "ok";
-    case LoopHealth::degraded: return "degraded";
-    case LoopHealth::hold: return "hold";
-    case LoopHealth::landed: return "landed";
-    case LoopHealth::stopped: return "stopped";
-  }
-  return "?";
-}
-
 ReferenceLink::ReferenceLink(int max_age_periods, double control_hz, std::vector<Outage> outages)
     : max_age_(max_age_periods), hz_(control_hz), outages_(std::move(outages)) {}
 

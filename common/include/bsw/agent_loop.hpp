@@ -33,7 +33,6 @@ enum class LoopHealth {
   landed,    ///< at rest after a LAND; the loop has stopped
   stopped,   ///< the loop has stopped for another reason (the run's end, a signal)
 };
-const char* to_string(LoopHealth h);
 
 /// The leader reference on its way from the leader process to one leader agent, and the one
 /// stale rule for it (the project's; the paper assumes the reference is always there,
